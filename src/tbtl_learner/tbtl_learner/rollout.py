@@ -1,0 +1,36 @@
+"""In-process rollout: (task variant, W, seed) -> Episode (result + trajectory). Deterministic."""
+
+from __future__ import annotations
+
+import numpy as np
+from tbtl_policy.network import DEFAULT_BASIS, RbfBasis, RbfPdPolicy
+from tbtl_sim.episode import Episode, run_episode
+from tbtl_sim.physics import ArmWorld, PhysicsConfig
+from tbtl_sim.tasks import EPISODE_DURATION, TaskVariant
+
+
+class InProcessRollout:
+    """Runs episodes of the RBF+PD policy in one pybullet world owned by this object."""
+
+    def __init__(self, config: PhysicsConfig | None = None, basis: RbfBasis = DEFAULT_BASIS) -> None:
+        self.world = ArmWorld(config)
+        self.basis = basis
+
+    @property
+    def control_period(self) -> float:
+        return self.world.config.control_period
+
+    def __call__(
+        self,
+        variant: TaskVariant,
+        weights: np.ndarray,
+        seed: int = 0,
+        duration: float = EPISODE_DURATION,
+        observation_noise: float = 0.0,
+    ) -> Episode:
+        """One episode of ``variant`` under the policy with weights ``weights`` (28 x 2)."""
+        policy = RbfPdPolicy(weights, self.control_period, self.basis)
+        return run_episode(self.world, variant, policy, duration, seed, observation_noise)
+
+    def close(self) -> None:
+        self.world.close()

@@ -1,0 +1,14 @@
+# Outcome of one episode (paper Sec. 4.1 costs).
+
+std_msgs/Header header     # stamp: when the episode ended
+string family              # reach | throw | bic | cast
+float64 cost               # J of the episode (dimensionless; lower is better)
+float64 action_cost        # sum_t alpha |a_t| part of J
+float64 task_cost          # cost - action_cost: the discounted distance (reach) or catch term
+bool success               # ball in cup/basket at t_m; reach: within tolerance of the target at the end
+bool heights_matched       # false when the descending ball never reached the cup/basket height
+float64 match_time         # s, t_m (NaN when heights never matched; reach: NaN)
+float64 miss_distance      # m, |x_ball - x_cup| at t_m (reach: distance to target at the end); NaN if undefined
+uint32 ticks               # control ticks run
+uint32 command_timeouts    # ticks at which no command arrived in time (zero acceleration applied)
+string fault               # empty when none; otherwise why the episode is not trustworthy

@@ -1,0 +1,316 @@
+"""The pybullet world: a 2-D end-effector in the vertical x-z plane, a ball, a string, cups.
+
+Pure core (no rclpy). Positions and velocities in the API are in the ``tbtl_home`` frame: origin
+at the end-effector's home position, x forward, z up; the home position is ``HOME_HEIGHT`` above
+the ground. The end-effector has ideal inverse kinematics (paper Sec. 4.1): it follows the
+commanded Cartesian acceleration exactly, within the acceleration, speed and workspace limits of
+:class:`ArmLimits`; it feels no reaction force. The ball is a pybullet rigid sphere; the string
+is a one-sided spring-damper between the end-effector and the ball (free flight when slack, a
+restoring force only when stretched beyond its rest length), so the ball's mass matters through
+the string's stretch. Cups and baskets are pybullet collision bodies (a floor plate and four
+walls), so a ball that falls in stays in and a ball that hits a wall bounces off.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pybullet
+
+HOME_HEIGHT = 1.0  # m, height of the end-effector's home position above the ground
+GRAVITY = 9.81  # m/s^2
+BALL_RADIUS = 0.02  # m
+
+
+@dataclass(frozen=True)
+class ArmLimits:
+    """Limits of the ideal-IK end-effector (per axis)."""
+
+    max_acceleration: float = 40.0  # m/s^2, |a_x|, |a_z|
+    max_speed: float = 4.0  # m/s, |v_x|, |v_z|
+    workspace_x: tuple[float, float] = (-0.7, 0.7)  # m, in tbtl_home
+    workspace_z: tuple[float, float] = (-0.5, 0.5)  # m, in tbtl_home
+
+    def __post_init__(self) -> None:
+        for name in ("max_acceleration", "max_speed"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive finite number, got {value}")
+        for name in ("workspace_x", "workspace_z"):
+            low, high = getattr(self, name)
+            if not (np.isfinite(low) and np.isfinite(high) and low <= 0.0 <= high and low < high):
+                raise ValueError(f"{name} must be a finite interval containing 0 (home), got {(low, high)}")
+
+
+@dataclass(frozen=True)
+class StringModel:
+    """One-sided spring-damper string: tension = k * stretch + c * stretch_rate when stretched, else 0."""
+
+    stiffness: float = 100.0  # N/m, k
+    damping: float = 0.5  # N s/m, c
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.stiffness) and self.stiffness > 0):
+            raise ValueError(f"string stiffness must be positive, got {self.stiffness}")
+        if not (np.isfinite(self.damping) and self.damping >= 0):
+            raise ValueError(f"string damping must be >= 0, got {self.damping}")
+
+
+@dataclass(frozen=True)
+class PhysicsConfig:
+    """Rates and models of the world."""
+
+    physics_rate: float = 240.0  # Hz, pybullet steps per second
+    control_rate: float = 120.0  # Hz, control ticks per second (one command per tick)
+    limits: ArmLimits = field(default_factory=ArmLimits)
+    string: StringModel = field(default_factory=StringModel)
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.control_rate) and 1.0 <= self.control_rate <= 2000.0):
+            raise ValueError(f"control_rate must be in [1, 2000] Hz, got {self.control_rate}")
+        if not (np.isfinite(self.physics_rate) and self.control_rate <= self.physics_rate <= 20000.0):
+            raise ValueError(f"physics_rate must be in [control_rate, 20000] Hz, got {self.physics_rate}")
+        ratio = self.physics_rate / self.control_rate
+        if abs(ratio - round(ratio)) > 1e-9:
+            raise ValueError(
+                f"physics_rate ({self.physics_rate} Hz) must be a whole multiple of control_rate "
+                f"({self.control_rate} Hz)"
+            )
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control tick."""
+        return int(round(self.physics_rate / self.control_rate))
+
+    @property
+    def control_period(self) -> float:
+        """s, one control tick."""
+        return 1.0 / self.control_rate
+
+    @property
+    def physics_period(self) -> float:
+        """s, one physics step."""
+        return 1.0 / self.physics_rate
+
+
+@dataclass(frozen=True)
+class CupGeometry:
+    """An open box: floor plate plus four walls; ``position`` is the centre of its floor's top face."""
+
+    inner_radius: float  # m, half-width of the opening
+    depth: float  # m, from the floor's top face to the rim
+    wall: float = 0.004  # m, wall thickness
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    """What one episode's world holds (built by a task family's reset)."""
+
+    ball_mass: float | None = None  # kg; None = no ball
+    string_length: float | None = None  # m; None = no string
+    ball_held_until: float | None = None  # s; ball rigidly held at the end-effector until then (throw)
+    cup_on_effector: CupGeometry | None = None  # ball-in-cup: the cup's floor centre is the end-effector
+    fixed_cup: CupGeometry | None = None  # basket / casting cup
+    fixed_cup_position: tuple[float, float] = (0.0, 0.0)  # m, floor centre in tbtl_home
+
+
+class ArmWorld:
+    """Owns one pybullet DIRECT client; :meth:`reset` builds a scene, :meth:`step` runs one control tick."""
+
+    def __init__(self, config: PhysicsConfig | None = None) -> None:
+        self.config = config or PhysicsConfig()
+        self._client = pybullet.connect(pybullet.DIRECT)
+        self._p = pybullet
+        self._bodies: list[int] = []
+        self.scene = SceneSpec()
+        self.time = 0.0
+        self.tick = 0
+        self.ee_position = np.zeros(2)
+        self.ee_velocity = np.zeros(2)
+        self.ball_position = np.full(2, np.nan)
+        self.ball_velocity = np.full(2, np.nan)
+        self.string_stretch = np.nan  # m, distance - rest length (> 0: taut)
+
+    def close(self) -> None:
+        """Disconnect the pybullet client."""
+        if self._client is not None and self._p.isConnected(self._client):
+            self._p.disconnect(self._client)
+        self._client = None
+
+    def __enter__(self) -> ArmWorld:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # ----------------------------------------------------------------------------- building
+    def reset(self, scene: SceneSpec) -> None:
+        """Rebuild the world for ``scene``: end-effector at home and at rest, ball at rest.
+
+        The pybullet world is rebuilt from nothing, so an episode never depends on the ones before.
+        """
+        p, c = self._p, self._client
+        p.resetSimulation(physicsClientId=c)
+        p.setGravity(0.0, 0.0, -GRAVITY, physicsClientId=c)
+        p.setTimeStep(self.config.physics_period, physicsClientId=c)
+        p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=c)
+        self.scene = scene
+        self.time = 0.0
+        self.tick = 0
+        self.ee_position = np.zeros(2)
+        self.ee_velocity = np.zeros(2)
+        ground = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
+        self._ground = p.createMultiBody(0.0, ground, basePosition=[0, 0, 0], physicsClientId=c)
+        self._cup = None
+        if scene.cup_on_effector is not None:
+            self._cup = self._make_cup(scene.cup_on_effector, self.ee_position)
+        if scene.fixed_cup is not None:
+            self._make_cup(scene.fixed_cup, np.asarray(scene.fixed_cup_position, dtype=float))
+        self._ball = None
+        self.ball_position = np.full(2, np.nan)
+        self.ball_velocity = np.full(2, np.nan)
+        self.string_stretch = np.nan
+        if scene.ball_mass is not None:
+            if not (np.isfinite(scene.ball_mass) and scene.ball_mass > 0):
+                raise ValueError(f"ball mass must be positive, got {scene.ball_mass}")
+            start = self._ball_rest_position(scene)
+            sphere = p.createCollisionShape(p.GEOM_SPHERE, radius=BALL_RADIUS, physicsClientId=c)
+            self._ball = p.createMultiBody(
+                scene.ball_mass, sphere, basePosition=self._world(start), physicsClientId=c
+            )
+            p.changeDynamics(
+                self._ball, -1, linearDamping=0.0, angularDamping=0.0, restitution=0.2,
+                lateralFriction=0.5, physicsClientId=c,
+            )
+            self.ball_position = start.copy()
+            self.ball_velocity = np.zeros(2)
+            self._update_stretch()
+
+    def _ball_rest_position(self, scene: SceneSpec) -> np.ndarray:
+        if scene.string_length is None:
+            return self.ee_position.copy()
+        # Hanging at rest: stretched by m g / k below the end-effector.
+        sag = scene.string_length + scene.ball_mass * GRAVITY / self.config.string.stiffness
+        return self.ee_position + np.array([0.0, -sag])
+
+    def _make_cup(self, cup: CupGeometry, floor_centre: np.ndarray) -> int:
+        p, c = self._p, self._client
+        r, d, w = cup.inner_radius, cup.depth, cup.wall
+        half_extents = [
+            [r + w, r + w, w / 2],  # floor
+            [w / 2, r + w, d / 2], [w / 2, r + w, d / 2],  # walls at -x, +x
+            [r + w, w / 2, d / 2], [r + w, w / 2, d / 2],  # walls at -y, +y
+        ]
+        offsets = [
+            [0, 0, -w / 2],
+            [-(r + w / 2), 0, d / 2], [r + w / 2, 0, d / 2],
+            [0, -(r + w / 2), d / 2], [0, r + w / 2, d / 2],
+        ]
+        shape = p.createCollisionShapeArray(
+            [p.GEOM_BOX] * 5, halfExtents=half_extents, collisionFramePositions=offsets, physicsClientId=c
+        )
+        body = p.createMultiBody(0.0, shape, basePosition=self._world(floor_centre), physicsClientId=c)
+        p.changeDynamics(body, -1, restitution=0.2, lateralFriction=0.5, physicsClientId=c)
+        return body
+
+    @staticmethod
+    def _world(home_xz: np.ndarray) -> list[float]:
+        return [float(home_xz[0]), 0.0, float(home_xz[1]) + HOME_HEIGHT]
+
+    # ----------------------------------------------------------------------------- stepping
+    def clamp_command(self, acceleration: np.ndarray) -> np.ndarray:
+        """The command the end-effector executes: per-axis clamp to the acceleration limit; a
+        command that is not two finite numbers becomes zero acceleration."""
+        a = np.asarray(acceleration, dtype=float)
+        if a.shape != (2,):
+            return np.zeros(2)
+        ax, az = float(a[0]), float(a[1])
+        if not (math.isfinite(ax) and math.isfinite(az)):
+            return np.zeros(2)
+        limit = self.config.limits.max_acceleration
+        return np.array([min(max(ax, -limit), limit), min(max(az, -limit), limit)])
+
+    def step(self, acceleration: np.ndarray) -> np.ndarray:
+        """Advance one control tick under ``acceleration`` (m/s^2); return the acceleration applied.
+
+        The loop over physics substeps works on Python floats: it is the hot path of every rollout.
+        """
+        a = self.clamp_command(acceleration)
+        ax, az = float(a[0]), float(a[1])
+        p, c = self._p, self._client
+        h = self.config.physics_period
+        limits = self.config.limits
+        scene = self.scene
+        ball, cup = self._ball, self._cup
+        string_length = scene.string_length if ball is not None else None
+        held_until = scene.ball_held_until if ball is not None else None
+        k, damping = self.config.string.stiffness, self.config.string.damping
+        x_low, x_high = limits.workspace_x
+        z_low, z_high = limits.workspace_z
+        vmax = limits.max_speed
+        x, z = float(self.ee_position[0]), float(self.ee_position[1])
+        vx, vz = float(self.ee_velocity[0]), float(self.ee_velocity[1])
+        bx, bz = float(self.ball_position[0]), float(self.ball_position[1])
+        bvx, bvz = float(self.ball_velocity[0]), float(self.ball_velocity[1])
+        time = self.time
+        identity = (0.0, 0.0, 0.0, 1.0)
+        zero = (0.0, 0.0, 0.0)
+        world_frame = pybullet.WORLD_FRAME
+        for _ in range(self.config.substeps):
+            # Ideal IK: semi-implicit Euler on the end-effector, speed and workspace clamped.
+            vx = min(max(vx + ax * h, -vmax), vmax)
+            vz = min(max(vz + az * h, -vmax), vmax)
+            x += vx * h
+            z += vz * h
+            if x < x_low or x > x_high:
+                x = min(max(x, x_low), x_high)
+                vx = 0.0
+            if z < z_low or z > z_high:
+                z = min(max(z, z_low), z_high)
+                vz = 0.0
+            if cup is not None:
+                p.resetBasePositionAndOrientation(cup, (x, 0.0, z + HOME_HEIGHT), identity, physicsClientId=c)
+                p.resetBaseVelocity(cup, (vx, 0.0, vz), zero, physicsClientId=c)
+            if ball is not None:
+                if held_until is not None and time < held_until - 1e-12:
+                    p.resetBasePositionAndOrientation(ball, (x, 0.0, z + HOME_HEIGHT), identity, physicsClientId=c)
+                    p.resetBaseVelocity(ball, (vx, 0.0, vz), zero, physicsClientId=c)
+                elif string_length is not None:
+                    # One-sided spring-damper: pulls the ball towards the end-effector when stretched.
+                    dx, dz = x - bx, z - bz
+                    distance = (dx * dx + dz * dz) ** 0.5
+                    stretch = distance - string_length
+                    if stretch > 0.0:
+                        ux, uz = dx / distance, dz / distance
+                        tension = k * stretch + damping * (ux * (vx - bvx) + uz * (vz - bvz))
+                        if tension > 0.0:
+                            p.applyExternalForce(
+                                ball, -1, (tension * ux, 0.0, tension * uz), (bx, 0.0, bz + HOME_HEIGHT),
+                                world_frame, physicsClientId=c,
+                            )
+            p.stepSimulation(physicsClientId=c)
+            time += h
+            if ball is not None:
+                (bx, _, bz), _ = p.getBasePositionAndOrientation(ball, physicsClientId=c)
+                bz -= HOME_HEIGHT
+                (bvx, _, bvz), _ = p.getBaseVelocity(ball, physicsClientId=c)
+        self.ee_position = np.array([x, z])
+        self.ee_velocity = np.array([vx, vz])
+        if ball is not None:
+            self.ball_position = np.array([bx, bz])
+            self.ball_velocity = np.array([bvx, bvz])
+        self.tick += 1
+        self.time = self.tick * self.config.control_period
+        if string_length is not None:
+            self._update_stretch()
+        return a
+
+    def _update_stretch(self) -> None:
+        if self.scene.string_length is None or self._ball is None:
+            self.string_stretch = math.nan
+            return
+        dx = float(self.ee_position[0] - self.ball_position[0])
+        dz = float(self.ee_position[1] - self.ball_position[1])
+        self.string_stretch = math.hypot(dx, dz) - self.scene.string_length
