@@ -3,7 +3,7 @@
 <package format="3">
   <name>tbtl_sim</name>
   <version>0.1.0</version>
-  <description>pybullet simulation of a 2-D end-effector and the four skill families (reach, throw, ball-in-cup, casting), and the sim node.</description>
+  <description>pybullet world of a 2-D end-effector, the four skill families and the sim node.</description>
   <maintainer email="tbtl@example.org">tbtl developers</maintainer>
   <license>Apache-2.0</license>
 

@@ -18,7 +18,7 @@ setup(
     zip_safe=True,
     maintainer="tbtl developers",
     maintainer_email="tbtl@example.org",
-    description="pybullet simulation of a 2-D end-effector and the four skill families (reach, throw, ball-in-cup, casting), and the sim node.",
+    description="pybullet world of a 2-D end-effector, the four skill families and the sim node.",
     license="Apache-2.0",
     entry_points={"console_scripts": []},
 )

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import cma
 import numpy as np
+
 from tbtl_policy.network import DEFAULT_BASIS, RbfBasis, RbfPdPolicy
 from tbtl_sim.episode import Episode, run_episode
 from tbtl_sim.physics import BALL_RADIUS, GRAVITY, ArmWorld, PhysicsConfig

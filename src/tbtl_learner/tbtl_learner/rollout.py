@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+
 from tbtl_policy.network import DEFAULT_BASIS, RbfBasis, RbfPdPolicy
 from tbtl_sim.episode import Episode, run_episode
 from tbtl_sim.physics import ArmWorld, PhysicsConfig

@@ -1,1 +1,1 @@
-"""pybullet simulation of a 2-D end-effector and the four skill families (reach, throw, ball-in-cup, casting), and the sim node."""
+"""pybullet world of a 2-D end-effector, the four skill families and the sim node."""

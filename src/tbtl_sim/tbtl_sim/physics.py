@@ -188,6 +188,20 @@ class ArmWorld:
             self.ball_velocity = np.zeros(2)
             self._update_stretch()
 
+    def place_ball(self, position, velocity=(0.0, 0.0)) -> None:
+        """Put the ball at ``position`` (m) with ``velocity`` (m/s), tbtl_home frame (for set-ups and tests)."""
+        if self._ball is None:
+            raise ValueError("this scene has no ball")
+        position = np.asarray(position, dtype=float)
+        velocity = np.asarray(velocity, dtype=float)
+        if position.shape != (2,) or velocity.shape != (2,) or not np.isfinite([*position, *velocity]).all():
+            raise ValueError(f"ball position and velocity must be two finite numbers each, got {position}, {velocity}")
+        p, c = self._p, self._client
+        p.resetBasePositionAndOrientation(self._ball, self._world(position), (0, 0, 0, 1), physicsClientId=c)
+        p.resetBaseVelocity(self._ball, [velocity[0], 0.0, velocity[1]], [0, 0, 0], physicsClientId=c)
+        self.ball_position, self.ball_velocity = position.copy(), velocity.copy()
+        self._update_stretch()
+
     def _ball_rest_position(self, scene: SceneSpec) -> np.ndarray:
         if scene.string_length is None:
             return self.ee_position.copy()

@@ -1,0 +1,94 @@
+"""The pybullet world: free flight, the string as a pendulum, the cup, the arm's limits."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tbtl_sim.physics import BALL_RADIUS, GRAVITY, HOME_HEIGHT, ArmLimits, ArmWorld, PhysicsConfig
+from tbtl_sim.tasks import TaskVariant
+
+
+@pytest.fixture(scope="module")
+def world():
+    with ArmWorld() as w:
+        yield w
+
+
+def test_slack_string_means_free_fall(world):
+    # bic scene, ball placed 0.1 m below the end-effector: the 0.35 m string is slack.
+    world.reset(TaskVariant("bic", (0.35, 0.1)).scene())
+    world.place_ball((0.0, -0.1), (0.5, 1.0))
+    velocities = []
+    for _ in range(24):  # 0.2 s: the ball rises and falls but stays within 0.35 m of the end-effector
+        world.step(np.zeros(2))
+        velocities.append(world.ball_velocity.copy())
+        assert world.string_stretch < 0.0
+    v = np.array(velocities)
+    accel = np.diff(v, axis=0) / world.config.control_period
+    assert accel[:, 1] == pytest.approx(-GRAVITY, abs=1e-9)
+    assert accel[:, 0] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_taut_string_swings_with_the_pendulum_period(world):
+    length, mass = 0.4, 0.1
+    k = world.config.string.stiffness
+    world.reset(TaskVariant("bic", (length, mass)).scene())
+    effective = length + mass * GRAVITY / k  # hanging stretch of the elastic string
+    angle = 0.05  # rad, small amplitude
+    world.place_ball((effective * math.sin(angle), -effective * math.cos(angle)))
+    xs = []
+    for _ in range(int(6.0 * world.config.control_rate)):
+        world.step(np.zeros(2))
+        xs.append(world.ball_position[0])
+    xs = np.array(xs)
+    t = np.arange(1, len(xs) + 1) * world.config.control_period
+    crossings = [t[i] + (t[i + 1] - t[i]) * xs[i] / (xs[i] - xs[i + 1])
+                 for i in range(len(xs) - 1) if xs[i] > 0 >= xs[i + 1]]
+    period = float(np.mean(np.diff(crossings)))
+    theory = 2 * math.pi * math.sqrt(effective / GRAVITY)
+    assert period == pytest.approx(theory, rel=0.01)
+
+
+def test_ball_dropped_into_the_cup_stays_in(world):
+    variant = TaskVariant("bic", (0.3, 0.05))
+    world.reset(variant.scene())
+    cup = variant.spec.cup
+    world.place_ball((0.01, cup.depth + 0.1), (0.0, 0.0))  # above the opening, string slack
+    for _ in range(int(2.0 * world.config.control_rate)):
+        world.step(np.zeros(2))
+    x, z = world.ball_position
+    assert abs(x) < cup.inner_radius
+    assert 0.0 < z < cup.depth  # resting on the floor inside the walls
+    assert z == pytest.approx(BALL_RADIUS, abs=0.005)
+
+
+def test_limits_are_respected():
+    limits = ArmLimits(max_acceleration=10.0, max_speed=1.0, workspace_x=(-0.3, 0.3), workspace_z=(-0.2, 0.2))
+    with ArmWorld(PhysicsConfig(limits=limits)) as world:
+        world.reset(TaskVariant("reach", (0.0, 0.0)).scene())
+        applied = world.step(np.array([1e6, -1e6]))
+        assert applied.tolist() == [10.0, -10.0]
+        assert world.step(np.array([np.nan, 1.0])).tolist() == [0.0, 0.0]
+        for _ in range(240):
+            world.step(np.array([10.0, -10.0]))
+            assert np.all(np.abs(world.ee_velocity) <= 1.0)
+            assert -0.3 <= world.ee_position[0] <= 0.3 and -0.2 <= world.ee_position[1] <= 0.2
+        assert world.ee_position.tolist() == [0.3, -0.2]
+
+
+def test_bad_configuration_is_rejected():
+    with pytest.raises(ValueError, match="whole multiple"):
+        PhysicsConfig(physics_rate=250.0, control_rate=120.0)
+    with pytest.raises(ValueError, match="max_speed"):
+        ArmLimits(max_speed=-1.0)
+    with pytest.raises(ValueError, match="workspace_x"):
+        ArmLimits(workspace_x=(0.1, 0.5))
+    with ArmWorld() as world:
+        world.reset(TaskVariant("reach", (0.0, 0.0)).scene())
+        with pytest.raises(ValueError, match="no ball"):
+            world.place_ball((0.0, 0.0))
+
+
+def test_home_is_above_the_ground():
+    assert HOME_HEIGHT == 1.0

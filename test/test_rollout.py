@@ -1,0 +1,74 @@
+"""In-process rollouts: deterministic, seeded, and the ball's mass matters."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from tbtl_learner.rollout import InProcessRollout
+from tbtl_sim.tasks import TaskVariant, source_variants
+
+
+@pytest.fixture(scope="module")
+def rollout():
+    r = InProcessRollout()
+    yield r
+    r.close()
+
+
+def random_weights(seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    w = np.zeros((28, 2))
+    w[:26] = rng.normal(0.0, 0.1, (26, 2))
+    w[26], w[27] = 200.0, 25.0
+    return w
+
+
+def same_result(a, b) -> bool:
+    """Field-by-field equality in which NaN equals NaN (e.g. match_time when heights never matched)."""
+    return all(
+        x == y or (isinstance(x, float) and isinstance(y, float) and np.isnan(x) and np.isnan(y))
+        for x, y in zip(dataclasses.astuple(a), dataclasses.astuple(b))
+    )
+
+
+@pytest.mark.parametrize("family", ["reach", "throw", "bic", "cast"])
+def test_same_input_same_trajectory(rollout, family):
+    variants = source_variants(family, 2)
+    w = random_weights(1)
+    first = rollout(variants[0], w)
+    rollout(variants[1], random_weights(2))  # an episode in between changes nothing
+    again = rollout(variants[0], w)
+    fresh = InProcessRollout()(variants[0], w)
+    for other in (again, fresh):
+        assert same_result(other.result, first.result)
+        for name in ("ee_position", "ball_position", "string_stretch", "actions"):
+            assert np.array_equal(getattr(other.trajectory, name), getattr(first.trajectory, name), equal_nan=True)
+
+
+def test_observation_noise_is_seeded(rollout):
+    variant = source_variants("reach", 1)[0]
+    w = random_weights(3)
+    a = rollout(variant, w, seed=5, observation_noise=0.01)
+    b = rollout(variant, w, seed=5, observation_noise=0.01)
+    c = rollout(variant, w, seed=6, observation_noise=0.01)
+    assert a.result.cost == b.result.cost != c.result.cost
+    assert rollout(variant, w).result.cost != a.result.cost
+
+
+def test_ball_mass_changes_the_outcome(rollout):
+    w = random_weights(4)
+    light = rollout(TaskVariant("bic", (0.35, 0.03)), w).trajectory
+    heavy = rollout(TaskVariant("bic", (0.35, 0.15)), w).trajectory
+    # The heavier ball stretches the elastic string more and follows another path.
+    assert np.nanmax(heavy.string_stretch) > np.nanmax(light.string_stretch) + 0.005
+    assert np.max(np.abs(heavy.ball_position - light.ball_position)) > 0.01
+
+
+def test_trajectory_shapes(rollout):
+    ep = rollout(source_variants("cast", 1)[0], random_weights(5), duration=1.0)
+    t = ep.trajectory
+    assert ep.result.ticks == 120 and t.times.shape == (121,) and t.actions.shape == (120, 2)
+    assert t.ee_position.shape == t.ball_position.shape == (121, 2) and t.string_taut.dtype == bool
+    with pytest.raises(ValueError, match="duration"):
+        rollout(source_variants("cast", 1)[0], random_weights(5), duration=-1.0)

@@ -1,0 +1,100 @@
+"""Costs of paper Sec. 4.1 on hand-built trajectories; task variants, sampling and bad input."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tbtl_sim.tasks import (
+    ALPHA,
+    FAMILIES,
+    GAMMA,
+    TaskVariant,
+    catch_cost,
+    family_spec,
+    reach_cost,
+    sample_variants,
+    source_variants,
+    target_variants,
+)
+
+DT = 1.0 / 120.0
+
+
+def test_reach_cost_is_the_discounted_sum():
+    variant = TaskVariant("reach", (0.3, -0.1))
+    b = family_spec("reach").b
+    positions = np.array([[0.0, 0.0], [0.1, 0.0], [0.2, -0.05], [0.3, -0.1]])
+    actions = np.array([[3.0, 4.0], [0.0, -2.0], [1.0, 0.0]])
+    expected = 0.0
+    for k in range(3):
+        d2 = (positions[k, 0] - 0.3) ** 2 + (positions[k, 1] + 0.1) ** 2
+        expected += GAMMA**k * (d2 - b) + ALPHA * math.hypot(*actions[k])
+    result = reach_cost(variant, positions, actions)
+    assert result.cost == pytest.approx(expected, rel=1e-12)
+    assert result.action_cost == pytest.approx(ALPHA * (5.0 + 2.0 + 1.0), rel=1e-12)
+    assert result.success and result.miss_distance == 0.0
+
+
+def test_catch_cost_at_the_descending_crossing():
+    variant = TaskVariant("cast", (0.4, 0.1))
+    spec = variant.spec
+    rim = spec.cup_position[1] + spec.cup.depth
+    cup = np.tile(spec.cup_position, (5, 1))
+    # Ball heights relative to the rim: +0.3, +0.1, -0.1 ... crossing at tick 1.5 (rising at tick 0->1 is
+    # not a crossing; the ball must descend).
+    ball = np.array([[0.5, rim + 0.3], [0.7, rim + 0.1], [0.9, rim - 0.1], [1.0, rim - 0.3], [1.0, rim - 0.4]])
+    actions = np.array([[1.0, 0.0], [0.0, 2.0], [0.0, 0.0], [0.0, 0.0]])
+    result = catch_cost(variant, ball, cup, actions, DT)
+    miss = abs(0.8 - spec.cup_position[0])  # x interpolated halfway between ticks 1 and 2
+    expected = GAMMA**1.5 * min(spec.b1 * miss**2 - spec.b, 0.0) + ALPHA * 3.0
+    assert result.heights_matched
+    assert result.match_time == pytest.approx(1.5 * DT)
+    assert result.miss_distance == pytest.approx(miss)
+    assert result.cost == pytest.approx(expected, rel=1e-12)
+    assert result.success == (miss < spec.success_radius)
+
+
+def test_heights_never_match_gives_the_action_cost_alone():
+    variant = TaskVariant("bic", (0.3, 0.1))
+    cup = np.zeros((4, 2))
+    ball = np.array([[0.0, -0.3], [0.05, -0.2], [0.1, -0.25], [0.0, -0.3]])  # always below the rim
+    actions = np.array([[3.0, 4.0], [6.0, 8.0], [0.0, 0.0]])
+    result = catch_cost(variant, ball, cup, actions, DT)
+    assert not result.heights_matched and not result.success
+    assert result.cost == pytest.approx(ALPHA * 15.0) and result.task_cost == 0.0
+    assert math.isnan(result.match_time)
+
+
+def test_rising_through_the_rim_is_not_a_match():
+    variant = TaskVariant("bic", (0.3, 0.1))
+    cup = np.zeros((3, 2))
+    ball = np.array([[0.0, -0.1], [0.0, 0.2], [0.0, 0.3]])  # only rises
+    assert not catch_cost(variant, ball, cup, np.zeros((2, 2)), DT).heights_matched
+
+
+def test_sampling_is_seeded_and_in_range():
+    for family in FAMILIES:
+        a, b = sample_variants(family, 5, seed=3), sample_variants(family, 5, seed=3)
+        assert a == b
+        assert a != sample_variants(family, 5, seed=4)
+        spec = family_spec(family)
+        for v in a:
+            for value, (low, high) in zip(v.parameters, spec.parameter_ranges):
+                assert low <= value <= high
+        assert len(source_variants(family)) == 16 and len(target_variants(family)) == 50
+        assert not set(source_variants(family)) & set(target_variants(family))
+
+
+def test_bad_task_input_names_the_problem():
+    with pytest.raises(ValueError, match="unknown skill family 'juggle'"):
+        TaskVariant("juggle", (1.0,))
+    with pytest.raises(ValueError, match="string_length = 2.0 is outside its range"):
+        TaskVariant("bic", (2.0, 0.1))
+    with pytest.raises(ValueError, match="takes 2 parameters"):
+        TaskVariant("reach", (0.1,))
+    with pytest.raises(ValueError, match="outside its range"):
+        TaskVariant("throw", (float("nan"), -0.8))
+    with pytest.raises(ValueError, match=r"unknown \['mass'\], missing \['ball_mass'\]"):
+        TaskVariant.from_named("cast", ["string_length", "mass"], [0.4, 0.1])
+    assert TaskVariant.from_named("cast", ["ball_mass", "string_length"], [0.1, 0.4]).parameters == (0.4, 0.1)
