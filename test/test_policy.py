@@ -91,3 +91,15 @@ def test_bad_weights_name_the_problem():
         weights_from_message_fields(**{**fields, "basis_width": -1.0})
     with pytest.raises(ValueError, match="actuator_count"):
         weights_from_message_fields(**{**fields, "actuator_count": 3})
+
+
+def test_per_tick_evaluation_equals_the_episode_plan_bit_for_bit():
+    """What a node computes tick by tick equals what the in-process rollout precomputes."""
+    rng = np.random.default_rng(7)
+    w = np.vstack([rng.normal(0.0, 0.3, (26, 2)), [[300.0, 250.0], [30.0, 25.0]]])
+    policy = RbfPdPolicy(w, DT)
+    times = np.arange(600) * DT
+    policy.start(times)
+    for k in range(0, 600, 7):
+        x, v = rng.normal(size=2), rng.normal(size=2)
+        assert np.array_equal(policy.act(k, x, v), policy.action_at(times[k], x, v))

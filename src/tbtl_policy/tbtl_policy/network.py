@@ -176,8 +176,13 @@ class RbfPdPolicy:
         """x_d (Eq. 2) and xdot_d (Eq. 3) at ``times``, each of shape (len(times), A)."""
         t = np.asarray(times, dtype=float)
         dt = self.control_period
-        position = self.basis(t) @ self.theta
-        velocity = (self.basis(t + dt) - self.basis(t - dt)) @ self.theta / (2.0 * dt)
+        # Row-wise reductions rather than a matrix product: a row's value then does not depend on
+        # how many rows are computed at once, so the per-tick evaluation of a node (action_at)
+        # equals the precomputed episode plan (start/act) bit for bit.
+        theta_by_actuator = self.theta.T[None, :, :]  # (1, A, N)
+        position = (self.basis(t)[:, None, :] * theta_by_actuator).sum(axis=-1)
+        phi_difference = self.basis(t + dt) - self.basis(t - dt)
+        velocity = (phi_difference[:, None, :] * theta_by_actuator).sum(axis=-1) / (2.0 * dt)
         return position, velocity
 
     def start(self, times: np.ndarray) -> None:
