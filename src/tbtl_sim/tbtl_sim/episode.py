@@ -111,13 +111,14 @@ class EpisodeRecorder:
         self._stretch[k] = w.string_stretch
 
     def step(self, command: np.ndarray | None) -> None:
-        """Advance one tick; ``None`` means no command arrived in time (zero acceleration, counted)."""
+        """Advance one tick. ``None`` means no command arrived in time: the watchdog's safe stop
+        (:meth:`ArmWorld.brake_command`, zero acceleration once at rest) is applied and counted."""
         if self.done:
             raise RuntimeError("the episode is over")
         k = self.tick
         if command is None:
             self.command_timeouts += 1
-            applied = self.world.step(np.zeros(2))
+            applied = self.world.step(self.world.brake_command())
         else:
             self._commands[k] = command
             applied = self.world.step(command)

@@ -246,6 +246,11 @@ class ArmWorld:
         limit = self.config.limits.max_acceleration
         return np.array([min(max(ax, -limit), limit), min(max(az, -limit), limit)])
 
+    def brake_command(self) -> np.ndarray:
+        """The safe stop: the acceleration that brings the end-effector to rest within one tick, clamped to
+        the acceleration limit (so it stops within a few ticks from full speed); zero when at rest."""
+        return self.clamp_command(-self.ee_velocity / self.config.control_period)
+
     def step(self, acceleration: np.ndarray) -> np.ndarray:
         """Advance one control tick under ``acceleration`` (m/s^2); return the acceleration applied.
 

@@ -1,0 +1,133 @@
+"""EpisodeCommander: runs one episode over ROS (reset_task, set_policy, run_episode) and returns
+the result, blocking the calling thread while its own executor thread spins (nav2-commander style).
+
+Used by the ROS evaluator and the learner node; never call it from inside a callback of the
+node it owns.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+
+import numpy as np
+import rclpy
+from action_msgs.msg import GoalStatus
+from rclpy.action import ActionClient
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from tbtl_msgs.action import RunEpisode
+from tbtl_msgs.msg import PolicyWeights, TaskSpec
+from tbtl_msgs.srv import ResetTask, SetPolicy
+from tbtl_policy.network import weights_to_message_fields
+from tbtl_sim.episode import EpisodeResult
+from tbtl_sim.tasks import TaskVariant
+
+
+class EpisodeError(RuntimeError):
+    """An episode over ROS could not be run (a service refused, a server is missing, a timeout)."""
+
+
+def task_spec(variant: TaskVariant, seed: int = 0) -> TaskSpec:
+    spec = variant.spec
+    return TaskSpec(family=variant.family, parameter_names=list(spec.parameter_names),
+                    parameter_values=[float(v) for v in variant.parameters], seed=int(seed))
+
+
+def from_result_message(msg) -> EpisodeResult:
+    return EpisodeResult(
+        msg.family, msg.cost, msg.action_cost, msg.task_cost, msg.success, msg.heights_matched,
+        msg.match_time, msg.miss_distance, msg.ticks, msg.command_timeouts, msg.fault,
+    )
+
+
+class EpisodeCommander:
+    """Clients of one sim+policy pair under ``namespace`` (default ``/tbtl``)."""
+
+    def __init__(self, namespace: str = "/tbtl", node_name: str = "episode_commander",
+                 context: Context | None = None, control_period: float = 1.0 / 120.0) -> None:
+        self.context = context
+        self.namespace = namespace.rstrip("/")
+        self.control_period = control_period
+        self.node = Node(node_name, context=context)
+        prefix = self.namespace
+        self._reset = self.node.create_client(ResetTask, f"{prefix}/reset_task")
+        self._set_policy = self.node.create_client(SetPolicy, f"{prefix}/set_policy")
+        self._run = ActionClient(self.node, RunEpisode, f"{prefix}/run_episode")
+        self._executor = SingleThreadedExecutor(context=context)
+        self._executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            self._executor.spin()
+        except Exception:  # noqa: BLE001 - the executor is shut down with the context
+            pass
+
+    def wait_for_servers(self, timeout: float = 20.0) -> None:
+        """Wait until the sim's and the policy's servers are discovered; ``EpisodeError`` if not."""
+        for name, ready in (("reset_task", lambda t: self._reset.wait_for_service(timeout_sec=t)),
+                            ("set_policy", lambda t: self._set_policy.wait_for_service(timeout_sec=t)),
+                            ("run_episode", lambda t: self._run.wait_for_server(timeout_sec=t))):
+            if not ready(timeout):
+                raise EpisodeError(f"{self.namespace}/{name} not available after {timeout:g} s")
+
+    @staticmethod
+    def _wait(future, timeout: float, what: str):
+        done = threading.Event()
+        future.add_done_callback(lambda _: done.set())
+        if not done.wait(timeout):
+            future.cancel()
+            raise EpisodeError(f"{what}: no answer within {timeout:g} s")
+        if future.exception() is not None:
+            raise EpisodeError(f"{what}: {future.exception()!r}")
+        return future.result()
+
+    def reset_task(self, variant: TaskVariant, seed: int = 0, timeout: float = 10.0) -> None:
+        response = self._wait(self._reset.call_async(ResetTask.Request(task=task_spec(variant, seed))),
+                              timeout, "reset_task")
+        if not response.success:
+            raise EpisodeError(f"reset_task refused: {response.message}")
+
+    def set_policy(self, weights: np.ndarray, timeout: float = 10.0) -> None:
+        msg = PolicyWeights(**weights_to_message_fields(weights, self.control_period))
+        response = self._wait(self._set_policy.call_async(SetPolicy.Request(weights=msg)), timeout, "set_policy")
+        if not response.success:
+            raise EpisodeError(f"set_policy refused: {response.message}")
+
+    def run_episode(self, duration: float = 0.0, timeout: float | None = None,
+                    feedback: Callable[[RunEpisode.Feedback], None] | None = None) -> EpisodeResult:
+        """Run the current task with the current policy (``duration`` 0 = the sim's default);
+        ``timeout`` (wall s) defaults to 30 s + 3 x the duration."""
+        wait = timeout if timeout is not None else 30.0 + 3.0 * (duration or 5.0)
+        callback = (lambda msg: feedback(msg.feedback)) if feedback else None
+        handle = self._wait(self._run.send_goal_async(RunEpisode.Goal(duration=float(duration)),
+                                                      feedback_callback=callback), 10.0, "run_episode goal")
+        if not handle.accepted:
+            raise EpisodeError("run_episode goal rejected (an episode is running, or the duration is invalid)")
+        response = self._wait(handle.get_result_async(), wait, "run_episode result")
+        result = from_result_message(response.result.result)
+        if response.status not in (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_ABORTED,
+                                   GoalStatus.STATUS_CANCELED):
+            raise EpisodeError(f"run_episode ended with status {response.status}")
+        return result
+
+    def run(self, variant: TaskVariant, weights: np.ndarray, seed: int = 0, duration: float = 0.0) -> EpisodeResult:
+        """reset_task, set_policy, run_episode: one whole episode over ROS."""
+        self.reset_task(variant, seed)
+        self.set_policy(weights)
+        return self.run_episode(duration)
+
+    def close(self) -> None:
+        self._executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        self._thread.join(timeout=2.0)
+
+
+def init_context(domain_id: int | None = None) -> Context:
+    """A fresh rclpy context (optionally on a given ROS_DOMAIN_ID), for commanders in tools and tests."""
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    return context

@@ -1,0 +1,163 @@
+"""policy_node: runs the RBF+PD policy network (paper Eqs. 1-4) at a fixed rate on the node clock.
+
+Subscribes to ``arm_state`` (tbtl_msgs/ArmState, sensor-data QoS) and publishes ``ee_accel_cmd``
+(geometry_msgs/AccelStamped, linear.x / linear.z in m/s^2, header.stamp = the stamp of the state
+it answers). Service ``set_policy`` (tbtl_msgs/SetPolicy) loads validated weights. Names are
+relative; the default namespace is ``/tbtl``.
+
+Timing: a timer at ``control_rate`` on the node clock marks a tick as due; the command for a due
+tick is computed from the newest state that is no older than half a period. With
+``use_sim_time`` (lockstep simulation) the timer follows ``/clock``, i.e. the simulator's ticks,
+and every tick is answered exactly once; on wall time (a real arm, or the realtime simulator) it
+is an ordinary fixed-rate loop. The policy's time input is ``ArmState.episode_time``.
+
+Command-path safety: no command is ever published without valid weights or outside an episode;
+a non-finite action is dropped (and logged); the action is clamped to ``max_acceleration``.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import AccelStamped
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from tbtl_msgs.msg import ArmState
+from tbtl_msgs.srv import SetPolicy
+
+from tbtl_policy.network import RbfPdPolicy, weights_from_message_fields
+
+COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+MESSAGE_FIELDS = ("basis_count", "actuator_count", "theta", "psi", "basis_first_centre", "basis_last_centre",
+                  "basis_width", "control_period")
+
+
+def _double(description: str, default: float, low: float, high: float) -> tuple:
+    return default, ParameterDescriptor(
+        description=description, type=ParameterType.PARAMETER_DOUBLE, read_only=True,
+        floating_point_range=[FloatingPointRange(from_value=low, to_value=high)],
+    )
+
+
+PARAMETERS = {
+    "control_rate": _double("Hz, rate of the control loop on the node clock (= 1 / PolicyWeights.control_period)",
+                            120.0, 1.0, 2000.0),
+    "max_acceleration": _double("m/s^2, per-axis clamp of the published command", 40.0, 0.1, 1000.0),
+    "weights_file": ("", ParameterDescriptor(
+        description="optional .npz with an array 'weights' (28 x 2) to load at start", read_only=True,
+        type=ParameterType.PARAMETER_STRING)),
+}
+
+
+class PolicyNode(Node):
+    """See the module docstring."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("policy_node", namespace="/tbtl", **kwargs)
+        for name, (default, descriptor) in PARAMETERS.items():
+            self.declare_parameter(name, default, descriptor)
+        self.control_rate = float(self.get_parameter("control_rate").value)
+        self.control_period = 1.0 / self.control_rate
+        self.max_acceleration = float(self.get_parameter("max_acceleration").value)
+        self._period_ns = int(round(1e9 / self.control_rate))
+        self._lock = threading.Lock()
+        self.policy: RbfPdPolicy | None = None
+        self._state: ArmState | None = None
+        self._due_ns: int | None = None
+        self._answered_ns = -1
+        self.commands_published = 0
+        self.commands_dropped = 0
+        self.command_pub = self.create_publisher(AccelStamped, "ee_accel_cmd", COMMAND_QOS)
+        self.create_subscription(ArmState, "arm_state", self._on_state, qos_profile_sensor_data)
+        self.create_service(SetPolicy, "set_policy", self._on_set_policy)
+        self.timer = self.create_timer(self.control_period, self._on_timer)
+        weights_file = self.get_parameter("weights_file").value
+        if weights_file:
+            with np.load(weights_file) as data:
+                self.policy = RbfPdPolicy(data["weights"], self.control_period)
+        self.get_logger().info(
+            f"ready: {self.control_rate:g} Hz on the {'sim' if self._uses_sim_time() else 'wall'} clock, "
+            f"{'weights loaded' if self.policy else 'no weights yet (set_policy)'}"
+        )
+
+    def _uses_sim_time(self) -> bool:
+        return bool(self.get_parameter("use_sim_time").value)
+
+    def _on_set_policy(self, request: SetPolicy.Request, response: SetPolicy.Response):
+        msg = request.weights
+        try:
+            spec = weights_from_message_fields(**{name: getattr(msg, name) for name in MESSAGE_FIELDS})
+            if abs(spec.control_period - self.control_period) > 1e-9:
+                raise ValueError(
+                    f"control_period {spec.control_period:g} s does not match this node's control_rate "
+                    f"{self.control_rate:g} Hz (period {self.control_period:g} s)"
+                )
+            policy = RbfPdPolicy(spec.weights, spec.control_period, spec.basis)
+        except ValueError as error:
+            response.success, response.message = False, str(error)
+            self.get_logger().warning(f"set_policy rejected: {error}")
+            return response
+        with self._lock:
+            self.policy = policy
+        response.success, response.message = True, "weights loaded"
+        return response
+
+    def _on_state(self, msg: ArmState) -> None:
+        with self._lock:
+            self._state = msg
+        self._answer()
+
+    def _on_timer(self) -> None:
+        with self._lock:
+            self._due_ns = self.get_clock().now().nanoseconds
+        self._answer()
+
+    def _answer(self) -> None:
+        """Publish the command for the due tick once a fresh state for it is here (once per state)."""
+        with self._lock:
+            state, due, policy = self._state, self._due_ns, self.policy
+            if state is None or due is None or policy is None or not state.in_episode:
+                return
+            state_ns = state.header.stamp.sec * 1_000_000_000 + state.header.stamp.nanosec
+            if state_ns == self._answered_ns or state_ns < due - self._period_ns // 2:
+                return
+            self._answered_ns = state_ns
+            self._due_ns = None
+        action = policy.action_at(state.episode_time, np.asarray(state.position), np.asarray(state.velocity))
+        if not np.isfinite(action).all():
+            self.commands_dropped += 1
+            self.get_logger().error(f"non-finite action {action.tolist()} at t = {state.episode_time:.3f} s dropped",
+                                    throttle_duration_sec=1.0)
+            return
+        action = np.clip(action, -self.max_acceleration, self.max_acceleration)
+        cmd = AccelStamped()
+        cmd.header.stamp = state.header.stamp
+        cmd.header.frame_id = state.header.frame_id
+        cmd.accel.linear.x = float(action[0])
+        cmd.accel.linear.z = float(action[1])
+        self.command_pub.publish(cmd)
+        self.commands_published += 1
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = PolicyNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
