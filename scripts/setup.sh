@@ -49,4 +49,9 @@ fi
 set +u
 # shellcheck disable=SC1091
 . "$TBTL_ROOT/install/setup.bash"
-export TBTL_ROOT
+# The console scripts live in install/<pkg>/lib/<pkg> (where `ros2 run` looks); put them on PATH
+# too, since ros2cli is not installed here: sim_node, policy_node, learner_node, tbtl.
+for _tbtl_pkg in tbtl_sim tbtl_policy tbtl_learner; do
+  case ":$PATH:" in *":$TBTL_ROOT/install/$_tbtl_pkg/lib/$_tbtl_pkg:"*) ;; *) PATH="$TBTL_ROOT/install/$_tbtl_pkg/lib/$_tbtl_pkg:$PATH";; esac
+done
+export PATH TBTL_ROOT

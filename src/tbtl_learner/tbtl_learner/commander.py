@@ -17,6 +17,7 @@ from rclpy.action import ActionClient
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+
 from tbtl_msgs.action import RunEpisode
 from tbtl_msgs.msg import PolicyWeights, TaskSpec
 from tbtl_msgs.srv import ResetTask, SetPolicy

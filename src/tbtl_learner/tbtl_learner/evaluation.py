@@ -13,12 +13,12 @@ from typing import Protocol
 
 import numpy as np
 from rclpy.context import Context
-from tbtl_sim.episode import EpisodeResult
-from tbtl_sim.physics import PhysicsConfig
-from tbtl_sim.tasks import EPISODE_DURATION, TaskVariant
 
 from tbtl_learner.commander import EpisodeCommander
 from tbtl_learner.rollout import InProcessRollout
+from tbtl_sim.episode import EpisodeResult
+from tbtl_sim.physics import PhysicsConfig
+from tbtl_sim.tasks import EPISODE_DURATION, TaskVariant
 
 
 @dataclass(frozen=True)

@@ -26,9 +26,9 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, Paramete
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+
 from tbtl_msgs.msg import ArmState
 from tbtl_msgs.srv import SetPolicy
-
 from tbtl_policy.network import RbfPdPolicy, weights_from_message_fields
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)

@@ -17,7 +17,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import pybullet
 
 HOME_HEIGHT = 1.0  # m, height of the end-effector's home position above the ground
 GRAVITY = 9.81  # m/s^2
@@ -121,6 +120,8 @@ class ArmWorld:
 
     def __init__(self, config: PhysicsConfig | None = None) -> None:
         self.config = config or PhysicsConfig()
+        import pybullet  # here, not at module level: tools that only need the constants stay light
+
         self._client = pybullet.connect(pybullet.DIRECT)
         self._p = pybullet
         self._bodies: list[int] = []
@@ -276,7 +277,7 @@ class ArmWorld:
         time = self.time
         identity = (0.0, 0.0, 0.0, 1.0)
         zero = (0.0, 0.0, 0.0)
-        world_frame = pybullet.WORLD_FRAME
+        world_frame = p.WORLD_FRAME
         for _ in range(self.config.substeps):
             # Ideal IK: semi-implicit Euler on the end-effector, speed and workspace clamped.
             vx = min(max(vx + ax * h, -vmax), vmax)

@@ -29,8 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import rclpy
-from builtin_interfaces.msg import Time
-from geometry_msgs.msg import AccelStamped, Point
+from geometry_msgs.msg import AccelStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
@@ -38,19 +37,18 @@ from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, Si
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import ColorRGBA
-from tbtl_msgs.action import RunEpisode
-from tbtl_msgs.msg import ArmState, EpisodeResult
-from tbtl_msgs.srv import ResetTask
-from visualization_msgs.msg import Marker, MarkerArray
+from visualization_msgs.msg import MarkerArray
 
+from tbtl_msgs.action import RunEpisode
+from tbtl_msgs.msg import ArmState
+from tbtl_msgs.srv import ResetTask
 from tbtl_sim.episode import EpisodeRecorder, tick_count
-from tbtl_sim.physics import BALL_RADIUS, ArmLimits, ArmWorld, PhysicsConfig, StringModel
+from tbtl_sim.messages import FRAME_ID, scene_markers, stamp, stamp_ns, to_result_message
+from tbtl_sim.physics import ArmLimits, ArmWorld, PhysicsConfig, StringModel
 from tbtl_sim.tasks import EPISODE_DURATION, FAMILIES, TaskVariant, source_variants
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 CLOCK_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-FRAME_ID = "tbtl_home"
 STATE_RESEND_PERIOD = 0.05  # s (wall): lockstep re-publishes a tick's state while waiting (sensor QoS may drop)
 
 
@@ -123,14 +121,6 @@ def variant_or_default(family: str, values) -> TaskVariant:
     if len(values) <= 1:
         return source_variants(family, 1)[0]
     return TaskVariant(family, tuple(values))
-
-
-def stamp(nanoseconds: int) -> Time:
-    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
-
-
-def stamp_ns(t: Time) -> int:
-    return t.sec * 1_000_000_000 + t.nanosec
 
 
 class SimNode(Node):
@@ -382,69 +372,9 @@ class SimNode(Node):
     def _publish_markers(self) -> None:
         if self.marker_pub.get_subscription_count() == 0:
             return
-        self.marker_pub.publish(scene_markers(self.world, self.variant, self.get_clock().now().to_msg()))
-
-
-def to_result_message(result, now) -> EpisodeResult:
-    msg = EpisodeResult()
-    msg.header.stamp = now
-    msg.family = result.family
-    msg.cost = float(result.cost)
-    msg.action_cost = float(result.action_cost)
-    msg.task_cost = float(result.task_cost)
-    msg.success = bool(result.success)
-    msg.heights_matched = bool(result.heights_matched)
-    msg.match_time = float(result.match_time)
-    msg.miss_distance = float(result.miss_distance)
-    msg.ticks = int(result.ticks)
-    msg.command_timeouts = int(result.command_timeouts)
-    msg.fault = result.fault
-    return msg
-
-
-def _colour(r, g, b, a=1.0) -> ColorRGBA:
-    return ColorRGBA(r=float(r), g=float(g), b=float(b), a=float(a))
-
-
-def _point(xz) -> Point:
-    return Point(x=float(xz[0]), y=0.0, z=float(xz[1]))
-
-
-def scene_markers(world: ArmWorld, variant: TaskVariant, now) -> MarkerArray:
-    """End-effector, cup/basket/target, ball and string (red taut, green slack), frame tbtl_home."""
-    markers = []
-
-    def marker(ident: int, kind: int, position, scale, colour) -> Marker:
-        m = Marker()
-        m.header.stamp, m.header.frame_id = now, FRAME_ID
-        m.ns, m.id, m.type, m.action = "tbtl", ident, kind, Marker.ADD
-        m.pose.position = _point(position)
-        m.pose.orientation.w = 1.0
-        m.scale.x, m.scale.y, m.scale.z = scale
-        m.color = colour
-        return m
-
-    markers.append(marker(0, Marker.SPHERE, world.ee_position, (0.03, 0.03, 0.03), _colour(0.1, 0.3, 0.9)))
-    spec = variant.spec
-    if variant.family == "reach":
-        r = spec.success_radius * 2
-        markers.append(marker(1, Marker.SPHERE, variant.target(), (r, r, r), _colour(0.6, 0.2, 0.8, 0.6)))
-    else:
-        cup = spec.cup
-        floor = world.ee_position if variant.family == "bic" else np.asarray(variant.target())
-        centre = (floor[0], floor[1] + cup.depth / 2)
-        markers.append(marker(1, Marker.CUBE, centre, (2 * cup.inner_radius, 2 * cup.inner_radius, cup.depth),
-                              _colour(0.2, 0.2, 0.2, 0.5)))
-    if np.isfinite(world.ball_position).all():
-        d = 2 * BALL_RADIUS
-        markers.append(marker(2, Marker.SPHERE, world.ball_position, (d, d, d), _colour(1.0, 0.6, 0.0)))
-        if world.scene.string_length is not None:
-            taut = world.string_stretch > 0.0
-            line = marker(3, Marker.LINE_STRIP, (0.0, 0.0), (0.005, 0.0, 0.0),
-                          _colour(0.9, 0.1, 0.1) if taut else _colour(0.1, 0.7, 0.1))
-            line.points = [_point(world.ee_position), _point(world.ball_position)]
-            markers.append(line)
-    return MarkerArray(markers=markers)
+        w = self.world
+        self.marker_pub.publish(scene_markers(self.variant, w.ee_position, w.ball_position, w.string_stretch,
+                                              self.get_clock().now().to_msg()))
 
 
 def main(args=None) -> None:
