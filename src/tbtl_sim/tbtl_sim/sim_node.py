@@ -292,8 +292,10 @@ class SimNode(Node):
                 consecutive += 1
                 recorder.step(None)
                 if consecutive >= self.config.max_consecutive_timeouts:
+                    braking = self._brake_to_rest(recorder)
                     fault = (f"policy not responding: no command for {consecutive} consecutive ticks "
-                             f"(watchdog {self.config.watchdog_timeout:g} s); end-effector braked")
+                             f"(watchdog {self.config.watchdog_timeout:g} s); end-effector braked to rest "
+                             f"in {consecutive + braking} ticks")
                     self.get_logger().error(fault)
                     break
             else:
@@ -316,6 +318,16 @@ class SimNode(Node):
         else:
             goal_handle.succeed()
         return result
+
+    def _brake_to_rest(self, recorder: EpisodeRecorder) -> int:
+        """Keep applying the watchdog's safe stop, without waiting for commands, until the
+        end-effector is at rest (or the episode's ticks run out); return the ticks it took."""
+        ticks = 0
+        while not recorder.done and np.any(self.world.ee_velocity != 0.0):
+            recorder.step(None)
+            ticks += 1
+            self._publish_tick(recorder.tick, recorder.times[recorder.tick])
+        return ticks
 
     def _publish_tick(self, k: int, episode_time: float, in_episode: bool = True) -> int:
         """Advance sim time by one tick and publish /clock and the state; return the stamp (ns)."""

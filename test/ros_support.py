@@ -1,0 +1,80 @@
+"""Helpers for tests that start real nodes as processes and talk to them over DDS."""
+
+from __future__ import annotations
+
+import itertools
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+_domains = itertools.count((os.getpid() * 7) % 60)
+
+
+def new_domain_id() -> int:
+    """A ROS_DOMAIN_ID for one test (20..99), different for each call in this process."""
+    return 20 + next(_domains) % 80
+
+
+def ros_env(domain_id: int) -> dict[str, str]:
+    return {**os.environ, "ROS_DOMAIN_ID": str(domain_id), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+            "PYTHONUNBUFFERED": "1"}
+
+
+def command(name: str, module: str) -> list[str]:
+    """The console script when it is on PATH (the colcon install), else ``python -m module``."""
+    found = shutil.which(name)
+    return [found] if found else [sys.executable, "-m", module]
+
+
+class NodeProcess:
+    """A node (or tool) started as a subprocess; stopped by its PID."""
+
+    def __init__(self, argv: list[str], domain_id: int, log_dir: Path, name: str) -> None:
+        self.log_path = log_dir / f"{name}.log"
+        self._log = open(self.log_path, "w")  # noqa: SIM115 - closed in stop()
+        self.proc = subprocess.Popen(argv, env=ros_env(domain_id), stdout=self._log, stderr=subprocess.STDOUT)
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def running(self) -> bool:
+        return self.proc.poll() is None
+
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
+        if self.running():
+            self.proc.send_signal(sig)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5)
+        self._log.close()
+        return self.proc.returncode
+
+    def log(self) -> str:
+        self._log.flush()
+        return self.log_path.read_text()
+
+
+def start_sim(domain_id: int, log_dir: Path, *params: str) -> NodeProcess:
+    args = [*command("sim_node", "tbtl_sim.sim_node"), "--ros-args", *(x for p in params for x in ("-p", p))]
+    return NodeProcess(args, domain_id, log_dir, "sim_node")
+
+
+def start_policy(domain_id: int, log_dir: Path, *params: str) -> NodeProcess:
+    args = [*command("policy_node", "tbtl_policy.policy_node"), "--ros-args", "-p", "use_sim_time:=true",
+            *(x for p in params for x in ("-p", p))]
+    return NodeProcess(args, domain_id, log_dir, "policy_node")
+
+
+def wait_until(predicate, timeout: float, what: str, period: float = 0.05) -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
+        time.sleep(period)

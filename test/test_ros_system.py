@@ -1,0 +1,179 @@
+"""The nodes over real DDS: lockstep episodes equal in-process ones, bad input, echo, bags."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from ros_support import command, new_domain_id, ros_env, start_policy, start_sim, wait_until
+
+from tbtl_learner.bags import bag_info, read_messages
+from tbtl_learner.commander import EpisodeCommander, init_context
+from tbtl_learner.demonstrations import demonstrate, fit_theta
+from tbtl_learner.rollout import InProcessRollout
+from tbtl_msgs.msg import ArmState, PolicyWeights, TaskSpec
+from tbtl_msgs.srv import ResetTask, SetPolicy
+from tbtl_policy.network import weights_to_message_fields
+from tbtl_sim.physics import ArmWorld
+from tbtl_sim.tasks import TaskVariant, source_variants
+
+
+@pytest.fixture(scope="module")
+def system(tmp_path_factory):
+    """sim_node (lockstep) + policy_node (sim time) on a domain of their own, and a commander."""
+    domain = new_domain_id()
+    logs = tmp_path_factory.mktemp("ros_system")
+    sim, policy = start_sim(domain, logs), start_policy(domain, logs)
+    context = init_context(domain)
+    commander = EpisodeCommander(context=context)
+    try:
+        commander.wait_for_servers(30.0)
+        yield {"domain": domain, "commander": commander, "sim": sim, "policy": policy, "context": context}
+    finally:
+        commander.close()
+        rclpy.try_shutdown(context=context)
+        for process in (policy, sim):
+            process.stop()
+
+
+def imitation_weights(variant: TaskVariant) -> np.ndarray:
+    with ArmWorld() as world:
+        demo = demonstrate(variant, world, seed=0) if variant.family in ("bic", "cast") else demonstrate(variant, world)
+        return fit_theta(demo, world.config)
+
+
+@pytest.mark.parametrize("family", ["reach", "throw", "bic", "cast"])
+def test_episode_over_ros_equals_in_process(system, family):
+    variant = source_variants(family, 1)[0]
+    weights = imitation_weights(variant)
+    over_ros = system["commander"].run(variant, weights)
+    in_process = InProcessRollout()(variant, weights).result
+    assert over_ros.fault == "" and over_ros.command_timeouts == 0 and over_ros.ticks == 600
+    assert over_ros.cost == pytest.approx(in_process.cost, abs=1e-9)
+    assert over_ros.success == in_process.success
+    assert over_ros.heights_matched == in_process.heights_matched
+
+
+def _call(client, request):
+    future = client.call_async(request)
+    wait_until(future.done, 10.0, "a service answer")
+    return future.result()
+
+
+def test_bad_weights_and_tasks_get_clear_errors_and_the_nodes_keep_serving(system):
+    commander = system["commander"]
+    variant = source_variants("reach", 1)[0]
+    good = weights_to_message_fields(imitation_weights(variant), commander.control_period)
+
+    def set_policy(**changes):
+        return _call(commander._set_policy, SetPolicy.Request(weights=PolicyWeights(**{**good, **changes})))
+
+    theta = list(good["theta"])
+    theta[7] = float("nan")  # row 3, actuator 1
+    answer = set_policy(theta=theta)
+    assert not answer.success and "non-finite" in answer.message and "row 3 (theta), actuator 1" in answer.message
+    answer = set_policy(theta=good["theta"][:10])
+    assert not answer.success and "= 52 values, got 10" in answer.message
+    answer = set_policy(control_period=0.01)
+    assert not answer.success and "does not match this node's control_rate" in answer.message
+    answer = set_policy(psi=[float("inf")] * 4)
+    assert not answer.success and "kp" in answer.message
+
+    def reset(family, names, values):
+        return _call(commander._reset, ResetTask.Request(task=TaskSpec(family=family, parameter_names=names,
+                                                                       parameter_values=values)))
+
+    answer = reset("juggle", [], [])
+    assert not answer.success and "unknown skill family 'juggle'" in answer.message
+    answer = reset("bic", ["string_length", "ball_mass"], [9.0, 0.1])
+    assert not answer.success and "string_length = 9.0 is outside" in answer.message
+    answer = reset("bic", ["string_length"], [0.3])
+    assert not answer.success and "missing ['ball_mass']" in answer.message
+    assert system["sim"].running() and system["policy"].running()
+    # Still serving: a whole episode runs.
+    assert commander.run(variant, imitation_weights(variant)).success
+
+
+def test_tbtl_echo_once_prints_an_arm_state(system):
+    out = subprocess.run([*command("tbtl", "tbtl_learner.cli"), "echo", "/tbtl/arm_state", "--once", "--timeout", "20"],
+                         env=ros_env(system["domain"]), capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert "frame_id: 'tbtl_home'" in out.stdout and "episode_time:" in out.stdout and "position:" in out.stdout
+    assert out.stdout.strip().endswith("---")
+
+
+@pytest.mark.parametrize("stop_signal", [signal.SIGINT, signal.SIGTERM])
+def test_recorded_bag_holds_every_published_message(system, tmp_path, stop_signal):
+    topic = "/tbtl/test_states"
+    node = rclpy.create_node("bag_test_publisher", context=system["context"])
+    publisher = node.create_publisher(ArmState, topic, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    bag = tmp_path / "bag"
+    recorder = subprocess.Popen([*command("tbtl", "tbtl_learner.cli"), "record", topic, "-o", str(bag), "--wait", "20"],
+                                env=ros_env(system["domain"]), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                text=True)
+    try:
+        wait_until(lambda: publisher.get_subscription_count() > 0, 30.0, "the recorder to subscribe")
+        time.sleep(0.5)
+        count = 300
+        for k in range(count):  # 300 messages at ~500 Hz, faster than any tbtl stream
+            publisher.publish(ArmState(tick=k, episode_time=k * 0.002))
+            time.sleep(0.002)
+        time.sleep(0.5)
+        recorder.send_signal(stop_signal)
+        output, _ = recorder.communicate(timeout=20)
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+        node.destroy_node()
+    assert recorder.returncode == 0, output
+    info = bag_info(bag)
+    assert info["storage"] == "mcap" and info["topics"][topic]["count"] == count
+    ticks = [m.tick for m in read_messages(bag, topic)]
+    assert ticks == list(range(count))
+
+
+def test_policy_killed_mid_episode_the_watchdog_brakes_and_reports(tmp_path):
+    domain = new_domain_id()
+    sim = start_sim(domain, tmp_path, "watchdog_timeout:=0.2")
+    policy = start_policy(domain, tmp_path)
+    context = init_context(domain)
+    commander = EpisodeCommander(context=context)
+    states: list[ArmState] = []
+    try:
+        commander.wait_for_servers(30.0)
+        commander.node.create_subscription(ArmState, "/tbtl/arm_state", states.append, qos_profile_sensor_data)
+        variant = TaskVariant("reach", (0.5, 0.4))
+        weights = imitation_weights(variant)
+        commander.reset_task(variant)
+        commander.set_policy(weights)
+        results = []
+        runner = threading.Thread(target=lambda: results.append(commander.run_episode()))
+        runner.start()
+        # Kill the policy while the arm moves fast (the reach takes 1 s of episode time).
+        wait_until(lambda: any(s.in_episode and s.tick >= 40 for s in states), 30.0, "the episode to get going")
+        policy.stop(signal.SIGKILL)
+        runner.join(60.0)
+        result = results[0]
+        assert "policy not responding" in result.fault and "braked to rest" in result.fault
+        assert result.command_timeouts >= 3 and result.ticks < 600
+        moving = [s for s in states if s.in_episode and s.tick == 40]
+        assert moving and np.abs(moving[0].velocity).max() > 0.1  # it was moving when the policy died
+        wait_until(lambda: states and not states[-1].in_episode, 10.0, "an idle state")
+        assert list(states[-1].velocity) == [0.0, 0.0]  # stopped
+        # The first tick without a command already brakes: speed never grows after the kill.
+        timeouts_from = result.ticks - result.command_timeouts
+        speeds = {s.tick: float(np.abs(s.velocity).max()) for s in states if s.in_episode}
+        assert all(speeds[k + 1] <= speeds[k] + 1e-12 for k in range(timeouts_from, result.ticks) if k + 1 in speeds)
+        assert sim.running()
+        commander.reset_task(variant)  # and the sim keeps serving
+    finally:
+        commander.close()
+        rclpy.try_shutdown(context=context)
+        policy.stop()
+        sim.stop()
