@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from ros_support import command, new_domain_id, ros_env, start_policy, start_sim, wait_until
+from ros_support import NodeProcess, command, new_domain_id, ros_env, start_policy, start_sim, wait_until
 
 from tbtl_learner.bags import bag_info, read_messages
 from tbtl_learner.commander import EpisodeCommander, init_context
@@ -172,6 +172,33 @@ def test_policy_killed_mid_episode_the_watchdog_brakes_and_reports(tmp_path):
         assert all(speeds[k + 1] <= speeds[k] + 1e-12 for k in range(timeouts_from, result.ticks) if k + 1 in speeds)
         assert sim.running()
         commander.reset_task(variant)  # and the sim keeps serving
+    finally:
+        commander.close()
+        rclpy.try_shutdown(context=context)
+        policy.stop()
+        sim.stop()
+
+
+def test_realtime_mode_runs_on_the_wall_clock(tmp_path):
+    """sim_node in realtime mode and policy_node on wall time: the shape of a real-arm deployment."""
+    domain = new_domain_id()
+    sim = start_sim(domain, tmp_path, "mode:=realtime", "watchdog_timeout:=0.05")
+    policy = NodeProcess([*command("policy_node", "tbtl_policy.policy_node")], domain, tmp_path, "policy_wall")
+    context = init_context(domain)
+    commander = EpisodeCommander(context=context)
+    try:
+        commander.wait_for_servers(30.0)
+        variant = TaskVariant("reach", (0.3, 0.2))
+        weights = imitation_weights(variant)
+        commander.reset_task(variant)
+        commander.set_policy(weights)
+        started = time.monotonic()
+        result = commander.run_episode(duration=2.0)
+        wall = time.monotonic() - started
+        assert result.ticks == 240 and result.fault == ""
+        assert 1.9 < wall < 4.0  # paced by the wall clock
+        assert result.command_timeouts <= 12  # at most 5% of ticks without a fresh command
+        assert result.miss_distance < 0.05  # it still reaches (commands are one tick late on wall time)
     finally:
         commander.close()
         rclpy.try_shutdown(context=context)

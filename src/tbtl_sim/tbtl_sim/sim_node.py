@@ -330,9 +330,10 @@ class SimNode(Node):
         return ticks
 
     def _publish_tick(self, k: int, episode_time: float, in_episode: bool = True) -> int:
-        """Advance sim time by one tick and publish /clock and the state; return the stamp (ns)."""
+        """Publish the state of tick k (lockstep: advance sim time by one tick and publish /clock first);
+        return its stamp (ns): sim time in lockstep, the node's wall clock in realtime mode."""
         self._clock_ticks += 1
-        now = self._clock_ticks * self._period_ns
+        now = self._clock_ticks * self._period_ns if self.clock_pub is not None else self.get_clock().now().nanoseconds
         self._expected_stamp = now
         self._command = None
         if self.clock_pub is not None:
@@ -371,7 +372,9 @@ class SimNode(Node):
     # ------------------------------------------------------------------------- publishing
     def _publish_state(self, in_episode: bool, tick: int, episode_time: float, now_ns: int | None = None) -> None:
         msg = ArmState()
-        msg.header.stamp = stamp(self._clock_ticks * self._period_ns if now_ns is None else now_ns)
+        if now_ns is None:
+            now_ns = self._clock_ticks * self._period_ns if self.clock_pub is not None else self.get_clock().now().nanoseconds
+        msg.header.stamp = stamp(now_ns)
         msg.header.frame_id = FRAME_ID
         msg.episode_time = episode_time
         msg.tick = tick

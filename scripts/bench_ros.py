@@ -1,0 +1,209 @@
+#!/usr/bin/env python3
+"""Benchmark of the ROS path, measured side by side in one run (the machines are noisy).
+
+1. Lockstep episodes per second over ROS (sim_node + policy_node, default rates, 600 ticks),
+   next to the bare DDS round-trip bound for the same number of steps: an echo process that
+   answers each ArmState (sensor-data QoS) with an AccelStamped (reliable), driven the way the
+   sim node drives its ticks. Also the in-process rate of the same episode.
+2. The policy node's period jitter at a fixed rate on the wall clock (default 100 Hz): a fake arm
+   publishes ArmState at 1 kHz, and the intervals between commands are measured where they are
+   received (so DDS delivery jitter is included: an upper bound on the node's own jitter).
+
+Run: ``. scripts/setup.sh && python scripts/bench_ros.py [--episodes N] [--jitter-seconds S]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import AccelStamped
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+
+from tbtl_learner.commander import EpisodeCommander, init_context
+from tbtl_learner.demonstrations import demonstrate, fit_theta
+from tbtl_learner.rollout import InProcessRollout
+from tbtl_msgs.msg import ArmState
+from tbtl_sim.physics import ArmWorld
+from tbtl_sim.tasks import source_variants
+
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+ECHO = """
+import rclpy
+from geometry_msgs.msg import AccelStamped
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from tbtl_msgs.msg import ArmState
+rclpy.init()
+node = rclpy.create_node("dds_echo")
+pub = node.create_publisher(AccelStamped, "/bench/cmd", QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+def answer(state):
+    cmd = AccelStamped()
+    cmd.header.stamp = state.header.stamp
+    pub.publish(cmd)
+node.create_subscription(ArmState, "/bench/state", answer, qos_profile_sensor_data)
+try:
+    rclpy.spin(node)
+except KeyboardInterrupt:
+    pass
+"""
+
+
+def spawn(argv: list[str], env: dict) -> subprocess.Popen:
+    return subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def stop(procs) -> None:
+    for p in procs:
+        p.send_signal(2)
+    for p in procs:
+        try:
+            p.wait(10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+
+
+def round_trip_bound(context, steps: int, repeats: int) -> float:
+    """Seconds per `steps` bare state->command round trips (median over `repeats`)."""
+    node = rclpy.create_node("bench_driver", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    pub = node.create_publisher(ArmState, "/bench/state", qos_profile_sensor_data)
+    got = {"stamp": None}
+    node.create_subscription(AccelStamped, "/bench/cmd", lambda m: got.__setitem__("stamp", m.header.stamp.nanosec),
+                             RELIABLE)
+    deadline = time.monotonic() + 20
+    while pub.get_subscription_count() == 0 or node.count_publishers("/bench/cmd") == 0:
+        executor.spin_once(timeout_sec=0.05)
+        if time.monotonic() > deadline:
+            raise SystemExit("echo process not discovered")
+    time.sleep(0.5)
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for k in range(steps):
+            state = ArmState(tick=k)
+            state.header.stamp.nanosec = k + 1
+            got["stamp"] = None
+            pub.publish(state)
+            resend = time.monotonic() + 0.05
+            while got["stamp"] != k + 1:
+                executor.spin_once(timeout_sec=0.05)
+                if time.monotonic() > resend:
+                    pub.publish(state)
+                    resend = time.monotonic() + 0.05
+        times.append(time.perf_counter() - start)
+    node.destroy_node()
+    return float(np.median(times))
+
+
+def jitter(env: dict, context, seconds: float, rate: float, weights: np.ndarray) -> dict:
+    policy = spawn([sys.executable, "-m", "tbtl_policy.policy_node", "--ros-args", "-p", f"control_rate:={rate}",
+                    "-r", "__ns:=/jitter"], env)
+    node = rclpy.create_node("bench_arm", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    arrivals: list[float] = []
+    node.create_subscription(AccelStamped, "/jitter/ee_accel_cmd", lambda _: arrivals.append(time.perf_counter()),
+                             RELIABLE)
+    pub = node.create_publisher(ArmState, "/jitter/arm_state", qos_profile_sensor_data)
+    commander = EpisodeCommander("/jitter", node_name="bench_jitter_commander", context=context,
+                                 control_period=1.0 / rate)
+    try:
+        ready = commander._set_policy.wait_for_service(timeout_sec=20.0)
+        if not ready:
+            raise SystemExit("policy node not discovered")
+        commander.set_policy(weights)
+        start = time.perf_counter()
+        next_state = start
+        k = 0
+        while time.perf_counter() - start < seconds:
+            now = time.perf_counter()
+            if now >= next_state:
+                state = ArmState(in_episode=True, tick=k, episode_time=min(k / 1000.0, 4.9))
+                state.header.stamp = node.get_clock().now().to_msg()
+                pub.publish(state)
+                k += 1
+                next_state += 0.001
+            executor.spin_once(timeout_sec=max(0.0, min(next_state - time.perf_counter(), 0.001)))
+    finally:
+        commander.close()
+        node.destroy_node()
+        stop([policy])
+    intervals = np.diff(np.array(arrivals[int(rate):]))  # skip the first second
+    deviation = np.abs(intervals - 1.0 / rate)
+    return {
+        "commands": len(arrivals), "period_ms_p50": 1e3 * float(np.median(intervals)),
+        "deviation_ms_p50": 1e3 * float(np.percentile(deviation, 50)),
+        "deviation_ms_p99": 1e3 * float(np.percentile(deviation, 99)),
+        "deviation_ms_max": 1e3 * float(deviation.max()),
+    }
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=10)
+    parser.add_argument("--jitter-seconds", type=float, default=10.0)
+    parser.add_argument("--jitter-rate", type=float, default=100.0)
+    parser.add_argument("--domain", type=int, default=90 + os.getpid() % 10)
+    args = parser.parse_args()
+    env = {**os.environ, "ROS_DOMAIN_ID": str(args.domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    os.environ.update(env)
+    context = init_context(args.domain)
+    variant = source_variants("bic", 1)[0]
+    with ArmWorld() as world:
+        weights = fit_theta(demonstrate(variant, world, seed=0), world.config)
+    steps = 600
+
+    rollout = InProcessRollout()
+    t = time.perf_counter()
+    for _ in range(args.episodes):
+        rollout(variant, weights)
+    in_process = args.episodes / (time.perf_counter() - t)
+
+    print(f"[bench] lockstep episodes over ROS: {args.episodes} bic episodes of {steps} ticks", flush=True)
+    nodes = [spawn([sys.executable, "-m", "tbtl_sim.sim_node", "--ros-args", "-p", "family:=bic"], env),
+             spawn([sys.executable, "-m", "tbtl_policy.policy_node", "--ros-args", "-p", "use_sim_time:=true"], env)]
+    commander = EpisodeCommander(context=context)
+    try:
+        commander.wait_for_servers(30.0)
+        commander.run(variant, weights)  # warm-up
+        t = time.perf_counter()
+        costs = [commander.run(variant, weights).cost for _ in range(args.episodes)]
+        over_ros = args.episodes / (time.perf_counter() - t)
+    finally:
+        commander.close()
+        stop(nodes)
+    assert len(set(costs)) == 1, "lockstep episodes must be deterministic"
+
+    print(f"[bench] bare DDS round trips: {steps} per 'episode'", flush=True)
+    echo = spawn([sys.executable, "-c", ECHO], env)
+    try:
+        bound_seconds = round_trip_bound(context, steps, max(3, args.episodes // 2))
+    finally:
+        stop([echo])
+    bound = 1.0 / bound_seconds
+
+    print(f"[bench] policy node jitter at {args.jitter_rate:g} Hz on wall time for {args.jitter_seconds:g} s", flush=True)
+    j = jitter(env, context, args.jitter_seconds, args.jitter_rate, weights)
+    rclpy.try_shutdown(context=context)
+
+    print("\n== ROS lockstep throughput ==")
+    print(f"in-process:                 {in_process:7.1f} episodes/s")
+    print(f"over ROS (lockstep):        {over_ros:7.2f} episodes/s  ({1e3 / (over_ros * steps):.3f} ms per tick)")
+    print(f"bare DDS round-trip bound:  {bound:7.2f} episodes/s  ({1e3 * bound_seconds / steps:.3f} ms per tick)")
+    print(f"ratio over ROS / bound:     {over_ros / bound:7.2f}")
+    print(f"\n== policy node period at {args.jitter_rate:g} Hz, wall clock (receive side) ==")
+    print(f"commands: {j['commands']}, median period {j['period_ms_p50']:.3f} ms")
+    print(f"|period - {1e3 / args.jitter_rate:g} ms|: p50 {j['deviation_ms_p50']:.3f} ms, "
+          f"p99 {j['deviation_ms_p99']:.3f} ms, max {j['deviation_ms_max']:.3f} ms")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
