@@ -7,6 +7,7 @@ import pytest
 
 from tbtl_sim.tasks import (
     ALPHA,
+    COST_STEP,
     FAMILIES,
     GAMMA,
     TaskVariant,
@@ -19,6 +20,7 @@ from tbtl_sim.tasks import (
 )
 
 DT = 1.0 / 120.0
+W = DT / COST_STEP  # weight of one tick in the sums over cost steps
 
 
 def test_reach_cost_is_the_discounted_sum():
@@ -29,10 +31,10 @@ def test_reach_cost_is_the_discounted_sum():
     expected = 0.0
     for k in range(3):
         d2 = (positions[k, 0] - 0.3) ** 2 + (positions[k, 1] + 0.1) ** 2
-        expected += GAMMA**k * (d2 - b) + ALPHA * math.hypot(*actions[k])
-    result = reach_cost(variant, positions, actions)
+        expected += W * (GAMMA ** (k * DT / 0.1) * (d2 - b) + ALPHA * math.hypot(*actions[k]))
+    result = reach_cost(variant, positions, actions, DT)
     assert result.cost == pytest.approx(expected, rel=1e-12)
-    assert result.action_cost == pytest.approx(ALPHA * (5.0 + 2.0 + 1.0), rel=1e-12)
+    assert result.action_cost == pytest.approx(W * ALPHA * (5.0 + 2.0 + 1.0), rel=1e-12)
     assert result.success and result.miss_distance == 0.0
 
 
@@ -47,7 +49,7 @@ def test_catch_cost_at_the_descending_crossing():
     actions = np.array([[1.0, 0.0], [0.0, 2.0], [0.0, 0.0], [0.0, 0.0]])
     result = catch_cost(variant, ball, cup, actions, DT)
     miss = abs(0.8 - spec.cup_position[0])  # x interpolated halfway between ticks 1 and 2
-    expected = GAMMA**1.5 * min(spec.b1 * miss**2 - spec.b, 0.0) + ALPHA * 3.0
+    expected = GAMMA ** (1.5 * DT / 0.1) * min(spec.b1 * miss**2 - spec.b, 0.0) + W * ALPHA * 3.0
     assert result.heights_matched
     assert result.match_time == pytest.approx(1.5 * DT)
     assert result.miss_distance == pytest.approx(miss)
@@ -62,7 +64,7 @@ def test_heights_never_match_gives_the_action_cost_alone():
     actions = np.array([[3.0, 4.0], [6.0, 8.0], [0.0, 0.0]])
     result = catch_cost(variant, ball, cup, actions, DT)
     assert not result.heights_matched and not result.success
-    assert result.cost == pytest.approx(ALPHA * 15.0) and result.task_cost == 0.0
+    assert result.cost == pytest.approx(W * ALPHA * 15.0) and result.task_cost == 0.0
     assert math.isnan(result.match_time)
 
 

@@ -100,8 +100,8 @@ def _topic_types(node: Node, wait: float = DISCOVERY_WAIT, want: list[str] | Non
             return found
 
 
-def _resolve(node: Node, topic: str) -> str:
-    found = _topic_types(node, want=[topic])
+def _resolve(node: Node, topic: str, wait: float) -> str:
+    found = _topic_types(node, wait, want=[topic])
     if topic not in found:
         raise SystemExit(f"tbtl: topic {topic} not found on ROS_DOMAIN_ID's graph "
                          f"(known: {', '.join(sorted(found)) or 'none'})")
@@ -116,7 +116,7 @@ def cmd_topics(node: Node, args) -> int:
 
 
 def cmd_echo(node: Node, args) -> int:
-    type_name = _resolve(node, args.topic)
+    type_name = _resolve(node, args.topic, args.timeout)
     cls = message_class(type_name)
     received = []
 
@@ -126,9 +126,9 @@ def cmd_echo(node: Node, args) -> int:
         received.append(1)
 
     node.create_subscription(cls, args.topic, on_message, _qos_for(node, args.topic, 10))
-    deadline = None if args.timeout is None else time.monotonic() + args.timeout
+    deadline = time.monotonic() + args.timeout
     while rclpy.ok() and not (args.once and received):
-        if deadline is not None and time.monotonic() > deadline:
+        if args.once and time.monotonic() > deadline:
             print(f"tbtl: no message on {args.topic} within {args.timeout:g} s", file=sys.stderr)
             return 1
         rclpy.spin_once(node, timeout_sec=0.1)
@@ -145,7 +145,7 @@ def _echo_field(msg, path: str) -> str:
 
 
 def cmd_hz(node: Node, args) -> int:
-    type_name = _resolve(node, args.topic)
+    type_name = _resolve(node, args.topic, args.wait)
     arrivals: list[float] = []
     node.create_subscription(message_class(type_name), args.topic, lambda _: arrivals.append(time.monotonic()),
                              _qos_for(node, args.topic, 100))
@@ -246,11 +246,13 @@ def parser() -> argparse.ArgumentParser:
     echo.add_argument("topic")
     echo.add_argument("--once", action="store_true", help="exit after the first message")
     echo.add_argument("--field", help="print only this (dotted) field, e.g. position or header.stamp")
-    echo.add_argument("--timeout", type=float, help="s to wait for a message before failing")
+    echo.add_argument("--timeout", type=float, default=10.0,
+                      help="s to wait for the topic to appear and, with --once, for a message (default 10)")
     hz = sub.add_parser("hz", help="print the receive rate")
     hz.add_argument("topic")
     hz.add_argument("--window", type=int, default=1000, help="messages in the statistics window")
     hz.add_argument("--duration", type=float, help="s to measure, then exit")
+    hz.add_argument("--wait", type=float, default=10.0, help="s to wait for the topic to appear (default 10)")
     record = sub.add_parser("record", help="record topics to a rosbag2 MCAP bag")
     record.add_argument("topics", nargs="*", help="topics (default: every /tbtl topic except action internals)")
     record.add_argument("-o", "--output", required=True, help="bag folder to create")

@@ -7,6 +7,8 @@ results for identical jobs: :class:`InProcessEvaluator` (a pybullet world in thi
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
@@ -50,6 +52,52 @@ class InProcessEvaluator:
 
     def close(self) -> None:
         self.rollout.close()
+
+
+def _init_worker(config: PhysicsConfig | None, duration: float) -> None:
+    global _WORKER_ROLLOUT, _WORKER_DURATION
+    _WORKER_ROLLOUT = InProcessRollout(config)
+    _WORKER_DURATION = duration
+
+
+def _run_job(job: RolloutJob) -> EpisodeResult:
+    return _WORKER_ROLLOUT(job.variant, job.weights, job.seed, _WORKER_DURATION).result
+
+
+_WORKER_ROLLOUT: InProcessRollout | None = None
+_WORKER_DURATION = EPISODE_DURATION
+
+
+class ProcessPoolEvaluator:
+    """Spreads jobs over ``workers`` processes, each with its own pybullet world (numpy threads pinned
+    to 1). Results equal the in-process evaluator's: same code, deterministic episodes."""
+
+    def __init__(self, workers: int | None = None, config: PhysicsConfig | None = None,
+                 duration: float = EPISODE_DURATION) -> None:
+        self.workers = workers or os.cpu_count() or 1
+        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ.setdefault(var, "1")
+        context = multiprocessing.get_context("spawn")
+        self.pool = context.Pool(self.workers, initializer=_init_worker, initargs=(config, duration))
+
+    def evaluate(self, jobs: Sequence[RolloutJob]) -> list[EpisodeResult]:
+        chunk = max(1, len(jobs) // (self.workers * 4))
+        return self.pool.map(_run_job, list(jobs), chunksize=chunk)
+
+    def close(self) -> None:
+        self.pool.close()
+        self.pool.join()
+
+
+def make_evaluator(kind: str = "inprocess", workers: int | None = None, **options) -> Evaluator:
+    """``inprocess`` (one process), ``pool`` (processes), or ``ros`` (a sim+policy pair over DDS)."""
+    if kind == "inprocess":
+        return InProcessEvaluator(**options)
+    if kind == "pool":
+        return ProcessPoolEvaluator(workers, **options)
+    if kind == "ros":
+        return RosEvaluator(**options)
+    raise ValueError(f"unknown evaluator {kind!r}; expected inprocess, pool or ros")
 
 
 class RosEvaluator:

@@ -5,10 +5,10 @@ string family              # reach | throw | bic | cast
 float64 cost               # J of the episode (dimensionless; lower is better)
 float64 action_cost        # sum_t alpha |a_t| part of J
 float64 task_cost          # cost - action_cost: the discounted distance (reach) or catch term
-bool success               # ball in cup/basket at t_m; reach: within tolerance of the target at the end
+bool success               # ball in cup/basket at t_m; reach: came within tolerance of the target
 bool heights_matched       # false when the descending ball never reached the cup/basket height
 float64 match_time         # s, t_m (NaN when heights never matched; reach: NaN)
-float64 miss_distance      # m, |x_ball - x_cup| at t_m (reach: distance to target at the end); NaN if undefined
+float64 miss_distance      # m, |x_ball - x_cup| at t_m (reach: closest approach to the target); NaN if undefined
 uint32 ticks               # control ticks run
 uint32 command_timeouts    # ticks at which no command arrived in time (zero acceleration applied)
 string fault               # empty when none; otherwise why the episode is not trustworthy

@@ -148,7 +148,7 @@ class EpisodeRecorder:
 def score(variant: TaskVariant, trajectory: Trajectory, control_period: float) -> CostBreakdown:
     """The family's cost and success on a recorded trajectory (paper Sec. 4.1)."""
     if variant.family == "reach":
-        return reach_cost(variant, trajectory.ee_position, trajectory.actions)
+        return reach_cost(variant, trajectory.ee_position, trajectory.actions, control_period)
     if variant.family == "bic":
         cup = trajectory.ee_position
     else:

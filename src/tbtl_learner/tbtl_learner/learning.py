@@ -1,0 +1,318 @@
+"""Policy search with pycma: single-task, multi-task through shared latent skills, and transfer.
+
+One learner, :class:`TransferLearner`, learns T target tasks of a family within a budget of
+rollouts, by one of the methods of paper Sec. 4.2:
+
+* ``scratch``: per task, CMA-ES on W from the default policy (Theta = 0, default PD gains);
+* ``direct``: per task, CMA-ES on W from a randomly chosen learned source policy (warm start);
+* ``matrix``: the source policies as a DA x P matrix, its SVD, ``W_t = B s_t`` with the top-K
+  left singular vectors scaled by their singular values as B; shares knowledge across tasks only;
+* ``tensor``: Algorithm 1: latent skills ``L = G x1 U1 x2 U2`` (D x A x K) of the Tucker-factorised
+  sources, ``W_t = L x3 s_t``, s_t initialised from one random source's row of U3;
+* ``latent``: the same structure from a random L and random s (multi-task RL from scratch,
+  the first stage of a curriculum).
+
+For matrix, tensor and latent, the learner alternates (Algorithm 1): a phase of CMA-ES on every
+s_t with the basis fixed (one ES per task), then a phase of CMA-ES on the shared basis with every
+s_t fixed (one ES whose candidates are scored on all tasks: multi-task learning through the shared
+L). Every method is charged the same way: one rollout of one task is one unit of budget.
+
+Search spaces are scaled so that one sigma fits all parameters (TASK_NOTES.md, item 3): W is
+searched as ``W0 + ROW_SCALES * x`` (Theta in units of ``THETA_SCALE`` m, kp of ``GAIN_SCALES[0]``,
+kd of ``GAIN_SCALES[1]``); s in units of the spread of the sources' task weights; L in units of
+``ROW_SCALES / rms(s)``. PD gains are kept stable by repair: every rollout uses W with kp clipped to
+``KP_RANGE`` and kd to ``KD_RANGE``, and the fitness adds the squared clipped excess (in scale units).
+The fitness also adds ``weight_decay * |(W - W_default) / ROW_SCALES|^2`` (the paper's L2 on the
+output weights), the same for every method; reported costs are the paper's J alone.
+
+The learner is a state machine whose :meth:`~TransferLearner.step` runs one generation; it pickles
+(pycma's ES objects included) so a run checkpoints every generation and a resumed run ends with
+the same result as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import math
+import pickle
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cma
+import numpy as np
+
+from tbtl_learner.evaluation import Evaluator, RolloutJob
+from tbtl_learner.latent_skills import LatentSkills, atomic_write_bytes, contract
+from tbtl_policy.network import BASIS_COUNT, WEIGHT_ROWS
+from tbtl_sim.tasks import TaskVariant
+
+THETA_SCALE = 0.1  # m
+GAIN_SCALES = (100.0, 10.0)  # kp (1/s^2), kd (1/s)
+KP_RANGE = (1.0, 2500.0)  # 1/s^2: stable at 120 Hz with 2 substeps (kp dt^2 << 4)
+KD_RANGE = (0.0, 150.0)  # 1/s: kd dt < 2
+DEFAULT_GAINS = (400.0, 40.0)
+ROW_SCALES = np.concatenate([np.full(BASIS_COUNT, THETA_SCALE), GAIN_SCALES])[:, None]  # (D, 1)
+METHODS = ("scratch", "direct", "matrix", "tensor", "latent")
+
+
+def default_weights() -> np.ndarray:
+    """Theta = 0 (stay at home) with the default PD gains."""
+    w = np.zeros((WEIGHT_ROWS, 2))
+    w[BASIS_COUNT], w[BASIS_COUNT + 1] = DEFAULT_GAINS
+    return w
+
+
+def repair(weights: np.ndarray) -> tuple[np.ndarray, float]:
+    """W with its gains clipped into the stable ranges, and the squared excess in scale units."""
+    w = np.array(weights, dtype=float)
+    raw = w[BASIS_COUNT:].copy()
+    w[BASIS_COUNT] = np.clip(w[BASIS_COUNT], *KP_RANGE)
+    w[BASIS_COUNT + 1] = np.clip(w[BASIS_COUNT + 1], *KD_RANGE)
+    excess = (raw - w[BASIS_COUNT:]) / np.asarray(GAIN_SCALES)[:, None]
+    return w, float((excess**2).sum())
+
+
+def weight_penalty(weights: np.ndarray, decay: float) -> float:
+    return decay * float((((weights - default_weights()) / ROW_SCALES) ** 2).sum())
+
+
+@dataclass
+class LearnConfig:
+    """Configuration of one learning run (cleanrl style: one dataclass)."""
+
+    method: str = "tensor"  # scratch | direct | matrix | tensor | latent
+    budget: int = 2000  # rollouts, all tasks together
+    seed: int = 0
+    rank: int = 8  # K, latent skills (matrix: singular vectors)
+    sigma_w: float = 1.0  # CMA-ES sigma0 on W (scratch, direct), in ROW_SCALES units
+    sigma_s: float = 0.5  # sigma0 on s, in units of the sources' spread of task weights
+    sigma_l: float = 0.2  # sigma0 on the basis L, in units of ROW_SCALES / rms(s)
+    s_generations: int = 6  # generations of a phase on s
+    l_generations: int = 3  # generations of a phase on L
+    weight_decay: float = 1e-3
+    latent_init_scale: float = 0.3  # latent: std of the random L, in ROW_SCALES units
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"unknown method {self.method!r}; expected one of {', '.join(METHODS)}")
+        if self.budget < 1:
+            raise ValueError(f"budget must be >= 1 rollout, got {self.budget}")
+        if self.rank < 1:
+            raise ValueError(f"rank must be >= 1, got {self.rank}")
+        for name in ("sigma_w", "sigma_s", "sigma_l"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0")
+
+
+@dataclass
+class Progress:
+    """One generation's numbers."""
+
+    generation: int
+    phase: str
+    rollouts_used: int
+    mean_cost: float  # of this generation's rollouts
+    best_cost: float  # best J seen so far over all tasks
+    success_rate: float  # of the tasks' incumbents
+    task_costs: list[float] = field(default_factory=list)
+    task_success: list[bool] = field(default_factory=list)
+
+
+@dataclass
+class LearnResult:
+    weights: np.ndarray  # T x D x A, each task's best policy (repaired)
+    costs: np.ndarray  # (T,) J of those policies
+    success: np.ndarray  # (T,) bool
+    total_cost: float  # sum of J over every rollout of the run
+    rollouts_used: int
+    history: list[Progress]
+    latent: np.ndarray | None  # the final basis (D x A x K), methods with one
+
+    @property
+    def success_rate(self) -> float:
+        return float(np.mean(self.success))
+
+
+class TransferLearner:
+    """Learns ``targets`` by ``config.method``; ``sources`` is needed by direct, matrix and tensor."""
+
+    def __init__(self, targets: list[TaskVariant], config: LearnConfig, sources: LatentSkills | None = None) -> None:
+        if not targets:
+            raise ValueError("at least one target task is needed")
+        if config.method in ("direct", "matrix", "tensor") and sources is None:
+            raise ValueError(f"method {config.method} needs source policies / latent skills")
+        self.targets = list(targets)
+        self.config = config
+        self.rng = np.random.default_rng(config.seed)
+        self._es_count = 0
+        T = len(self.targets)
+        self.best_cost = np.full(T, np.inf)
+        self.best_weights = [default_weights() for _ in range(T)]
+        self.best_success = np.zeros(T, dtype=bool)
+        self.total_cost = 0.0
+        self.rollouts_used = 0
+        self.generation = 0
+        self.history: list[Progress] = []
+        self.latent: np.ndarray | None = None
+        self.task_weights: np.ndarray | None = None
+        if config.method in ("scratch", "direct"):
+            if config.method == "scratch":
+                self.reference = [default_weights() for _ in range(T)]
+            else:
+                picks = self.rng.integers(len(sources.source_weights), size=T)
+                self.reference = [repair(sources.source_weights[j])[0] for j in picks]
+            self.phase = "w"
+        else:
+            self.latent, coefficients = self._initial_basis(sources)
+            k = self.latent.shape[2]
+            if config.method == "latent":
+                self.s_scale = np.full(k, 0.3)
+                self.task_weights = self.rng.normal(1.0, 0.3, (T, k))  # around 1: the gain rows of L average in
+            else:
+                self.s_scale = np.maximum(coefficients.std(axis=0), 1e-6)
+                picks = self.rng.integers(len(coefficients), size=T)  # Algorithm 1: s from one random source
+                self.task_weights = coefficients[picks].copy()
+            self.phase = "s"
+        self._phase_generations = 0
+        self._start_phase()
+
+    # ------------------------------------------------------------------ bases
+    def _initial_basis(self, sources: LatentSkills | None) -> tuple[np.ndarray, np.ndarray | None]:
+        cfg = self.config
+        if cfg.method == "tensor":
+            return np.array(sources.latent), np.array(sources.source_task_weights)
+        if cfg.method == "matrix":
+            w = np.asarray(sources.source_weights)  # P x D x A
+            p, d, a = w.shape
+            u, sing, vt = np.linalg.svd(w.reshape(p, d * a).T, full_matrices=False)  # DA x P
+            k = min(cfg.rank, p)
+            basis = (u[:, :k] * sing[:k]).reshape(d, a, k)
+            return basis, vt[:k].T.copy()  # P x K: W_p ~ basis x3 vt[:, p]
+        # latent: random Theta slices; gain slices that sum to the default gains (s starts around 1)
+        k = cfg.rank
+        basis = self.rng.normal(0.0, cfg.latent_init_scale, (WEIGHT_ROWS, 2, k)) * ROW_SCALES[:, :, None]
+        basis[BASIS_COUNT:] += default_weights()[BASIS_COUNT:, :, None] / k
+        return basis, None
+
+    # ------------------------------------------------------------------ phases
+    def _new_es(self, x0: np.ndarray, sigma0: float, diagonal: bool = False) -> cma.CMAEvolutionStrategy:
+        self._es_count += 1
+        options = {"seed": int(self.config.seed * 10_007 + self._es_count), "verbose": -9}
+        if diagonal:
+            options["CMA_diagonal"] = True
+        return cma.CMAEvolutionStrategy(np.asarray(x0, dtype=float), sigma0, options)
+
+    def _start_phase(self) -> None:
+        cfg = self.config
+        T = len(self.targets)
+        if self.phase == "w":
+            self.es = [self._new_es(np.zeros(WEIGHT_ROWS * 2), cfg.sigma_w) for _ in range(T)]
+        elif self.phase == "s":
+            self.s_reference = self.task_weights.copy()
+            self.es = [self._new_es(np.zeros(len(self.s_scale)), cfg.sigma_s) for _ in range(T)]
+        else:
+            self.l_reference = self.latent.copy()
+            rms = math.sqrt(float(np.mean(self.task_weights**2))) or 1.0
+            self.l_scale = np.broadcast_to(ROW_SCALES[:, :, None] / rms, self.latent.shape).copy()
+            self.es = [self._new_es(np.zeros(self.latent.size), cfg.sigma_l, diagonal=True)]
+        self._phase_generations = 0
+
+    def _weights_of(self, task: int, x: np.ndarray, es_index: int) -> np.ndarray:
+        if self.phase == "w":
+            return self.reference[task] + ROW_SCALES * x.reshape(2, WEIGHT_ROWS).T
+        if self.phase == "s":
+            return contract(self.latent, self.s_reference[task] + self.s_scale * x)
+        return contract(self.l_reference + self.l_scale * x.reshape(self.latent.shape), self.task_weights[task])
+
+    def _generation_size(self) -> int:
+        if self.phase == "l":
+            return self.es[0].popsize * len(self.targets)
+        return sum(es.popsize for es in self.es)
+
+    @property
+    def finished(self) -> bool:
+        return self.rollouts_used + self._generation_size() > self.config.budget
+
+    # ------------------------------------------------------------------ one generation
+    def step(self, evaluator: Evaluator) -> Progress | None:
+        """Run one generation (every ES of the phase asks, all rollouts in one batch, every ES tells)."""
+        if self.finished:
+            return None
+        cfg = self.config
+        T = len(self.targets)
+        asked = [es.ask() for es in self.es]
+        jobs, owners = [], []  # owners: (es index, candidate index, task)
+        for e, candidates in enumerate(asked):
+            tasks = range(T) if self.phase == "l" else [e]
+            for c, x in enumerate(candidates):
+                for t in tasks:
+                    w, excess = repair(self._weights_of(t, np.asarray(x), e))
+                    jobs.append(RolloutJob(self.targets[t], w, cfg.seed))
+                    owners.append((e, c, t, w, excess))
+        results = evaluator.evaluate(jobs)
+        fitness = [np.zeros(len(c)) for c in asked]
+        costs = []
+        for (e, c, t, w, excess), result in zip(owners, results):
+            j = float(result.cost)
+            if not math.isfinite(j) or result.fault:
+                j = 1e6  # a failed rollout is counted, never silently scored
+            costs.append(j)
+            fitness[e][c] += j + excess + weight_penalty(w, cfg.weight_decay)
+            if j < self.best_cost[t]:
+                self.best_cost[t], self.best_weights[t], self.best_success[t] = j, w, bool(result.success)
+        for es, candidates, f in zip(self.es, asked, fitness):
+            es.tell(candidates, f.tolist())
+        self.rollouts_used += len(jobs)
+        self.total_cost += float(np.sum(costs))
+        self.generation += 1
+        self._phase_generations += 1
+        progress = Progress(self.generation, self.phase, self.rollouts_used, float(np.mean(costs)),
+                            float(self.best_cost.min()), float(self.best_success.mean()),
+                            self.best_cost.tolist(), self.best_success.tolist())
+        self.history.append(progress)
+        self._maybe_switch_phase()
+        return progress
+
+    def _maybe_switch_phase(self) -> None:
+        if self.phase == "w":
+            return
+        if self.phase == "s" and self._phase_generations >= self.config.s_generations:
+            self.task_weights = np.array([self.s_reference[t] + self.s_scale * np.asarray(es.result.xbest)
+                                          for t, es in enumerate(self.es)])
+            self.phase = "l"
+            self._start_phase()
+        elif self.phase == "l" and self._phase_generations >= self.config.l_generations:
+            self.latent = self.l_reference + self.l_scale * np.asarray(self.es[0].result.xbest).reshape(
+                self.latent.shape)
+            self.phase = "s"
+            self._start_phase()
+
+    # ------------------------------------------------------------------ results, checkpoints
+    def result(self) -> LearnResult:
+        return LearnResult(np.array(self.best_weights), self.best_cost.copy(), self.best_success.copy(),
+                           self.total_cost, self.rollouts_used, list(self.history),
+                           None if self.latent is None else self.latent.copy())
+
+    def run(self, evaluator: Evaluator, checkpoint: str | Path | None = None, on_progress=None,
+            should_stop=None) -> LearnResult:
+        """Generations until the budget is used (or ``should_stop()``), checkpointing after each."""
+        while not self.finished:
+            if should_stop is not None and should_stop():
+                break
+            progress = self.step(evaluator)
+            if checkpoint is not None:
+                self.save(checkpoint)
+            if on_progress is not None and progress is not None:
+                on_progress(progress)
+        return self.result()
+
+    def save(self, path: str | Path) -> None:
+        """Checkpoint the whole state (atomically: a kill mid-write leaves the previous checkpoint)."""
+        atomic_write_bytes(path, pickle.dumps(self, protocol=pickle.HIGHEST_PROTOCOL))
+
+    @staticmethod
+    def load(path: str | Path) -> TransferLearner:
+        with open(path, "rb") as f:
+            learner = pickle.load(f)
+        if not isinstance(learner, TransferLearner):
+            raise ValueError(f"{path} is not a TransferLearner checkpoint")
+        return learner
