@@ -115,9 +115,11 @@ def extract_latent_skills(weights: list[np.ndarray] | np.ndarray, rank: int = 8,
     """Factorise P learned policies and keep L = G x1 U1 x2 U2 (Algorithm 1, 'task-agnostic knowledge')."""
     w = stack_policies(weights)
     d, a, p = w.shape
-    k1, k2 = ranks if ranks is not None else (d, a)
-    factors = factorise(w, (k1, k2, min(rank, p)), seed)
-    meta = {"D": d, "A": a, "K": int(min(rank, p)), "ranks": [int(k1), int(k2), int(min(rank, p))], "seed": seed,
+    k = min(rank, p)
+    # Full ranks in modes 1 and 2 by default; mode 1 cannot exceed A * K (the rank of its unfolding).
+    k1, k2 = ranks if ranks is not None else (min(d, a * k), a)
+    factors = factorise(w, (k1, k2, k), seed)
+    meta = {"D": d, "A": a, "K": int(k), "ranks": [int(k1), int(k2), int(k)], "seed": seed,
             "code_version": code_version(), "format_version": FORMAT_VERSION}
     meta.update(metadata or {})
     return LatentSkills(factors.latent_skills(), factors.task_weights(), np.moveaxis(w, -1, 0), meta)

@@ -1,0 +1,95 @@
+"""Tucker factorisation (tensorly), latent skills L, the contraction L x3 s, artifacts."""
+
+import numpy as np
+import pytest
+
+from tbtl_learner.latent_skills import (
+    contract,
+    extract_latent_skills,
+    factorise,
+    load_latent_skills,
+    load_policies,
+    save_latent_skills,
+    save_policies,
+    stack_policies,
+)
+
+
+def policies(p: int = 6, seed: int = 0) -> np.ndarray:
+    return np.random.default_rng(seed).normal(size=(p, 28, 2))
+
+
+def test_shapes_and_full_rank_reconstruction():
+    w = stack_policies(policies())
+    assert w.shape == (28, 2, 6)
+    f = factorise(w, (12, 2, 6))  # mode 1's unfolding (28 x 12) has rank 12
+    assert f.core.shape == (12, 2, 6) and [u.shape for u in f.factors] == [(28, 12), (2, 2), (6, 6)]
+    assert np.allclose(f.tensor(), w, atol=1e-10)
+    for u in f.factors:  # orthonormal columns
+        assert np.allclose(u.T @ u, np.eye(u.shape[1]), atol=1e-10)
+
+
+def test_truncated_rank_is_the_best_fit_of_its_subspace():
+    w = stack_policies(policies(10))
+    f = factorise(w, (8, 2, 4))
+    err = np.linalg.norm(f.tensor() - w) / np.linalg.norm(w)
+    assert 0.0 < err < 1.0
+    # Mode-3 truncation to rank 4 of a random tensor cannot beat the SVD bound of its mode-3 unfolding.
+    sing = np.linalg.svd(w.reshape(-1, 10), compute_uv=False)
+    assert err >= np.sqrt((sing[4:] ** 2).sum() / (sing**2).sum()) - 1e-9
+
+
+def test_contraction_with_a_source_row_reproduces_that_source():
+    src = policies(8)
+    skills = extract_latent_skills(src, rank=8)  # full task rank: exact
+    assert skills.latent.shape == (28, 2, 8)
+    for p in range(8):
+        assert np.allclose(contract(skills.latent, skills.source_task_weights[p]), src[p], atol=1e-9)
+    # At a lower rank, L x3 U3[p] is the Tucker reconstruction of source p.
+    low = extract_latent_skills(src, rank=3)
+    f = factorise(stack_policies(src), (6, 2, 3))
+    assert np.allclose(contract(low.latent, low.source_task_weights[2]), f.tensor()[:, :, 2], atol=1e-9)
+
+
+def test_bad_shapes_are_named():
+    with pytest.raises(ValueError, match="do not match latent skills"):
+        contract(np.zeros((28, 2, 8)), np.zeros(7))
+    with pytest.raises(ValueError, match="ranks"):
+        factorise(np.zeros((28, 2, 4)), (28, 2, 5))
+    with pytest.raises(ValueError, match="P policies"):
+        stack_policies(np.zeros((28, 2)))
+
+
+def test_artifacts_round_trip_and_bad_files(tmp_path):
+    skills = extract_latent_skills(policies(), rank=4, metadata={"families": ["throw"]})
+    path = save_latent_skills(skills, tmp_path / "skills.npz")
+    loaded = load_latent_skills(path)
+    assert np.array_equal(loaded.latent, skills.latent) and loaded.metadata["families"] == ["throw"]
+    assert loaded.metadata["K"] == 4 and loaded.metadata["D"] == 28 and "code_version" in loaded.metadata
+    assert "latent_shape: [28, 2, 4]" in loaded.describe()
+    save_policies(tmp_path / "policies.npz", policies(3), {"families": ["bic"]})
+    weights, meta = load_policies(tmp_path / "policies.npz")
+    assert weights.shape == (3, 28, 2) and meta["kind"] == "policies"
+    with pytest.raises(ValueError, match="expected 'latent_skills'"):
+        load_latent_skills(tmp_path / "policies.npz")
+    (tmp_path / "junk.npz").write_bytes(b"not a zip file")
+    with pytest.raises(ValueError, match="not a readable"):
+        load_latent_skills(tmp_path / "junk.npz")
+    with pytest.raises(ValueError, match="no artifact"):
+        load_latent_skills(tmp_path / "missing.npz")
+
+
+def test_a_failed_write_leaves_the_previous_file(tmp_path, monkeypatch):
+    import tbtl_learner.latent_skills as module
+
+    path = save_latent_skills(extract_latent_skills(policies(), rank=4), tmp_path / "s.npz")
+    before = path.read_bytes()
+
+    def crash(*_):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(module.os, "replace", crash)
+    with pytest.raises(OSError, match="disk full"):
+        save_latent_skills(extract_latent_skills(policies(seed=1), rank=4), path)
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["s.npz"]  # no temp file left behind

@@ -1,0 +1,76 @@
+"""Policy search end to end at small budgets: learning happens, transfer helps, resume is exact."""
+
+import numpy as np
+import pytest
+
+from tbtl_learner.evaluation import InProcessEvaluator, ProcessPoolEvaluator, RolloutJob
+from tbtl_learner.experiments import imitation_sources
+from tbtl_learner.learning import KP_RANGE, LearnConfig, TransferLearner, default_weights, repair
+from tbtl_sim.tasks import target_variants
+
+
+@pytest.fixture(scope="module")
+def pool():
+    evaluator = ProcessPoolEvaluator(2)
+    yield evaluator
+    evaluator.close()
+
+
+def test_pool_returns_the_in_process_results(pool):
+    jobs = [RolloutJob(v, default_weights() + 0.01 * k) for k, v in enumerate(target_variants("bic", 3))]
+    assert [r.cost for r in pool.evaluate(jobs)] == [r.cost for r in InProcessEvaluator().evaluate(jobs)]
+
+
+def test_gain_repair_keeps_pd_gains_stable():
+    w = default_weights()
+    w[26, 0], w[27, 1] = -50.0, 1e4
+    fixed, excess = repair(w)
+    assert fixed[26, 0] == KP_RANGE[0] and fixed[27, 1] == 150.0 and excess > 0
+    assert repair(default_weights())[1] == 0.0
+
+
+def test_reach_from_scratch_learns(pool):
+    targets = target_variants("reach", 3)
+    result = TransferLearner(targets, LearnConfig(method="scratch", budget=1500, seed=0)).run(pool)
+    first, last = result.history[0], result.history[-1]
+    assert last.mean_cost < 0.5 * first.mean_cost
+    assert result.success.sum() >= 2  # most of the few variants
+    assert result.rollouts_used <= 1500
+
+
+def test_tensor_transfer_from_throw_beats_scratch_on_bic(pool, tmp_path):
+    sources = imitation_sources("throw", cache=tmp_path)
+    targets = target_variants("bic", 2)
+    budget = 800
+    scratch = TransferLearner(targets, LearnConfig(method="scratch", budget=budget, seed=0)).run(pool)
+    tensor = TransferLearner(targets, LearnConfig(method="tensor", budget=budget, seed=0), sources).run(pool)
+    assert abs(scratch.rollouts_used - tensor.rollouts_used) <= 0.1 * budget  # equal budget, same seeds
+    assert tensor.total_cost < scratch.total_cost
+    assert tensor.success_rate > scratch.success_rate
+
+
+@pytest.mark.parametrize("method", ["scratch", "tensor"])
+def test_resume_equals_uninterrupted(tmp_path, method):
+    sources = imitation_sources("throw", cache=tmp_path) if method == "tensor" else None
+    targets = target_variants("throw", 1)
+    config = LearnConfig(method=method, budget=150, seed=3, s_generations=2, l_generations=1)
+    evaluator = InProcessEvaluator()
+    whole = TransferLearner(targets, config, sources).run(evaluator)
+    checkpoint = tmp_path / "run.pkl"
+    first = TransferLearner(targets, config, sources)
+    first.run(evaluator, checkpoint, should_stop=lambda: first.generation >= 3)  # "killed" after 3 generations
+    resumed = TransferLearner.load(checkpoint)
+    assert resumed.generation == 3
+    rest = resumed.run(evaluator, checkpoint)
+    assert np.array_equal(rest.weights, whole.weights) and np.array_equal(rest.costs, whole.costs)
+    assert rest.total_cost == whole.total_cost and rest.rollouts_used == whole.rollouts_used
+    assert [p.mean_cost for p in rest.history] == [p.mean_cost for p in whole.history]
+
+
+def test_bad_configuration_is_named():
+    with pytest.raises(ValueError, match="unknown method 'magic'"):
+        LearnConfig(method="magic")
+    with pytest.raises(ValueError, match="needs source"):
+        TransferLearner(target_variants("bic", 1), LearnConfig(method="tensor"))
+    with pytest.raises(ValueError, match="budget"):
+        LearnConfig(budget=0)
