@@ -74,3 +74,20 @@ def test_bad_configuration_is_named():
         TransferLearner(target_variants("bic", 1), LearnConfig(method="tensor"))
     with pytest.raises(ValueError, match="budget"):
         LearnConfig(budget=0)
+
+
+def test_constructive_mtl_trains_the_tucker_factors(tmp_path):
+    """Sec. 3.3: CMA-ES on G, U1, U2, U3; each candidate multiplied out (Eq. 5) for every source task."""
+    sources = imitation_sources("reach", count=4, rank=4, cache=tmp_path)
+    from tbtl_sim.tasks import source_variants
+
+    tasks = source_variants("reach", 4)
+    config = LearnConfig(method="mtl", budget=200, seed=0, rank=4)
+    learner = TransferLearner(tasks, config, sources)
+    x0 = np.zeros(learner.f_reference.size)
+    start = learner.factors_of(x0).tensor()
+    assert np.allclose(np.moveaxis(start, -1, 0), sources.source_weights, atol=1e-6)  # full rank: the sources
+    result = learner.run(InProcessEvaluator())
+    assert learner.phase == "f" and result.rollouts_used % 4 == 0 and result.rollouts_used <= 200
+    assert learner.es[0].popsize * 4 * len(result.history) == result.rollouts_used  # every candidate on every task
+    assert learner._factor_penalty(x0) > 0

@@ -12,10 +12,12 @@ the arm's limits) in the same pybullet world:
   by a few secant steps on the replayed miss (the ball leaves the end-effector at a physics
   substep, not exactly at the release time);
 * bic, cast: optimised. The path is a cubic Hermite spline through ``VIA_POINT_COUNT`` via
-  points (every ``VIA_POINT_SPACING`` s, then hold), and pycma minimises the family's cost plus a
-  shaping term (how far the ball stayed below the cup rim) over the via points, replaying each
-  candidate. A nominal variant is solved from a family-specific start; each variant then starts
-  from the nominal solution.
+  points (every ``VIA_POINT_SPACING`` s, then hold), started from a family-specific swing, and
+  pycma searches the via points. A candidate path is judged by the rollout of its imitation (the
+  fit below is a fixed linear map, so that costs one rollout), with the family's cost plus a
+  shaping term while the ball stays below the rim; the search stops at the first success. The
+  demonstration is then a path the policy class can reproduce, even where its own kinematic
+  replay misses (the main job reports both).
 
 Imitation fits Theta so that the *closed loop* of the PD law (fixed ``IMITATION_GAINS``) with the
 ideal-IK end-effector reproduces the demonstrated path in least squares: without limits the
@@ -235,12 +237,6 @@ def optimised_demonstration(
             if (ok and not solved) or (ok == solved and f < best_f):
                 best_x, best_f, solved = np.asarray(x), f, ok
     return _via_demo(variant, world.config, duration, best_x)
-
-
-def via_points(demo: Demonstration) -> np.ndarray:
-    """The via points of an optimised demonstration (its path at the knot times)."""
-    ticks = np.rint(np.arange(1, VIA_POINT_COUNT + 1) * VIA_POINT_SPACING / (demo.times[1] - demo.times[0]))
-    return demo.position[ticks.astype(int)]
 
 
 def demonstrate(variant: TaskVariant, world: ArmWorld, start: np.ndarray | None = None, **options) -> Demonstration:

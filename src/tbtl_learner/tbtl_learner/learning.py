@@ -10,7 +10,11 @@ rollouts, by one of the methods of paper Sec. 4.2:
 * ``tensor``: Algorithm 1: latent skills ``L = G x1 U1 x2 U2`` (D x A x K) of the Tucker-factorised
   sources, ``W_t = L x3 s_t``, s_t initialised from one random source's row of U3;
 * ``latent``: the same structure from a random L and random s (multi-task RL from scratch,
-  the first stage of a curriculum).
+  the first stage of a curriculum);
+* ``mtl``: constructive multi-task learning of the *source* tasks (Sec. 3.3): the factors G, U1,
+  U2, U3 of their Tucker factorisation (initialised by HOSVD) are searched together, every
+  candidate multiplied out (Eq. 5) and rolled out on every task, with L1 on U3 and L2 on the
+  others (``mtl_l1``, ``mtl_l2``); here the targets are the sources' own tasks.
 
 For matrix, tensor and latent, the learner alternates (Algorithm 1): a phase of CMA-ES on every
 s_t with the basis fixed (one ES per task), then a phase of CMA-ES on the shared basis with every
@@ -41,7 +45,14 @@ import cma
 import numpy as np
 
 from tbtl_learner.evaluation import Evaluator, RolloutJob
-from tbtl_learner.latent_skills import LatentSkills, atomic_write_bytes, contract
+from tbtl_learner.latent_skills import (
+    LatentSkills,
+    TuckerFactors,
+    atomic_write_bytes,
+    contract,
+    factorise,
+    stack_policies,
+)
 from tbtl_policy.network import BASIS_COUNT, WEIGHT_ROWS
 from tbtl_sim.tasks import TaskVariant
 
@@ -51,7 +62,7 @@ KP_RANGE = (1.0, 2500.0)  # 1/s^2: stable at 120 Hz with 2 substeps (kp dt^2 << 
 KD_RANGE = (0.0, 150.0)  # 1/s: kd dt < 2
 DEFAULT_GAINS = (400.0, 40.0)
 ROW_SCALES = np.concatenate([np.full(BASIS_COUNT, THETA_SCALE), GAIN_SCALES])[:, None]  # (D, 1)
-METHODS = ("scratch", "direct", "matrix", "tensor", "latent")
+METHODS = ("scratch", "direct", "matrix", "tensor", "latent", "mtl")
 
 
 def default_weights() -> np.ndarray:
@@ -90,6 +101,9 @@ class LearnConfig:
     l_generations: int = 3  # generations of a phase on L
     weight_decay: float = 1e-3
     latent_init_scale: float = 0.3  # latent: std of the random L, in ROW_SCALES units
+    sigma_f: float = 0.1  # mtl: sigma0 on the factors, in units of each factor's initial spread
+    mtl_l1: float = 1e-2  # mtl: weight of |U3|_1
+    mtl_l2: float = 1e-3  # mtl: weight of |G|^2 + |U1|^2 + |U2|^2
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -138,7 +152,7 @@ class TransferLearner:
     def __init__(self, targets: list[TaskVariant], config: LearnConfig, sources: LatentSkills | None = None) -> None:
         if not targets:
             raise ValueError("at least one target task is needed")
-        if config.method in ("direct", "matrix", "tensor") and sources is None:
+        if config.method in ("direct", "matrix", "tensor", "mtl") and sources is None:
             raise ValueError(f"method {config.method} needs source policies / latent skills")
         self.targets = list(targets)
         self.config = config
@@ -154,7 +168,17 @@ class TransferLearner:
         self.history: list[Progress] = []
         self.latent: np.ndarray | None = None
         self.task_weights: np.ndarray | None = None
-        if config.method in ("scratch", "direct"):
+        if config.method == "mtl":
+            if len(sources.source_weights) != T:
+                raise ValueError(f"mtl learns the sources' own {len(sources.source_weights)} tasks; got {T} targets")
+            factors = factorise(stack_policies(sources.source_weights), tuple(sources.metadata.get(
+                "ranks", (min(WEIGHT_ROWS, 2 * min(config.rank, T)), 2, min(config.rank, T)))), config.seed)
+            self.factor_shapes = [factors.core.shape] + [f.shape for f in factors.factors]
+            self.f_reference = np.concatenate([factors.core.ravel()] + [f.ravel() for f in factors.factors])
+            self.f_scale = np.concatenate([np.full(int(np.prod(shape)), max(float(block.std()), 1e-3))
+                                           for shape, block in zip(self.factor_shapes, [factors.core, *factors.factors])])
+            self.phase = "f"
+        elif config.method in ("scratch", "direct"):
             if config.method == "scratch":
                 self.reference = [default_weights() for _ in range(T)]
             else:
@@ -204,7 +228,9 @@ class TransferLearner:
     def _start_phase(self) -> None:
         cfg = self.config
         T = len(self.targets)
-        if self.phase == "w":
+        if self.phase == "f":
+            self.es = [self._new_es(np.zeros(self.f_reference.size), cfg.sigma_f, diagonal=True)]
+        elif self.phase == "w":
             self.es = [self._new_es(np.zeros(WEIGHT_ROWS * 2), cfg.sigma_w) for _ in range(T)]
         elif self.phase == "s":
             self.s_reference = self.task_weights.copy()
@@ -216,7 +242,25 @@ class TransferLearner:
             self.es = [self._new_es(np.zeros(self.latent.size), cfg.sigma_l, diagonal=True)]
         self._phase_generations = 0
 
+    def factors_of(self, x: np.ndarray) -> TuckerFactors:
+        """mtl: the factors G, U1, U2, U3 of a search point."""
+        flat = self.f_reference + self.f_scale * x
+        blocks, start = [], 0
+        for shape in self.factor_shapes:
+            size = int(np.prod(shape))
+            blocks.append(flat[start:start + size].reshape(shape))
+            start += size
+        return TuckerFactors(blocks[0], blocks[1:])
+
+    def _factor_penalty(self, x: np.ndarray) -> float:
+        f = self.factors_of(x)
+        cfg = self.config
+        return cfg.mtl_l1 * float(np.abs(f.factors[2]).sum()) + cfg.mtl_l2 * float(
+            (f.core**2).sum() + (f.factors[0] ** 2).sum() + (f.factors[1] ** 2).sum())
+
     def _weights_of(self, task: int, x: np.ndarray, es_index: int) -> np.ndarray:
+        if self.phase == "f":
+            return self.factors_of(x).tensor()[:, :, task]  # Eq. (5), task p's slice
         if self.phase == "w":
             return self.reference[task] + ROW_SCALES * x.reshape(2, WEIGHT_ROWS).T
         if self.phase == "s":
@@ -224,7 +268,7 @@ class TransferLearner:
         return contract(self.l_reference + self.l_scale * x.reshape(self.latent.shape), self.task_weights[task])
 
     def _generation_size(self) -> int:
-        if self.phase == "l":
+        if self.phase in ("l", "f"):
             return self.es[0].popsize * len(self.targets)
         return sum(es.popsize for es in self.es)
 
@@ -241,15 +285,21 @@ class TransferLearner:
         T = len(self.targets)
         asked = [es.ask() for es in self.es]
         jobs, owners = [], []  # owners: (es index, candidate index, task)
+        fitness_offsets: dict[tuple[int, int], float] = {}
         for e, candidates in enumerate(asked):
-            tasks = range(T) if self.phase == "l" else [e]
+            shared = self.phase in ("l", "f")
+            tasks = range(T) if shared else [e]
             for c, x in enumerate(candidates):
+                if self.phase == "f":
+                    fitness_offsets[(e, c)] = self._factor_penalty(np.asarray(x))
                 for t in tasks:
                     w, excess = repair(self._weights_of(t, np.asarray(x), e))
                     jobs.append(RolloutJob(self.targets[t], w, cfg.seed))
                     owners.append((e, c, t, w, excess))
         results = evaluator.evaluate(jobs)
         fitness = [np.zeros(len(c)) for c in asked]
+        for (e, c), offset in fitness_offsets.items():
+            fitness[e][c] += offset
         costs = []
         for (e, c, t, w, excess), result in zip(owners, results):
             j = float(result.cost)
@@ -273,7 +323,7 @@ class TransferLearner:
         return progress
 
     def _maybe_switch_phase(self) -> None:
-        if self.phase == "w":
+        if self.phase in ("w", "f"):
             return
         if self.phase == "s" and self._phase_generations >= self.config.s_generations:
             self.task_weights = np.array([self.s_reference[t] + self.s_scale * np.asarray(es.result.xbest)
