@@ -197,6 +197,8 @@ class TransferLearner:
                 self.task_weights = coefficients[picks].copy()
             self.phase = "s"
         self._phase_generations = 0
+        self._es_s: list[cma.CMAEvolutionStrategy] | None = None
+        self._es_l: list[cma.CMAEvolutionStrategy] | None = None
         self._start_phase()
 
     # ------------------------------------------------------------------ bases
@@ -226,6 +228,8 @@ class TransferLearner:
         return cma.CMAEvolutionStrategy(np.asarray(x0, dtype=float), sigma0, options)
 
     def _start_phase(self) -> None:
+        """Make the phase's ES the current one. The ES of s (one per task) and of L each live across
+        phases: a phase resumes its ES where it stopped, in coordinates fixed at its creation."""
         cfg = self.config
         T = len(self.targets)
         if self.phase == "f":
@@ -233,13 +237,17 @@ class TransferLearner:
         elif self.phase == "w":
             self.es = [self._new_es(np.zeros(WEIGHT_ROWS * 2), cfg.sigma_w) for _ in range(T)]
         elif self.phase == "s":
-            self.s_reference = self.task_weights.copy()
-            self.es = [self._new_es(np.zeros(len(self.s_scale)), cfg.sigma_s) for _ in range(T)]
+            if self._es_s is None:
+                self.s_reference = self.task_weights.copy()
+                self._es_s = [self._new_es(np.zeros(len(self.s_scale)), cfg.sigma_s) for _ in range(T)]
+            self.es = self._es_s
         else:
-            self.l_reference = self.latent.copy()
-            rms = math.sqrt(float(np.mean(self.task_weights**2))) or 1.0
-            self.l_scale = np.broadcast_to(ROW_SCALES[:, :, None] / rms, self.latent.shape).copy()
-            self.es = [self._new_es(np.zeros(self.latent.size), cfg.sigma_l, diagonal=True)]
+            if self._es_l is None:
+                self.l_reference = self.latent.copy()
+                rms = math.sqrt(float(np.mean(self.task_weights**2))) or 1.0
+                self.l_scale = np.broadcast_to(ROW_SCALES[:, :, None] / rms, self.latent.shape).copy()
+                self._es_l = [self._new_es(np.zeros(self.latent.size), cfg.sigma_l, diagonal=True)]
+            self.es = self._es_l
         self._phase_generations = 0
 
     def factors_of(self, x: np.ndarray) -> TuckerFactors:
@@ -323,16 +331,16 @@ class TransferLearner:
         return progress
 
     def _maybe_switch_phase(self) -> None:
+        """Algorithm 1's alternation: the phase's block is handed over at its ES mean."""
         if self.phase in ("w", "f"):
             return
         if self.phase == "s" and self._phase_generations >= self.config.s_generations:
-            self.task_weights = np.array([self.s_reference[t] + self.s_scale * np.asarray(es.result.xbest)
+            self.task_weights = np.array([self.s_reference[t] + self.s_scale * np.asarray(es.mean)
                                           for t, es in enumerate(self.es)])
             self.phase = "l"
             self._start_phase()
         elif self.phase == "l" and self._phase_generations >= self.config.l_generations:
-            self.latent = self.l_reference + self.l_scale * np.asarray(self.es[0].result.xbest).reshape(
-                self.latent.shape)
+            self.latent = self.l_reference + self.l_scale * np.asarray(self.es[0].mean).reshape(self.latent.shape)
             self.phase = "s"
             self._start_phase()
 
