@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 import rclpy
 from geometry_msgs.msg import AccelStamped
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
@@ -142,7 +142,6 @@ class SimNode(Node):
         self._expected_stamp = -1
         self._command: np.ndarray | None = None
         self._latest_command: tuple[np.ndarray, float] | None = None  # (accel, wall time received)
-        self.recorder: EpisodeRecorder | None = None
 
         self.state_pub = self.create_publisher(ArmState, "arm_state", qos_profile_sensor_data)
         self.marker_pub = self.create_publisher(MarkerArray, "markers", 1)
@@ -184,9 +183,7 @@ class SimNode(Node):
             g("max_consecutive_timeouts"), g("feedback_every"), g("marker_every"), g("idle_rate"),
         )
 
-    def _on_set_parameters(self, params):
-        from rcl_interfaces.msg import SetParametersResult
-
+    def _on_set_parameters(self, params) -> SetParametersResult:
         for p in params:
             if p.name == "watchdog_timeout" and not (0.001 <= p.value <= 60.0):
                 return SetParametersResult(successful=False, reason="watchdog_timeout must be in [0.001, 60] s")
@@ -260,7 +257,6 @@ class SimNode(Node):
             result.result.fault = f"simulator error: {error!r}"
             return result
         finally:
-            self.recorder = None
             self._busy.release()
 
     def _run_episode(self, goal_handle, result: RunEpisode.Result) -> RunEpisode.Result:
@@ -269,7 +265,6 @@ class SimNode(Node):
         tick_count(duration, physics.control_period)  # validates
         self._episode_id += 1
         recorder = EpisodeRecorder(self.world, self.variant, duration)
-        self.recorder = recorder
         feedback = RunEpisode.Feedback(ticks_total=recorder.ticks)
         consecutive = 0
         fault = ""
