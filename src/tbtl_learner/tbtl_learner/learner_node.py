@@ -90,6 +90,7 @@ class LearnerNode(Node):
         self.done = threading.Event()
         self.worker = threading.Thread(target=self._start_up_episodes, daemon=True)
         self.worker.start()
+        self.get_logger().info(f"ready: learn action {self.get_namespace()}/learn")
 
     def _start_up_episodes(self) -> None:
         try:

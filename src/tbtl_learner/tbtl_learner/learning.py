@@ -86,6 +86,16 @@ def weight_penalty(weights: np.ndarray, decay: float) -> float:
     return decay * float((((weights - default_weights()) / ROW_SCALES) ** 2).sum())
 
 
+class GaussianSampler:
+    """``randn(*shape)`` for pycma from a seeded ``numpy.random.Generator`` (picklable)."""
+
+    def __init__(self, seed: int) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def __call__(self, *shape: int) -> np.ndarray:
+        return self.rng.standard_normal(shape)
+
+
 @dataclass
 class LearnConfig:
     """Configuration of one learning run (cleanrl style: one dataclass)."""
@@ -222,7 +232,10 @@ class TransferLearner:
     # ------------------------------------------------------------------ phases
     def _new_es(self, x0: np.ndarray, sigma0: float, diagonal: bool = False) -> cma.CMAEvolutionStrategy:
         self._es_count += 1
-        options = {"seed": int(self.config.seed * 10_007 + self._es_count), "verbose": -9}
+        seed = int(self.config.seed * 10_007 + self._es_count)
+        # Each ES samples from a generator of its own, which pickles with it: a checkpoint then holds
+        # the whole random state (pycma's default draws from numpy's global generator, which does not).
+        options = {"seed": seed, "verbose": -9, "randn": GaussianSampler(seed)}
         if diagonal:
             options["CMA_diagonal"] = True
         return cma.CMAEvolutionStrategy(np.asarray(x0, dtype=float), sigma0, options)

@@ -1,0 +1,456 @@
+"""Reliability: a generated campaign of bad inputs on every interface, and faults mid-episode and
+mid-learning. Every bad input must get a clear error, every node must keep serving, and nothing
+unvalidated may reach the simulated arm."""
+
+from __future__ import annotations
+
+import math
+import signal
+import threading
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from geometry_msgs.msg import AccelStamped
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from rclpy.action import ActionClient
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from ros_support import NodeProcess, command, new_domain_id, start_policy, start_sim, wait_until
+
+from tbtl_learner.commander import EpisodeCommander, init_context
+from tbtl_learner.demonstrations import demonstrate, fit_theta
+from tbtl_learner.evaluation import InProcessEvaluator, RolloutJob, RosEvaluator
+from tbtl_learner.learning import LearnConfig, TransferLearner
+from tbtl_learner.rollout import InProcessRollout
+from tbtl_msgs.action import Learn, RunEpisode
+from tbtl_msgs.msg import ArmState, LearningProgress, PolicyWeights, TaskSpec
+from tbtl_msgs.srv import LoadLatentSkills, ResetTask, SetPolicy
+from tbtl_policy.network import weights_to_message_fields
+from tbtl_sim.physics import ArmWorld
+from tbtl_sim.tasks import FAMILY_SPECS, TaskVariant, target_variants
+
+RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+DT = 1.0 / 120.0
+
+
+class Client:
+    """A test-side node with an executor thread, and blocking calls with a deadline."""
+
+    def __init__(self, domain: int) -> None:
+        self.context = init_context(domain)
+        self.node = rclpy.create_node("reliability_client", context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def call(self, client, request, timeout: float = 10.0):
+        future = client.call_async(request)
+        wait_until(future.done, timeout, f"an answer from {client.srv_name}")
+        return future.result()
+
+    def goal(self, client: ActionClient, goal, timeout: float = 60.0):
+        """(accepted, result or None)."""
+        future = client.send_goal_async(goal)
+        wait_until(future.done, 10.0, "a goal response")
+        handle = future.result()
+        if not handle.accepted:
+            return False, None
+        result = handle.get_result_async()
+        wait_until(result.done, timeout, "a goal result")
+        return True, result.result()
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def good_policy_fields(seed: int = 0) -> dict:
+    w = np.zeros((28, 2))
+    w[:26] = np.random.default_rng(seed).normal(0.0, 0.05, (26, 2))
+    w[26], w[27] = 400.0, 40.0
+    return weights_to_message_fields(w, DT)
+
+
+def bad_policy_messages(rng: np.random.Generator) -> list[PolicyWeights]:
+    good = good_policy_fields()
+    out = []
+    for field, size in (("theta", 52), ("psi", 4)):
+        for bad in (math.nan, math.inf, -math.inf):
+            for _ in range(80 if field == "theta" else 20):
+                values = list(good[field])
+                values[int(rng.integers(size))] = bad
+                out.append({**good, field: values})
+        for n in (0, 1, size - 1, size + 1, 2 * size, 1000, 100_000):
+            out.append({**good, field: [0.5] * n})
+    out += [{**good, "basis_count": n} for n in (0, 25, 27, 10_001, 2**31)]
+    out += [{**good, "actuator_count": n} for n in (0, 1, 3, 100)]
+    out += [{**good, "basis_width": v} for v in (0.0, -1.0, math.nan, math.inf, -math.inf)]
+    out += [{**good, "basis_first_centre": v} for v in (math.nan, math.inf, 6.0)]
+    out += [{**good, "basis_last_centre": v} for v in (math.nan, -math.inf, -1.0)]
+    out += [{**good, "control_period": v} for v in (0.0, -1.0, math.nan, math.inf, 0.01, 1e-9, 1.0)]
+    return [PolicyWeights(**fields) for fields in out]
+
+
+def bad_task_specs(rng: np.random.Generator) -> list[TaskSpec]:
+    out = []
+    for family in ("", "REACH", "bic ", "juggle", "reach;rm -rf", "x" * 10_000, "ball-in-cup", "Throw", "cst"):
+        out.append(TaskSpec(family=family, parameter_names=["target_x", "target_z"], parameter_values=[0.1, 0.1]))
+    for name, spec in FAMILY_SPECS.items():
+        names = list(spec.parameter_names)
+        mid = [(lo + hi) / 2 for lo, hi in spec.parameter_ranges]
+        for i, (lo, hi) in enumerate(spec.parameter_ranges):
+            for _ in range(20):
+                values = list(mid)
+                values[i] = float(rng.choice([lo - rng.uniform(1e-6, 10), hi + rng.uniform(1e-6, 10)]))
+                out.append(TaskSpec(family=name, parameter_names=names, parameter_values=values))
+            for bad in (math.nan, math.inf, -math.inf, 1e308, -1e308):
+                values = list(mid)
+                values[i] = bad
+                out.append(TaskSpec(family=name, parameter_names=names, parameter_values=values))
+        out.append(TaskSpec(family=name, parameter_names=[], parameter_values=[]))
+        out.append(TaskSpec(family=name, parameter_names=names[:1], parameter_values=mid[:1]))
+        out.append(TaskSpec(family=name, parameter_names=names + ["extra"], parameter_values=mid + [0.0]))
+        out.append(TaskSpec(family=name, parameter_names=[names[0], names[0]], parameter_values=mid))
+        out.append(TaskSpec(family=name, parameter_names=names, parameter_values=mid[:1]))
+        out.append(TaskSpec(family=name, parameter_names=["mass", "length"], parameter_values=mid))
+        out.append(TaskSpec(family=name, parameter_names=names, parameter_values=[0.0] * 100_000))
+    return out
+
+
+def bad_parameters() -> list[tuple[str, Parameter]]:
+    """(node, parameter) pairs that must be rejected: wrong types, out of range, read-only."""
+
+    def p(name, kind, **value) -> Parameter:
+        return Parameter(name=name, value=ParameterValue(type=kind, **value))
+
+    string, double, integer, boolean = (ParameterType.PARAMETER_STRING, ParameterType.PARAMETER_DOUBLE,
+                                        ParameterType.PARAMETER_INTEGER, ParameterType.PARAMETER_BOOL)
+    out = []
+    for name in ("watchdog_timeout",):
+        out += [("sim_node", p(name, string, string_value="fast")), ("sim_node", p(name, boolean, bool_value=True)),
+                ("sim_node", p(name, integer, integer_value=1))]
+        out += [("sim_node", p(name, double, double_value=v)) for v in (0.0, -1.0, 1e9, math.nan, math.inf)]
+    for name in ("max_consecutive_timeouts", "feedback_every"):
+        out += [("sim_node", p(name, integer, integer_value=v)) for v in (0, -1, -(2**40))]
+        out += [("sim_node", p(name, string, string_value="3")), ("sim_node", p(name, double, double_value=3.0))]
+    out += [("sim_node", p("marker_every", integer, integer_value=-5))]
+    for name in ("physics_rate", "control_rate", "max_acceleration", "max_speed", "string_stiffness",
+                 "string_damping", "episode_duration", "idle_rate"):
+        out += [("sim_node", p(name, double, double_value=v)) for v in (100.0, -1.0, math.nan)]
+        out += [("sim_node", p(name, string, string_value="1"))]
+    for name in ("family", "mode"):
+        out += [("sim_node", p(name, string, string_value=v)) for v in ("bic", "realtime", "")]
+    for name in ("control_rate", "max_acceleration"):
+        out += [("policy_node", p(name, double, double_value=v)) for v in (100.0, -1.0, math.inf)]
+        out += [("policy_node", p(name, string, string_value="x"))]
+    out += [("policy_node", p("weights_file", string, string_value="/etc/passwd"))]
+    out += [("learner_node", p(n, string, string_value="x")) for n in ("family", "runs_dir", "record_best")]
+    out += [("learner_node", p("episodes_on_start", integer, integer_value=v)) for v in (5, -1)]
+    return out
+
+
+def write_bad_artifacts(folder) -> list[str]:
+    paths = []
+
+    def add(name: str, data: bytes | None = None, arrays: dict | None = None) -> None:
+        path = folder / name
+        if arrays is not None:
+            np.savez(path, **arrays)
+        else:
+            path.write_bytes(data)
+        paths.append(str(path))
+
+    rng = np.random.default_rng(0)
+    for i in range(20):
+        add(f"random{i}.npz", rng.bytes(int(rng.integers(1, 5000))))
+    add("empty.npz", b"")
+    add("no_metadata.npz", arrays={"latent": np.zeros((28, 2, 8))})
+    add("bad_json.npz", arrays={"metadata": np.array("{not json"), "latent": np.zeros((28, 2, 8))})
+    add("wrong_kind.npz", arrays={"metadata": np.array('{"kind": "policies"}'), "weights": np.zeros((1, 28, 2))})
+    add("missing_arrays.npz", arrays={"metadata": np.array('{"kind": "latent_skills"}')})
+    base = {"metadata": np.array('{"kind": "latent_skills"}'), "latent": np.zeros((28, 2, 8)),
+            "source_task_weights": np.zeros((4, 8)), "source_weights": np.zeros((4, 28, 2))}
+    add("nan.npz", arrays={**base, "latent": np.full((28, 2, 8), np.nan)})
+    add("shape.npz", arrays={**base, "latent": np.zeros((28, 3, 8))})
+    add("shape2.npz", arrays={**base, "source_task_weights": np.zeros((5, 8))})
+    add("rank1.npz", arrays={**base, "latent": np.zeros(5)})
+    paths += [str(folder / "missing.npz"), str(folder), "", "/dev/null", "relative/none.npz"]
+    return paths
+
+
+@pytest.fixture(scope="module")
+def system(tmp_path_factory):
+    domain = new_domain_id()
+    logs = tmp_path_factory.mktemp("reliability")
+    sim = start_sim(domain, logs, "watchdog_timeout:=0.3")
+    policy = start_policy(domain, logs)
+    learner = NodeProcess([*command("learner_node", "tbtl_learner.learner_node"), "--ros-args",
+                           "-p", f"runs_dir:={logs / 'runs'}"], domain, logs, "learner_node")
+    # A second sim without a policy, driven by the test with bad commands.
+    # (realtime: no second /clock on the domain).
+    bare_sim = NodeProcess([*command("sim_node", "tbtl_sim.sim_node"), "--ros-args", "-r", "__ns:=/bare",
+                            "-p", "mode:=realtime", "-p", "watchdog_timeout:=0.5"], domain, logs, "bare_sim")
+    # A policy node on the wall clock, fed states by the test.
+    wall_policy = NodeProcess([*command("policy_node", "tbtl_policy.policy_node"), "--ros-args", "-r", "__ns:=/wall"],
+                              domain, logs, "wall_policy")
+    client = Client(domain)
+    yield {"domain": domain, "client": client, "logs": logs, "nodes": [sim, policy, learner, bare_sim, wall_policy]}
+    client.close()
+    for process in (learner, policy, sim, bare_sim, wall_policy):
+        process.stop()
+
+
+def test_bad_input_campaign(system):
+    client, node = system["client"], system["client"].node
+    rng = np.random.default_rng(42)
+    counts = {"tried": 0, "errors": 0}
+
+    def expect_error(ok: bool, message: str = "x") -> None:
+        counts["tried"] += 1
+        assert not ok and message, "a bad input was accepted"
+        counts["errors"] += 1
+
+    set_policy = node.create_client(SetPolicy, "/tbtl/set_policy")
+    reset = node.create_client(ResetTask, "/tbtl/reset_task")
+    load = node.create_client(LoadLatentSkills, "/tbtl/load_latent_skills")
+    run = ActionClient(node, RunEpisode, "/tbtl/run_episode")
+    learn = ActionClient(node, Learn, "/tbtl/learn")
+    params = {n: node.create_client(SetParameters, f"/tbtl/{n}/set_parameters")
+              for n in ("sim_node", "policy_node", "learner_node")}
+    for c in (set_policy, reset, load, *params.values()):
+        assert c.wait_for_service(timeout_sec=30.0), c.srv_name
+    assert run.wait_for_server(timeout_sec=30.0) and learn.wait_for_server(timeout_sec=30.0)
+
+    for msg in bad_policy_messages(rng):
+        answer = client.call(set_policy, SetPolicy.Request(weights=msg))
+        expect_error(answer.success, answer.message)
+    for spec in bad_task_specs(rng):
+        answer = client.call(reset, ResetTask.Request(task=spec))
+        expect_error(answer.success, answer.message)
+    for duration in (-1.0, -1e9, math.nan, math.inf, -math.inf, 600.001, 1e6, -1e-9):
+        accepted, _ = client.goal(run, RunEpisode.Goal(duration=duration))
+        expect_error(accepted)
+    bad_goals = [Learn.Goal(family=f, method="scratch") for f in ("", "juggle", "BIC", "x" * 1000)]
+    bad_goals += [Learn.Goal(family="bic", method=m) for m in ("", "magic", "Tensor", "curriculum")]
+    bad_goals += [Learn.Goal(family="bic", method="tensor", evaluator=e) for e in ("gpu", "ROS", "cluster")]
+    bad_goals += [Learn.Goal(family="bic", method="curriculum", curriculum=c) for c in (["juggle"], ["reach", ""])]
+    bad_goals += [Learn.Goal(family="bic", method="scratch", target_task_count=n) for n in (51, 1000, 2**31)]
+    bad_goals += [Learn.Goal(family="bic", method="scratch", rollout_budget=n) for n in (10**7 + 1, 2**32 - 1)]
+    for goal in bad_goals:
+        accepted, _ = client.goal(learn, goal)
+        expect_error(accepted)
+    (system["logs"] / "bad_artifacts").mkdir()
+    artifacts = write_bad_artifacts(system["logs"] / "bad_artifacts")
+    for path in artifacts:
+        answer = client.call(load, LoadLatentSkills.Request(path=path))
+        expect_error(answer.success, answer.message)
+    for path in artifacts[:8]:  # the same files as a Learn source: accepted, then aborted with the reason
+        accepted, result = client.goal(learn, Learn.Goal(family="bic", method="tensor", source_artifact=path,
+                                                         target_task_count=1, rollout_budget=10))
+        assert accepted
+        expect_error(result.result.success, result.result.message)
+    for name, parameter in bad_parameters():
+        answer = client.call(params[name], SetParameters.Request(parameters=[parameter]))
+        expect_error(answer.results[0].successful, answer.results[0].reason)
+
+    # Commands: a sim with no policy, every tick answered with a bad command by the test.
+    states: list[ArmState] = []
+    publisher = node.create_publisher(AccelStamped, "/bare/ee_accel_cmd", RELIABLE)
+    bad_values = [math.nan, math.inf, -math.inf, 1e308, -1e308, 1e6, -1e6]
+
+    def answer_badly(state: ArmState) -> None:
+        states.append(state)
+        if state.in_episode:
+            cmd = AccelStamped()
+            cmd.header.stamp = state.header.stamp
+            cmd.accel.linear.x = bad_values[state.tick % len(bad_values)]
+            cmd.accel.linear.z = bad_values[(state.tick + 3) % len(bad_values)]
+            publisher.publish(cmd)
+
+    node.create_subscription(ArmState, "/bare/arm_state", answer_badly, qos_profile_sensor_data)
+    bare_run = ActionClient(node, RunEpisode, "/bare/run_episode")
+    assert bare_run.wait_for_server(timeout_sec=30.0)
+    wait_until(lambda: publisher.get_subscription_count() > 0, 20.0, "the bare sim's command subscription")
+    accepted, result = client.goal(bare_run, RunEpisode.Goal(duration=2.0), timeout=120.0)
+    assert accepted and result.result.result.ticks == 240
+    episode = [s for s in states if s.in_episode]
+    counts["tried"] += len({s.tick for s in episode})
+    counts["errors"] += len({s.tick for s in episode})  # each one clamped or zeroed by the sim
+    for s in episode:
+        assert all(math.isfinite(v) for v in (*s.position, *s.velocity))
+        assert max(abs(v) for v in s.velocity) <= 4.0 + 1e-9
+        assert -0.7 <= s.position[0] <= 0.7 and -0.5 <= s.position[1] <= 0.5
+
+    # States with NaN to a policy node on the wall clock: no non-finite command may come out, while
+    # the valid states in between are answered (so the node is really running its loop).
+    commands: list[AccelStamped] = []
+    node.create_subscription(AccelStamped, "/wall/ee_accel_cmd", commands.append, RELIABLE)
+    wall_set_policy = node.create_client(SetPolicy, "/wall/set_policy")
+    assert wall_set_policy.wait_for_service(timeout_sec=30.0)
+    assert client.call(wall_set_policy, SetPolicy.Request(weights=PolicyWeights(**good_policy_fields()))).success
+    fake_state = node.create_publisher(ArmState, "/wall/arm_state", qos_profile_sensor_data)
+    wait_until(lambda: fake_state.get_subscription_count() > 0, 20.0, "the wall policy's state subscription")
+    for k in range(240):
+        bad = [math.nan, math.inf, -math.inf][k % 3]
+        nan_state = k % 2 == 0
+        state = ArmState(in_episode=True, tick=k, episode_time=k * DT,
+                         position=[bad, 0.0] if nan_state else [0.0, 0.0], velocity=[0.0, bad] if nan_state else [0.0, 0.0])
+        state.header.stamp = node.get_clock().now().to_msg()
+        fake_state.publish(state)
+        counts["tried"] += nan_state
+        time.sleep(DT)
+    time.sleep(0.5)
+    assert commands, "the wall-clock policy answered no valid state"
+    assert all(math.isfinite(c.accel.linear.x) and math.isfinite(c.accel.linear.z) for c in commands)
+    counts["errors"] += 120  # every NaN state dropped (logged); none reached the command topic
+
+    assert counts["tried"] >= 1000, counts
+    assert counts["errors"] == counts["tried"]
+    for process in system["nodes"]:
+        assert process.running(), process.log()
+    # Everything still serves: a normal episode runs and succeeds.
+    commander = EpisodeCommander(context=client.context, node_name="reliability_commander")
+    try:
+        commander.wait_for_servers(20.0)
+        variant = TaskVariant("reach", (0.2, 0.1))
+        with ArmWorld() as world:
+            weights = fit_theta(demonstrate(variant, world), world.config)
+        assert commander.run(variant, weights).success
+    finally:
+        commander.close()
+    print(f"bad-input campaign: {counts['tried']} inputs, {counts['errors']} errors returned, 0 crashes")
+
+
+def test_policy_stalled_the_watchdog_brakes_within_three_periods(tmp_path):
+    """SIGSTOP (a hung process), not a kill: the first tick without a command already brakes."""
+    domain = new_domain_id()
+    sim = start_sim(domain, tmp_path, "watchdog_timeout:=0.1")
+    policy = start_policy(domain, tmp_path)
+    client = Client(domain)
+    commander = EpisodeCommander(context=client.context)
+    states: list[ArmState] = []
+    client.node.create_subscription(ArmState, "/tbtl/arm_state", states.append, qos_profile_sensor_data)
+    try:
+        commander.wait_for_servers(30.0)
+        variant = TaskVariant("reach", (0.5, 0.4))
+        w = np.zeros((28, 2))
+        w[:26], w[26], w[27] = 0.2, 400.0, 40.0  # moves up and forward for the whole episode
+        commander.reset_task(variant)
+        commander.set_policy(w)
+        results = []
+        runner = threading.Thread(target=lambda: results.append(commander.run_episode()))
+        runner.start()
+        wait_until(lambda: any(s.in_episode and s.tick >= 30 for s in states), 30.0, "the episode to get going")
+        policy.proc.send_signal(signal.SIGSTOP)
+        runner.join(60.0)
+        policy.proc.send_signal(signal.SIGCONT)
+        result = results[0]
+        assert "policy not responding" in result.fault
+        first_timeout = result.ticks - result.command_timeouts
+        by_tick = {s.tick: s for s in states if s.in_episode}
+        speed = {k: max(abs(v) for v in by_tick[k].velocity) for k in by_tick}
+        # The command before the stall may still have been applied once; from then on it only brakes.
+        assert all(speed[k + 1] <= speed[k] + 1e-12 for k in range(first_timeout + 1, result.ticks)
+                   if k in speed and k + 1 in speed)  # (sensor-data QoS: a state may be missing)
+        wait_until(lambda: not states[-1].in_episode and list(states[-1].velocity) == [0.0, 0.0], 5.0,
+                   "an idle state at rest")
+    finally:
+        commander.close()
+        client.close()
+        policy.stop()
+        sim.stop()
+
+
+def test_sim_killed_the_ros_evaluator_retries_and_counts_the_failure(tmp_path):
+    domain = new_domain_id()
+    sim = start_sim(domain, tmp_path)
+    policy = start_policy(domain, tmp_path)
+    client = Client(domain)
+    evaluator = RosEvaluator(context=client.context, server_timeout=20.0, retries=1, episode_timeout=10.0)
+    variant = target_variants("reach", 1)[0]
+    w = np.zeros((28, 2))
+    w[26], w[27] = 400.0, 40.0
+    try:
+        assert evaluator.evaluate([RolloutJob(variant, w)])[0].fault == ""
+        sim.stop(signal.SIGKILL)
+        results = []
+        worker = threading.Thread(target=lambda: results.append(evaluator.evaluate([RolloutJob(variant, w)])[0]))
+        worker.start()
+        time.sleep(1.0)
+        sim = start_sim(domain, tmp_path)  # restarted: the retry succeeds
+        worker.join(120.0)
+        assert results and results[0].fault == "" and results[0].ticks == 600
+        sim.stop(signal.SIGKILL)  # gone for good: the rollout is counted as failed, not scored
+        failed = evaluator.evaluate([RolloutJob(variant, w)])[0]
+        assert "episode failed after 2 attempts" in failed.fault and math.isnan(failed.cost)
+        assert evaluator.failures == 1
+        learner = TransferLearner([variant], LearnConfig(method="scratch", budget=16, seed=0))
+        learner.step(_OneShotEvaluator(failed))
+        assert learner.rollouts_used == 16 and learner.best_cost[0] == 1e6  # counted with the failure cost
+    finally:
+        evaluator.close()
+        client.close()
+        policy.stop()
+        sim.stop()
+
+
+class _OneShotEvaluator:
+    def __init__(self, result) -> None:
+        self.result = result
+
+    def evaluate(self, jobs):
+        return [self.result] * len(jobs)
+
+
+def test_learner_killed_mid_run_resumes_and_ends_as_uninterrupted(tmp_path):
+    domain = new_domain_id()
+    runs = tmp_path / "runs"
+
+    def start_learner() -> NodeProcess:
+        return NodeProcess([*command("learner_node", "tbtl_learner.learner_node"), "--ros-args",
+                            "-p", f"runs_dir:={runs}"], domain, tmp_path, f"learner_{time.monotonic_ns()}")
+
+    goal = Learn.Goal(family="reach", method="scratch", target_task_count=2, rollout_budget=320, seed=5,
+                      evaluator="inprocess")
+    learner = start_learner()
+    client = Client(domain)
+    progress: list[LearningProgress] = []
+    client.node.create_subscription(LearningProgress, "/tbtl/learner/progress", progress.append, 100)
+    action = ActionClient(client.node, Learn, "/tbtl/learn")
+    try:
+        assert action.wait_for_server(timeout_sec=30.0)
+        action.send_goal_async(goal)
+        wait_until(lambda: any(p.generation >= 4 for p in progress), 120.0, "four generations")
+        learner.stop(signal.SIGKILL)
+        killed_at = max(p.generation for p in progress)
+        checkpoint = runs / "reach__scratch__5" / "checkpoint.pkl"
+        saved = TransferLearner.load(checkpoint)
+        assert killed_at - saved.generation <= 1  # at most one generation lost
+        learner = start_learner()
+        wait_until(lambda: "ready: learn action" in learner.log(), 30.0, "the restarted learner")
+        time.sleep(1.0)  # discovery of the new server (the killed one may linger on the graph)
+        accepted, result = client.goal(action, goal, timeout=180.0)
+        assert accepted and result.result.success
+    finally:
+        client.close()
+        learner.stop()
+    uninterrupted = TransferLearner(target_variants("reach", 2), LearnConfig(method="scratch", budget=320, seed=5))
+    expected = uninterrupted.run(InProcessEvaluator())
+    resumed = TransferLearner.load(checkpoint).result()
+    assert np.array_equal(resumed.weights, expected.weights)
+    assert resumed.total_cost == expected.total_cost and resumed.rollouts_used == expected.rollouts_used
+    assert result.result.final_progress.best_cost == pytest.approx(float(expected.costs.min()))
+
+
+def test_deterministic_across_runs_and_evaluators():
+    variant = target_variants("bic", 1)[0]
+    w = np.zeros((28, 2))
+    w[:26] = np.random.default_rng(3).normal(0.0, 0.1, (26, 2))
+    w[26], w[27] = 300.0, 30.0
+    a = InProcessRollout()(variant, w).result
+    b = InProcessEvaluator().evaluate([RolloutJob(variant, w)])[0]
+    assert a.cost == b.cost and a.success == b.success
