@@ -14,7 +14,7 @@ from pathlib import Path
 from ament_index_python.packages import get_package_share_directory
 from geometry_msgs.msg import AccelStamped
 from rclpy.serialization import serialize_message
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer, WriterError
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from tbtl_msgs.msg import ArmState
@@ -63,7 +63,7 @@ class BagWriter:
         self.counts: dict[str, int] = {}
         try:
             self._writer.open()
-        except (OSError, Exception) as error:  # rosbags raises WriterError for unwritable folders
+        except (OSError, WriterError) as error:
             raise BagError(f"cannot write {self.path}: {error}") from error
 
     def add_topic(self, topic: str, type_name: str) -> None:
@@ -79,7 +79,11 @@ class BagWriter:
         self.counts[topic] += 1
 
     def close(self) -> None:
-        self._writer.close()
+        """Finalise the bag (MCAP summary, metadata.yaml); ``BagError`` when the disk refuses."""
+        try:
+            self._writer.close()
+        except OSError as error:
+            raise BagError(f"finalising {self.path} failed: {error}") from error
 
     def __enter__(self) -> BagWriter:
         return self

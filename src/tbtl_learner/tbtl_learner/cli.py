@@ -208,7 +208,10 @@ def cmd_record(node: Node, args) -> int:
     # Drain what has arrived, then finalise the bag (metadata.yaml, MCAP summary).
     for _ in range(100):
         rclpy.spin_once(node, timeout_sec=0.0)
-    bag.close()
+    try:
+        bag.close()
+    except BagError as error:
+        errors.append(str(error))
     counts = ", ".join(f"{t}: {n}" for t, n in bag.counts.items())
     if errors:
         print(f"tbtl record: {errors[0]}", file=sys.stderr)
