@@ -204,3 +204,30 @@ def test_realtime_mode_runs_on_the_wall_clock(tmp_path):
         rclpy.try_shutdown(context=context)
         policy.stop()
         sim.stop()
+
+
+def test_policy_node_runs_a_learned_policies_artifact(tmp_path):
+    """A policies artifact (T x 28 x 2) loads into the policy node by index; the episode over ROS
+    then equals the in-process one without any set_policy call."""
+    from tbtl_learner.latent_skills import save_policies
+
+    variants = source_variants("throw", 2)
+    weights = np.array([imitation_weights(v) for v in variants])
+    path = save_policies(tmp_path / "policies.npz", weights, {"families": ["throw"]})
+    domain = new_domain_id()
+    sim = start_sim(domain, tmp_path)
+    policy = start_policy(domain, tmp_path, f"weights_file:={path}", "weights_index:=1")
+    bad = start_policy(domain, tmp_path, f"weights_file:={path}", "weights_index:=5")
+    context = init_context(domain)
+    commander = EpisodeCommander(context=context)
+    try:
+        commander.wait_for_servers(30.0)
+        commander.reset_task(variants[1])
+        result = commander.run_episode()
+        assert result.cost == pytest.approx(InProcessRollout()(variants[1], weights[1]).result.cost, abs=1e-9)
+        assert bad.proc.wait(30) == 2 and "weights_index 5 is out of range for 2 policies" in bad.log()
+    finally:
+        commander.close()
+        rclpy.try_shutdown(context=context)
+        for process in (policy, bad, sim):
+            process.stop()

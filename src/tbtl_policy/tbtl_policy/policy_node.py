@@ -29,7 +29,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
 from tbtl_msgs.msg import ArmState
 from tbtl_msgs.srv import SetPolicy
-from tbtl_policy.network import RbfPdPolicy, weights_from_message_fields
+from tbtl_policy.network import RbfPdPolicy, validate_weights, weights_from_message_fields
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 MESSAGE_FIELDS = ("basis_count", "actuator_count", "theta", "psi", "basis_first_centre", "basis_last_centre",
@@ -48,9 +48,31 @@ PARAMETERS = {
                             120.0, 1.0, 2000.0),
     "max_acceleration": _double("m/s^2, per-axis clamp of the published command", 40.0, 0.1, 1000.0),
     "weights_file": ("", ParameterDescriptor(
-        description="optional .npz with an array 'weights' (28 x 2) to load at start", read_only=True,
+        description="optional .npz to load at start: 'weights' of shape 28 x 2, or T x 28 x 2 (a learned "
+                    "policies artifact; weights_index picks one)", read_only=True,
         type=ParameterType.PARAMETER_STRING)),
+    "weights_index": (0, ParameterDescriptor(
+        description="which policy of a T x 28 x 2 weights_file to run", read_only=True,
+        type=ParameterType.PARAMETER_INTEGER)),
 }
+
+
+def load_weights_file(path: str, index: int = 0) -> np.ndarray:
+    """W (28 x 2) from an .npz with 'weights' (28 x 2 or T x 28 x 2); ``ValueError`` saying what is wrong."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            weights = np.asarray(data["weights"], dtype=float)
+    except FileNotFoundError:
+        raise ValueError(f"weights_file {path} does not exist") from None
+    except KeyError:
+        raise ValueError(f"weights_file {path} has no 'weights' array") from None
+    except Exception as error:  # noqa: BLE001 - npz/zip errors of many kinds
+        raise ValueError(f"weights_file {path} is not a readable .npz: {error}") from None
+    if weights.ndim == 3:
+        if not 0 <= index < len(weights):
+            raise ValueError(f"weights_index {index} is out of range for {len(weights)} policies in {path}")
+        weights = weights[index]
+    return validate_weights(weights)
 
 
 class PolicyNode(Node):
@@ -77,8 +99,8 @@ class PolicyNode(Node):
         self.timer = self.create_timer(self.control_period, self._on_timer)
         weights_file = self.get_parameter("weights_file").value
         if weights_file:
-            with np.load(weights_file) as data:
-                self.policy = RbfPdPolicy(data["weights"], self.control_period)
+            weights = load_weights_file(weights_file, int(self.get_parameter("weights_index").value))
+            self.policy = RbfPdPolicy(weights, self.control_period)
         self.get_logger().info(
             f"ready: {self.control_rate:g} Hz on the {'sim' if self._uses_sim_time() else 'wall'} clock, "
             f"{'weights loaded' if self.policy else 'no weights yet (set_policy)'}"
@@ -153,6 +175,9 @@ def main(args=None) -> None:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ValueError as error:
+        print(f"policy_node: invalid parameters: {error}", flush=True)
+        raise SystemExit(2) from None
     finally:
         if node is not None:
             node.destroy_node()
