@@ -279,14 +279,17 @@ class TransferLearner:
         return cfg.mtl_l1 * float(np.abs(f.factors[2]).sum()) + cfg.mtl_l2 * float(
             (f.core**2).sum() + (f.factors[0] ** 2).sum() + (f.factors[1] ** 2).sum())
 
-    def _weights_of(self, task: int, x: np.ndarray, es_index: int) -> np.ndarray:
+    def _candidate_policies(self, x: np.ndarray, es_index: int) -> list[tuple[int, np.ndarray]]:
+        """The (task, W) pairs a search point of ES ``es_index`` stands for in the current phase."""
         if self.phase == "f":
-            return self.factors_of(x).tensor()[:, :, task]  # Eq. (5), task p's slice
-        if self.phase == "w":
-            return self.reference[task] + ROW_SCALES * x.reshape(2, WEIGHT_ROWS).T
+            tensor = self.factors_of(x).tensor()  # Eq. (5) once, a slice per task
+            return [(t, tensor[:, :, t]) for t in range(len(self.targets))]
+        if self.phase == "l":
+            latent = self.l_reference + self.l_scale * x.reshape(self.latent.shape)
+            return [(t, contract(latent, self.task_weights[t])) for t in range(len(self.targets))]
         if self.phase == "s":
-            return contract(self.latent, self.s_reference[task] + self.s_scale * x)
-        return contract(self.l_reference + self.l_scale * x.reshape(self.latent.shape), self.task_weights[task])
+            return [(es_index, contract(self.latent, self.s_reference[es_index] + self.s_scale * x))]
+        return [(es_index, self.reference[es_index] + ROW_SCALES * x.reshape(2, WEIGHT_ROWS).T)]
 
     def _generation_size(self) -> int:
         if self.phase in ("l", "f"):
@@ -303,18 +306,15 @@ class TransferLearner:
         if self.finished:
             return None
         cfg = self.config
-        T = len(self.targets)
         asked = [es.ask() for es in self.es]
         jobs, owners = [], []  # owners: (es index, candidate index, task)
         fitness_offsets: dict[tuple[int, int], float] = {}
         for e, candidates in enumerate(asked):
-            shared = self.phase in ("l", "f")
-            tasks = range(T) if shared else [e]
             for c, x in enumerate(candidates):
                 if self.phase == "f":
                     fitness_offsets[(e, c)] = self._factor_penalty(np.asarray(x))
-                for t in tasks:
-                    w, excess = repair(self._weights_of(t, np.asarray(x), e))
+                for t, raw in self._candidate_policies(np.asarray(x), e):
+                    w, excess = repair(raw)
                     jobs.append(RolloutJob(self.targets[t], w, cfg.seed))
                     owners.append((e, c, t, w, excess))
         results = evaluator.evaluate(jobs)
