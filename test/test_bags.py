@@ -48,7 +48,8 @@ def tiny_disk(tmp_path):
             ["mount", "-t", "tmpfs", "-o", "size=48k", "tmpfs", str(mount_point)], capture_output=True).returncode:
         pytest.skip("cannot mount a small tmpfs here (needs root) to fill a disk")
     yield mount_point
-    subprocess.run(["umount", str(mount_point)], check=False)
+    # Lazy: the failed writer may still hold its file open until it is garbage-collected.
+    subprocess.run(["umount", "-l", str(mount_point)], check=False)
 
 
 def test_a_full_disk_gives_a_clear_error(tiny_disk):
