@@ -21,9 +21,10 @@ from ros_support import NodeProcess, command, new_domain_id, start_policy, start
 
 from tbtl_learner.commander import EpisodeCommander, init_context
 from tbtl_learner.demonstrations import demonstrate, fit_theta
-from tbtl_learner.evaluation import InProcessEvaluator, RolloutJob, RosEvaluator
+from tbtl_learner.evaluation import InProcessEvaluator, RolloutJob
 from tbtl_learner.learning import LearnConfig, TransferLearner
 from tbtl_learner.rollout import InProcessRollout
+from tbtl_learner.ros_evaluator import RosEvaluator
 from tbtl_msgs.action import Learn, RunEpisode
 from tbtl_msgs.msg import ArmState, LearningProgress, PolicyWeights, TaskSpec
 from tbtl_msgs.srv import LoadLatentSkills, ResetTask, SetPolicy

@@ -1,8 +1,10 @@
 """The one evaluator interface the learners use: a batch of rollout jobs in, episode results out.
 
 Learners never know who runs an episode (dmpbbo-style). Implementations return identical
-results for identical jobs: :class:`InProcessEvaluator` (a pybullet world in this process) and
-:class:`RosEvaluator` (a sim_node + policy_node pair over DDS, in lockstep).
+results for identical jobs: :class:`InProcessEvaluator` (a pybullet world in this process),
+:class:`ProcessPoolEvaluator` (worlds in worker processes), and
+:class:`tbtl_learner.ros_evaluator.RosEvaluator` (a sim_node + policy_node pair over DDS, in
+lockstep; kept in its own module so that this one, and the learners, import no rclpy).
 """
 
 from __future__ import annotations
@@ -14,9 +16,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from rclpy.context import Context
 
-from tbtl_learner.commander import EpisodeCommander, EpisodeError
 from tbtl_learner.rollout import InProcessRollout
 from tbtl_sim.episode import EpisodeResult
 from tbtl_sim.physics import PhysicsConfig
@@ -96,47 +96,7 @@ def make_evaluator(kind: str = "inprocess", workers: int | None = None, **option
     if kind == "pool":
         return ProcessPoolEvaluator(workers, **options)
     if kind == "ros":
+        from tbtl_learner.ros_evaluator import RosEvaluator  # the only evaluator that needs rclpy
+
         return RosEvaluator(**options)
     raise ValueError(f"unknown evaluator {kind!r}; expected inprocess, pool or ros")
-
-
-class RosEvaluator:
-    """Runs jobs over ROS on one sim+policy pair under ``namespace`` (lockstep sim node).
-
-    An episode that cannot be run (a server gone, a timeout) is retried up to ``retries`` times,
-    waiting up to ``server_timeout`` for the servers to come back each time; if it still fails its
-    result carries the fault and a NaN cost, which the learners count as a failed rollout."""
-
-    def __init__(self, namespace: str = "/tbtl", context: Context | None = None,
-                 config: PhysicsConfig | None = None, duration: float = EPISODE_DURATION,
-                 server_timeout: float = 20.0, retries: int = 2, episode_timeout: float | None = None) -> None:
-        period = (config or PhysicsConfig()).control_period
-        self.commander = EpisodeCommander(namespace, context=context, control_period=period)
-        self.commander.wait_for_servers(server_timeout)
-        self.duration = duration
-        self.server_timeout = server_timeout
-        self.retries = retries
-        self.episode_timeout = episode_timeout
-        self.failures = 0  # episodes given up on
-
-    def _run(self, job: RolloutJob) -> EpisodeResult:
-        error = None
-        for attempt in range(self.retries + 1):
-            try:
-                if attempt:
-                    self.commander.wait_for_servers(self.server_timeout)
-                self.commander.reset_task(job.variant, job.seed)
-                self.commander.set_policy(job.weights)
-                return self.commander.run_episode(self.duration, timeout=self.episode_timeout)
-            except EpisodeError as caught:
-                error = caught
-        self.failures += 1
-        nan = float("nan")
-        return EpisodeResult(job.variant.family, nan, nan, nan, False, False, nan, nan, 0, 0,
-                             f"episode failed after {self.retries + 1} attempts: {error}")
-
-    def evaluate(self, jobs: Sequence[RolloutJob]) -> list[EpisodeResult]:
-        return [self._run(job) for job in jobs]
-
-    def close(self) -> None:
-        self.commander.close()

@@ -33,10 +33,11 @@ from rclpy.node import Node
 from tbtl_learner.bags import write_episode_bag
 from tbtl_learner.commander import EpisodeCommander, EpisodeError
 from tbtl_learner.demonstrations import demonstrate, fit_theta
-from tbtl_learner.evaluation import RosEvaluator, make_evaluator
+from tbtl_learner.evaluation import make_evaluator
 from tbtl_learner.experiments import imitation_sources
 from tbtl_learner.latent_skills import LatentSkills, load_latent_skills, save_latent_skills
 from tbtl_learner.rollout import InProcessRollout
+from tbtl_learner.ros_evaluator import RosEvaluator
 from tbtl_learner.runs import LearnRequest, run_learning
 from tbtl_msgs.action import Learn
 from tbtl_msgs.msg import LearningProgress
