@@ -61,15 +61,16 @@ class NodeProcess:
         return self.log_path.read_text()
 
 
-def start_sim(domain_id: int, log_dir: Path, *params: str) -> NodeProcess:
+def start_sim(domain_id: int, log_dir: Path, *params: str, name: str = "sim_node") -> NodeProcess:
     args = [*command("sim_node", "tbtl_sim.sim_node"), "--ros-args", *(x for p in params for x in ("-p", p))]
-    return NodeProcess(args, domain_id, log_dir, "sim_node")
+    return NodeProcess(args, domain_id, log_dir, name)
 
 
-def start_policy(domain_id: int, log_dir: Path, *params: str) -> NodeProcess:
+def start_policy(domain_id: int, log_dir: Path, *params: str, name: str = "policy_node") -> NodeProcess:
+    """``name`` names the log file (give two nodes in one folder different names)."""
     args = [*command("policy_node", "tbtl_policy.policy_node"), "--ros-args", "-p", "use_sim_time:=true",
             *(x for p in params for x in ("-p", p))]
-    return NodeProcess(args, domain_id, log_dir, "policy_node")
+    return NodeProcess(args, domain_id, log_dir, name)
 
 
 def wait_until(predicate, timeout: float, what: str, period: float = 0.05) -> None:

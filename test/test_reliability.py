@@ -382,7 +382,7 @@ def test_sim_killed_the_ros_evaluator_retries_and_counts_the_failure(tmp_path):
         worker = threading.Thread(target=lambda: results.append(evaluator.evaluate([RolloutJob(variant, w)])[0]))
         worker.start()
         time.sleep(1.0)
-        sim = start_sim(domain, tmp_path)  # restarted: the retry succeeds
+        sim = start_sim(domain, tmp_path, name="sim_node_restarted")  # restarted: the retry succeeds
         worker.join(120.0)
         assert results and results[0].fault == "" and results[0].ticks == 600
         sim.stop(signal.SIGKILL)  # gone for good: the rollout is counted as failed, not scored

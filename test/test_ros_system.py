@@ -217,7 +217,7 @@ def test_policy_node_runs_a_learned_policies_artifact(tmp_path):
     domain = new_domain_id()
     sim = start_sim(domain, tmp_path)
     policy = start_policy(domain, tmp_path, f"weights_file:={path}", "weights_index:=1")
-    bad = start_policy(domain, tmp_path, f"weights_file:={path}", "weights_index:=5")
+    bad = start_policy(domain, tmp_path, f"weights_file:={path}", "weights_index:=5", name="bad_policy")
     context = init_context(domain)
     commander = EpisodeCommander(context=context)
     try:
