@@ -22,7 +22,6 @@ end-effector is braked to rest for that tick (at most ``max_acceleration``). Aft
 
 from __future__ import annotations
 
-import math
 import threading
 import time
 from dataclasses import dataclass
@@ -228,8 +227,10 @@ class SimNode(Node):
             self._command = accel
 
     def _on_goal(self, goal: RunEpisode.Goal) -> GoalResponse:
-        if not (goal.duration == 0.0 or (math.isfinite(goal.duration) and 0.0 < goal.duration <= 600.0)):
-            self.get_logger().warning(f"run_episode rejected: duration {goal.duration} s not in (0, 600]")
+        try:
+            tick_count(goal.duration or self.config.episode_duration, self.config.physics.control_period)
+        except ValueError as error:
+            self.get_logger().warning(f"run_episode rejected: {error}")
             return GoalResponse.REJECT
         if self._busy.locked():
             self.get_logger().warning("run_episode rejected: an episode is already running")
@@ -260,9 +261,8 @@ class SimNode(Node):
             self._busy.release()
 
     def _run_episode(self, goal_handle, result: RunEpisode.Result) -> RunEpisode.Result:
-        duration = goal_handle.request.duration or self.config.episode_duration
+        duration = goal_handle.request.duration or self.config.episode_duration  # validated by _on_goal
         physics = self.config.physics
-        tick_count(duration, physics.control_period)  # validates
         self._episode_id += 1
         recorder = EpisodeRecorder(self.world, self.variant, duration)
         feedback = RunEpisode.Feedback(ticks_total=recorder.ticks)
