@@ -27,7 +27,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
 from tbtl_learner.commander import EpisodeCommander, init_context
-from tbtl_learner.demonstrations import demonstrate, fit_theta
+from tbtl_learner.demonstrations import imitation_policy
 from tbtl_learner.rollout import InProcessRollout
 from tbtl_msgs.msg import ArmState
 from tbtl_sim.physics import ArmWorld
@@ -157,7 +157,7 @@ def main() -> int:
     context = init_context(args.domain)
     variant = source_variants("bic", 1)[0]
     with ArmWorld() as world:
-        weights = fit_theta(demonstrate(variant, world, seed=0), world.config)
+        weights = imitation_policy(variant, world)
     steps = 600
 
     rollout = InProcessRollout()

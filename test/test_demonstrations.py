@@ -53,7 +53,7 @@ def test_fit_recovers_a_path_the_policy_can_make(world, rollout):
 @pytest.mark.parametrize("family", ["reach", "throw", "bic"])
 def test_imitation_of_demonstrations_succeeds(world, rollout, family):
     for i, variant in enumerate(source_variants(family, 2)):
-        demo = demonstrate(variant, world, seed=i) if family == "bic" else demonstrate(variant, world)
+        demo = demonstrate(variant, world, seed=i)
         if family != "bic":  # the analytic demonstrations succeed when replayed
             assert replay(world, demo).result.success
         assert rollout(variant, fit_theta(demo, world.config)).result.success

@@ -20,7 +20,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from ros_support import NodeProcess, command, new_domain_id, start_policy, start_sim, wait_until
 
 from tbtl_learner.commander import EpisodeCommander, init_context
-from tbtl_learner.demonstrations import demonstrate, fit_theta
+from tbtl_learner.demonstrations import imitation_policy
 from tbtl_learner.evaluation import InProcessEvaluator, RolloutJob
 from tbtl_learner.learning import LearnConfig, TransferLearner
 from tbtl_learner.rollout import InProcessRollout
@@ -319,7 +319,7 @@ def test_bad_input_campaign(system):
         commander.wait_for_servers(20.0)
         variant = TaskVariant("reach", (0.2, 0.1))
         with ArmWorld() as world:
-            weights = fit_theta(demonstrate(variant, world), world.config)
+            weights = imitation_policy(variant, world)
         assert commander.run(variant, weights).success
     finally:
         commander.close()

@@ -72,3 +72,20 @@ def test_trajectory_shapes(rollout):
     assert t.ee_position.shape == t.ball_position.shape == (121, 2) and t.string_taut.dtype == bool
     with pytest.raises(ValueError, match="duration"):
         rollout(source_variants("cast", 1)[0], random_weights(5), duration=-1.0)
+
+
+def test_brake_to_rest_stops_the_arm_with_safe_stop_ticks():
+    from tbtl_sim.episode import EpisodeRecorder
+    from tbtl_sim.physics import ArmWorld
+
+    with ArmWorld() as world:
+        recorder = EpisodeRecorder(world, source_variants("reach", 1)[0], duration=1.0)
+        for _ in range(10):
+            recorder.step(np.array([40.0, 0.0]))
+        speed = float(world.ee_velocity[0])
+        assert speed > 3.0
+        ticks = recorder.brake_to_rest()
+        # At most max_acceleration of braking: speed / (40 m/s^2 * dt) ticks, rounded up.
+        assert ticks == int(np.ceil(speed / (40.0 * world.config.control_period) - 1e-9))
+        assert world.ee_velocity.tolist() == [0.0, 0.0]
+        assert recorder.command_timeouts == ticks

@@ -15,7 +15,7 @@ from ros_support import NodeProcess, command, new_domain_id, ros_env, start_poli
 
 from tbtl_learner.bags import bag_info, read_messages
 from tbtl_learner.commander import EpisodeCommander, init_context
-from tbtl_learner.demonstrations import demonstrate, fit_theta
+from tbtl_learner.demonstrations import imitation_policy
 from tbtl_learner.rollout import InProcessRollout
 from tbtl_msgs.msg import ArmState, PolicyWeights, TaskSpec
 from tbtl_msgs.srv import ResetTask, SetPolicy
@@ -44,8 +44,7 @@ def system(tmp_path_factory):
 
 def imitation_weights(variant: TaskVariant) -> np.ndarray:
     with ArmWorld() as world:
-        demo = demonstrate(variant, world, seed=0) if variant.family in ("bic", "cast") else demonstrate(variant, world)
-        return fit_theta(demo, world.config)
+        return imitation_policy(variant, world)
 
 
 @pytest.mark.parametrize("family", ["reach", "throw", "bic", "cast"])

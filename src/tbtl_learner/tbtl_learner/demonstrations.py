@@ -239,13 +239,20 @@ def optimised_demonstration(
     return _via_demo(variant, world.config, duration, best_x)
 
 
-def demonstrate(variant: TaskVariant, world: ArmWorld, start: np.ndarray | None = None, **options) -> Demonstration:
-    """The demonstration of ``variant`` by its family's procedure (see the module docstring)."""
+def demonstrate(variant: TaskVariant, world: ArmWorld, seed: int = 0, start: np.ndarray | None = None,
+                **options) -> Demonstration:
+    """The demonstration of ``variant`` by its family's procedure (see the module docstring); ``seed``
+    (and ``start``, ``options``) steer the optimised families and are ignored by the analytic ones."""
     if variant.family == "reach":
         return reach_demonstration(variant, world.config)
     if variant.family == "throw":
         return throw_demonstration(variant, world)
-    return optimised_demonstration(variant, world, start, **options)
+    return optimised_demonstration(variant, world, start, seed=seed, **options)
+
+
+def imitation_policy(variant: TaskVariant, world: ArmWorld, seed: int = 0) -> np.ndarray:
+    """W (28 x 2) imitating ``variant``'s demonstration: :func:`demonstrate`, then :func:`fit_theta`."""
+    return fit_theta(demonstrate(variant, world, seed), world.config)
 
 
 # ----------------------------------------------------------------------------------- imitation

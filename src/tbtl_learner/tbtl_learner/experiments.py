@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tbtl_learner.demonstrations import demonstrate, fit_theta
+from tbtl_learner.demonstrations import imitation_policy
 from tbtl_learner.evaluation import Evaluator, make_evaluator
 from tbtl_learner.latent_skills import (
     LatentSkills,
@@ -41,8 +41,7 @@ def imitation_sources(family: str, count: int = 16, rank: int = 8, cache: str | 
         return load_latent_skills(path)
     variants = source_variants(family, count)
     with ArmWorld() as world:
-        weights = [fit_theta(demonstrate(v, world, seed=i) if family in ("bic", "cast") else demonstrate(v, world),
-                             world.config) for i, v in enumerate(variants)]
+        weights = [imitation_policy(v, world, seed=i) for i, v in enumerate(variants)]
     skills = extract_latent_skills(weights, rank, metadata={
         "families": [family], "source": "imitation of computed demonstrations",
         "source_parameters": [v.named() for v in variants]})

@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
         rows, fitted = [], []
         variants = source_variants(family, args.variants)
         for i, variant in enumerate(variants):
-            demo = demonstrate(variant, world) if family in ("reach", "throw") else demonstrate(variant, world, seed=i)
+            demo = demonstrate(variant, world, seed=i)
             demo_result = replay(world, demo).result
             fitted.append(fit_theta(demo, world.config))
             episode = rollout(variant, fitted[-1])

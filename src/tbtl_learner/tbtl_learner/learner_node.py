@@ -32,7 +32,7 @@ from rclpy.node import Node
 
 from tbtl_learner.bags import write_episode_bag
 from tbtl_learner.commander import EpisodeCommander, EpisodeError
-from tbtl_learner.demonstrations import demonstrate, fit_theta
+from tbtl_learner.demonstrations import imitation_policy
 from tbtl_learner.evaluation import make_evaluator
 from tbtl_learner.experiments import imitation_sources
 from tbtl_learner.latent_skills import LatentSkills, load_latent_skills, save_latent_skills
@@ -101,8 +101,7 @@ class LearnerNode(Node):
             world = ArmWorld()
             best = None
             for i, variant in enumerate(source_variants(self.family, self.episodes_on_start)):
-                demo = demonstrate(variant, world, seed=i) if self.family in ("bic", "cast") else demonstrate(variant, world)
-                weights = fit_theta(demo, world.config)
+                weights = imitation_policy(variant, world, seed=i)
                 result = self.commander.run(variant, weights)
                 self.get_logger().info(
                     f"episode {i + 1}/{self.episodes_on_start} {self.family} {variant.named()}: "

@@ -126,6 +126,17 @@ class EpisodeRecorder:
         self.tick = k + 1
         self._record_state(self.tick)
 
+    def brake_to_rest(self, on_tick=None) -> int:
+        """The watchdog's end of a faulted episode: safe-stop ticks (``step(None)``) until the
+        end-effector is at rest or the ticks run out; ``on_tick()`` after each. Returns the ticks."""
+        ticks = 0
+        while not self.done and np.any(self.world.ee_velocity != 0.0):
+            self.step(None)
+            ticks += 1
+            if on_tick is not None:
+                on_tick()
+        return ticks
+
     def trajectory(self) -> Trajectory:
         k = self.tick
         return Trajectory(

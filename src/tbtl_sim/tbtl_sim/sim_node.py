@@ -287,7 +287,8 @@ class SimNode(Node):
                 consecutive += 1
                 recorder.step(None)
                 if consecutive >= self.config.max_consecutive_timeouts:
-                    braking = self._brake_to_rest(recorder)
+                    braking = recorder.brake_to_rest(
+                        lambda: self._publish_tick(recorder.tick, recorder.times[recorder.tick]))
                     fault = (f"policy not responding: no command for {consecutive} consecutive ticks "
                              f"(watchdog {self.config.watchdog_timeout:g} s); end-effector braked to rest "
                              f"in {consecutive + braking} ticks")
@@ -313,16 +314,6 @@ class SimNode(Node):
         else:
             goal_handle.succeed()
         return result
-
-    def _brake_to_rest(self, recorder: EpisodeRecorder) -> int:
-        """Keep applying the watchdog's safe stop, without waiting for commands, until the
-        end-effector is at rest (or the episode's ticks run out); return the ticks it took."""
-        ticks = 0
-        while not recorder.done and np.any(self.world.ee_velocity != 0.0):
-            recorder.step(None)
-            ticks += 1
-            self._publish_tick(recorder.tick, recorder.times[recorder.tick])
-        return ticks
 
     def _publish_tick(self, k: int, episode_time: float, in_episode: bool = True) -> int:
         """Publish the state of tick k (lockstep: advance sim time by one tick and publish /clock first);
