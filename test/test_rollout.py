@@ -1,6 +1,7 @@
 """In-process rollouts: deterministic, seeded, and the ball's mass matters."""
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -89,3 +90,18 @@ def test_brake_to_rest_stops_the_arm_with_safe_stop_ticks():
         assert ticks == int(np.ceil(speed / (40.0 * world.config.control_period) - 1e-9))
         assert world.ee_velocity.tolist() == [0.0, 0.0]
         assert recorder.command_timeouts == ticks
+
+
+def test_results_equal_the_golden_episodes(rollout):
+    """The hot path's speed-ups change no result: the trajectories recorded by the reference code
+    (test/make_golden_episodes.py: catches, basket throws, touches, random motion) are reproduced
+    bit for bit, in an order that interleaves scenes."""
+    from make_golden_episodes import OUT, trajectory_digest
+
+    records = json.loads(OUT.read_text())
+    for record in records[::-1] + records:
+        variant = source_variants(record["family"])[record["source_index"]]
+        episode = rollout(variant, np.array(record["weights"]))
+        assert episode.result.cost == record["cost"], record["family"]
+        assert episode.result.success == record["success"]
+        assert trajectory_digest(episode.trajectory) == record["digest"], record["family"]

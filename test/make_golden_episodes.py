@@ -1,0 +1,55 @@
+"""Writes test/data/golden_episodes.json: fixed (variant, W) inputs and the results they gave.
+
+Run once, before a change to the simulation's hot path, with the code whose results are the
+reference; ``test_rollout.py::test_results_equal_the_golden_episodes`` then checks that the
+changed code gives the same trajectories bit for bit. Inputs: each family's imitation policy on
+two source variants (balls caught, thrown into baskets, cups touched) and a random policy.
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from tbtl_learner.demonstrations import imitation_policy
+from tbtl_learner.rollout import InProcessRollout
+from tbtl_sim.tasks import FAMILIES, source_variants
+
+OUT = Path(__file__).parent / "data" / "golden_episodes.json"
+
+
+def trajectory_digest(trajectory) -> list[float]:
+    """Sums that change with any bit of the trajectory (ee, ball, actions)."""
+    return [
+        float(np.nansum(trajectory.ee_position)), float(np.nansum(trajectory.ball_position)),
+        float(np.nansum(trajectory.ball_velocity)), float(np.nansum(trajectory.actions)),
+    ]
+
+
+def main() -> None:
+    rollout = InProcessRollout()
+    rng = np.random.default_rng(7)
+    cases = []
+    for family in FAMILIES:
+        for index in (0, 5):
+            variant = source_variants(family)[index]
+            weights = imitation_policy(variant, rollout.world, 0)
+            cases.append((family, index, weights))
+        random = np.zeros((28, 2))
+        random[:26] = rng.normal(0.0, 0.15, (26, 2))
+        random[26], random[27] = 300.0, 30.0
+        cases.append((family, 1, random))
+    records = []
+    for family, index, weights in cases:
+        episode = rollout(source_variants(family)[index], weights)
+        records.append({
+            "family": family, "source_index": index, "weights": weights.tolist(),
+            "cost": episode.result.cost, "success": episode.result.success,
+            "digest": trajectory_digest(episode.trajectory),
+        })
+        print(family, index, episode.result.cost, episode.result.success)
+    OUT.write_text(json.dumps(records, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
