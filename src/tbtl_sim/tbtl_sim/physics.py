@@ -14,6 +14,7 @@ walls), so a ball that falls in stays in and a ball that hits a wall bounces off
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -115,16 +116,39 @@ class SceneSpec:
     fixed_cup_position: tuple[float, float] = (0.0, 0.0)  # m, floor centre in tbtl_home
 
 
-class ArmWorld:
-    """Owns one pybullet DIRECT client; :meth:`reset` builds a scene, :meth:`step` runs one control tick."""
+@dataclass
+class _BuiltScene:
+    """One scene built in its own pybullet DIRECT client, with the saved state it starts from."""
 
-    def __init__(self, config: PhysicsConfig | None = None) -> None:
+    client: int
+    ball: int | None
+    cup: int | None  # the cup on the end-effector (ball-in-cup), moved kinematically
+    cup_reach: float  # m, a ball farther than this from the cup cannot touch it within a physics step
+    start_state: int  # pybullet saveState id of the scene at rest
+
+
+class ArmWorld:
+    """Runs episodes of one scene at a time: :meth:`reset` sets a scene up, :meth:`step` runs one control tick.
+
+    Each scene (a :class:`SceneSpec`) is built once, in its own pybullet DIRECT client, and its start
+    saved with ``saveState``; a later reset to the same scene ``restoreState`` restores it, which puts every
+    body, velocity and contact back as built (a tenth of the cost of building). An episode never
+    depends on the ones before (tested bit for bit against golden episodes, interleaving scenes).
+    The ``scene_cache`` most recently used scenes keep their clients.
+    """
+
+    def __init__(self, config: PhysicsConfig | None = None, scene_cache: int = 64) -> None:
+        if scene_cache < 1:
+            raise ValueError(f"scene_cache must be >= 1, got {scene_cache}")
         self.config = config or PhysicsConfig()
         import pybullet  # here, not at module level: tools that only need the constants stay light
 
-        self._client = pybullet.connect(pybullet.DIRECT)
         self._p = pybullet
-        self._bodies: list[int] = []
+        self._scene_cache = int(scene_cache)
+        self._built_scenes: OrderedDict[SceneSpec, _BuiltScene] = OrderedDict()
+        self._built: _BuiltScene | None = None
+        self._closed = False
+        self._cup_synced: tuple[float, float] = (0.0, 0.0)
         self.scene = SceneSpec()
         self.time = 0.0
         self.tick = 0
@@ -135,10 +159,13 @@ class ArmWorld:
         self.string_stretch = np.nan  # m, distance - rest length (> 0: taut)
 
     def close(self) -> None:
-        """Disconnect the pybullet client."""
-        if self._client is not None and self._p.isConnected(self._client):
-            self._p.disconnect(self._client)
-        self._client = None
+        """Disconnect every pybullet client of this world."""
+        for built in self._built_scenes.values():
+            if self._p.isConnected(built.client):
+                self._p.disconnect(built.client)
+        self._built_scenes.clear()
+        self._built = None
+        self._closed = True
 
     def __enter__(self) -> ArmWorld:
         return self
@@ -146,48 +173,74 @@ class ArmWorld:
     def __exit__(self, *exc) -> None:
         self.close()
 
+    @property
+    def _client(self) -> int | None:
+        return None if self._built is None else self._built.client
+
+    @property
+    def _ball(self) -> int | None:
+        return None if self._built is None else self._built.ball
+
     # ----------------------------------------------------------------------------- building
     def reset(self, scene: SceneSpec) -> None:
-        """Rebuild the world for ``scene``: end-effector at home and at rest, ball at rest.
-
-        The pybullet world is rebuilt from nothing, so an episode never depends on the ones before.
-        """
-        p, c = self._p, self._client
-        p.resetSimulation(physicsClientId=c)
-        p.setGravity(0.0, 0.0, -GRAVITY, physicsClientId=c)
-        p.setTimeStep(self.config.physics_period, physicsClientId=c)
-        p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=c)
+        """Set ``scene`` up: end-effector at home and at rest, ball at rest, as if built from nothing."""
+        if self._closed:
+            raise RuntimeError("this ArmWorld is closed")
+        if scene.ball_mass is not None and not (np.isfinite(scene.ball_mass) and scene.ball_mass > 0):
+            raise ValueError(f"ball mass must be positive, got {scene.ball_mass}")
+        built = self._built_scenes.get(scene)
+        if built is None:
+            built = self._build(scene)
+            self._built_scenes[scene] = built
+            while len(self._built_scenes) > self._scene_cache:
+                _, evicted = self._built_scenes.popitem(last=False)
+                self._p.disconnect(evicted.client)
+        else:
+            self._built_scenes.move_to_end(scene)
+            self._p.restoreState(built.start_state, physicsClientId=built.client)
+        self._built = built
+        self._cup_synced = (0.0, 0.0)
         self.scene = scene
         self.time = 0.0
         self.tick = 0
         self.ee_position = np.zeros(2)
         self.ee_velocity = np.zeros(2)
-        ground = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
-        self._ground = p.createMultiBody(0.0, ground, basePosition=[0, 0, 0], physicsClientId=c)
-        self._cup = None
-        if scene.cup_on_effector is not None:
-            self._cup = self._make_cup(scene.cup_on_effector, self.ee_position)
-        if scene.fixed_cup is not None:
-            self._make_cup(scene.fixed_cup, np.asarray(scene.fixed_cup_position, dtype=float))
-        self._ball = None
         self.ball_position = np.full(2, np.nan)
         self.ball_velocity = np.full(2, np.nan)
         self.string_stretch = np.nan
-        if scene.ball_mass is not None:
-            if not (np.isfinite(scene.ball_mass) and scene.ball_mass > 0):
-                raise ValueError(f"ball mass must be positive, got {scene.ball_mass}")
-            start = self._ball_rest_position(scene)
-            sphere = p.createCollisionShape(p.GEOM_SPHERE, radius=BALL_RADIUS, physicsClientId=c)
-            self._ball = p.createMultiBody(
-                scene.ball_mass, sphere, basePosition=self._world(start), physicsClientId=c
-            )
-            p.changeDynamics(
-                self._ball, -1, linearDamping=0.0, angularDamping=0.0, restitution=0.2,
-                lateralFriction=0.5, physicsClientId=c,
-            )
-            self.ball_position = start.copy()
+        if built.ball is not None:
+            self.ball_position = self._ball_rest_position(scene)
             self.ball_velocity = np.zeros(2)
             self._update_stretch()
+
+    def _build(self, scene: SceneSpec) -> _BuiltScene:
+        p = self._p
+        c = p.connect(p.DIRECT)
+        p.setGravity(0.0, 0.0, -GRAVITY, physicsClientId=c)
+        p.setTimeStep(self.config.physics_period, physicsClientId=c)
+        p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=c)
+        ground = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
+        p.createMultiBody(0.0, ground, basePosition=[0, 0, 0], physicsClientId=c)
+        cup, cup_reach = None, math.inf
+        if scene.cup_on_effector is not None:
+            geometry = scene.cup_on_effector
+            cup = self._make_cup(c, geometry, np.zeros(2))
+            # Farthest point of the cup from its floor centre, plus the ball, a contact margin and
+            # more than any distance ball and cup can close within one physics step.
+            half_width = geometry.inner_radius + geometry.wall
+            cup_reach = math.hypot(half_width, max(geometry.depth, geometry.wall)) + BALL_RADIUS + 0.1
+        if scene.fixed_cup is not None:
+            self._make_cup(c, scene.fixed_cup, np.asarray(scene.fixed_cup_position, dtype=float))
+        ball = None
+        if scene.ball_mass is not None:
+            start = self._ball_rest_position(scene)
+            sphere = p.createCollisionShape(p.GEOM_SPHERE, radius=BALL_RADIUS, physicsClientId=c)
+            ball = p.createMultiBody(scene.ball_mass, sphere, basePosition=self._world(start), physicsClientId=c)
+            p.changeDynamics(
+                ball, -1, linearDamping=0.0, angularDamping=0.0, restitution=0.2,
+                lateralFriction=0.5, physicsClientId=c,
+            )
+        return _BuiltScene(c, ball, cup, cup_reach, p.saveState(physicsClientId=c))
 
     def place_ball(self, position, velocity=(0.0, 0.0)) -> None:
         """Put the ball at ``position`` (m) with ``velocity`` (m/s), tbtl_home frame (for set-ups and tests)."""
@@ -204,14 +257,15 @@ class ArmWorld:
         self._update_stretch()
 
     def _ball_rest_position(self, scene: SceneSpec) -> np.ndarray:
+        """Where the ball starts: at the end-effector's home position, or hanging from it at rest."""
         if scene.string_length is None:
-            return self.ee_position.copy()
+            return np.zeros(2)
         # Hanging at rest: stretched by m g / k below the end-effector.
         sag = scene.string_length + scene.ball_mass * GRAVITY / self.config.string.stiffness
-        return self.ee_position + np.array([0.0, -sag])
+        return np.array([0.0, -sag])
 
-    def _make_cup(self, cup: CupGeometry, floor_centre: np.ndarray) -> int:
-        p, c = self._p, self._client
+    def _make_cup(self, c: int, cup: CupGeometry, floor_centre: np.ndarray) -> int:
+        p = self._p
         r, d, w = cup.inner_radius, cup.depth, cup.wall
         half_extents = [
             [r + w, r + w, w / 2],  # floor
@@ -238,10 +292,13 @@ class ArmWorld:
     def clamp_command(self, acceleration: np.ndarray) -> np.ndarray:
         """The command the end-effector executes: per-axis clamp to the acceleration limit; a
         command that is not two finite numbers becomes zero acceleration."""
-        a = np.asarray(acceleration, dtype=float)
-        if a.shape != (2,):
-            return np.zeros(2)
-        ax, az = float(a[0]), float(a[1])
+        if type(acceleration) is np.ndarray and acceleration.shape == (2,):
+            ax, az = acceleration.tolist()
+        else:
+            a = np.asarray(acceleration, dtype=float)
+            if a.shape != (2,):
+                return np.zeros(2)
+            ax, az = float(a[0]), float(a[1])
         if not (math.isfinite(ax) and math.isfinite(az)):
             return np.zeros(2)
         limit = self.config.limits.max_acceleration
@@ -255,31 +312,51 @@ class ArmWorld:
     def step(self, acceleration: np.ndarray) -> np.ndarray:
         """Advance one control tick under ``acceleration`` (m/s^2); return the acceleration applied.
 
-        The loop over physics substeps works on Python floats: it is the hot path of every rollout.
+        The hot path of every rollout: the substep loop works on Python floats and makes only the
+        pybullet calls the scene needs. The end-effector's state is what was commanded (never
+        queried back); the ball is read back only when a string pulls it or the cup may touch it;
+        the cup on the end-effector is moved only while the ball is within reach of where it is
+        or where pybullet last had it (elsewhere it cannot touch the ball, so this changes nothing);
+        a scene without a ball is not stepped in pybullet at all.
         """
         a = self.clamp_command(acceleration)
         ax, az = float(a[0]), float(a[1])
-        p, c = self._p, self._client
+        built = self._built
+        if built is None:
+            raise RuntimeError("reset() the world before stepping it")
+        p, c = self._p, built.client
         h = self.config.physics_period
         limits = self.config.limits
-        scene = self.scene
-        ball, cup = self._ball, self._cup
-        string_length = scene.string_length if ball is not None else None
-        held_until = scene.ball_held_until if ball is not None else None
-        k, damping = self.config.string.stiffness, self.config.string.damping
         x_low, x_high = limits.workspace_x
         z_low, z_high = limits.workspace_z
         vmax = limits.max_speed
         x, z = float(self.ee_position[0]), float(self.ee_position[1])
         vx, vz = float(self.ee_velocity[0]), float(self.ee_velocity[1])
+        substeps = self.config.substeps
+        ball = built.ball
+        if ball is None:
+            for _ in range(substeps):
+                vx, x, vz, z = _ee_substep(vx, x, vz, z, ax, az, h, vmax, x_low, x_high, z_low, z_high)
+            self._finish_tick(x, z, vx, vz)
+            return a
+        scene = self.scene
+        cup = built.cup
+        cup_reach2 = built.cup_reach**2
+        cx, cz = self._cup_synced
+        string_length = scene.string_length
+        held_until = scene.ball_held_until if scene.ball_held_until is not None else -math.inf
+        k, damping = self.config.string.stiffness, self.config.string.damping
+        read_each_substep = string_length is not None or cup is not None
         bx, bz = float(self.ball_position[0]), float(self.ball_position[1])
         bvx, bvz = float(self.ball_velocity[0]), float(self.ball_velocity[1])
         time = self.time
         identity = (0.0, 0.0, 0.0, 1.0)
         zero = (0.0, 0.0, 0.0)
         world_frame = p.WORLD_FRAME
-        for _ in range(self.config.substeps):
-            # Ideal IK: semi-implicit Euler on the end-effector, speed and workspace clamped.
+        step_simulation, reset_pose, reset_velocity = p.stepSimulation, p.resetBasePositionAndOrientation, p.resetBaseVelocity
+        get_pose, get_velocity, apply_force = p.getBasePositionAndOrientation, p.getBaseVelocity, p.applyExternalForce
+        for _ in range(substeps):
+            # _ee_substep, inlined (hot path)
             vx = min(max(vx + ax * h, -vmax), vmax)
             vz = min(max(vz + az * h, -vmax), vmax)
             x += vx * h
@@ -290,42 +367,51 @@ class ArmWorld:
             if z < z_low or z > z_high:
                 z = min(max(z, z_low), z_high)
                 vz = 0.0
-            if cup is not None:
-                p.resetBasePositionAndOrientation(cup, (x, 0.0, z + HOME_HEIGHT), identity, physicsClientId=c)
-                p.resetBaseVelocity(cup, (vx, 0.0, vz), zero, physicsClientId=c)
-            if ball is not None:
-                if held_until is not None and time < held_until - 1e-12:
-                    p.resetBasePositionAndOrientation(ball, (x, 0.0, z + HOME_HEIGHT), identity, physicsClientId=c)
-                    p.resetBaseVelocity(ball, (vx, 0.0, vz), zero, physicsClientId=c)
-                elif string_length is not None:
-                    # One-sided spring-damper: pulls the ball towards the end-effector when stretched.
-                    dx, dz = x - bx, z - bz
-                    distance = (dx * dx + dz * dz) ** 0.5
-                    stretch = distance - string_length
-                    if stretch > 0.0:
-                        ux, uz = dx / distance, dz / distance
-                        tension = k * stretch + damping * (ux * (vx - bvx) + uz * (vz - bvz))
-                        if tension > 0.0:
-                            p.applyExternalForce(
-                                ball, -1, (tension * ux, 0.0, tension * uz), (bx, 0.0, bz + HOME_HEIGHT),
-                                world_frame, physicsClientId=c,
-                            )
-            p.stepSimulation(physicsClientId=c)
+            if cup is not None and (
+                (bx - x) ** 2 + (bz - z) ** 2 < cup_reach2 or (bx - cx) ** 2 + (bz - cz) ** 2 < cup_reach2
+            ):
+                reset_pose(cup, (x, 0.0, z + HOME_HEIGHT), identity, physicsClientId=c)
+                reset_velocity(cup, (vx, 0.0, vz), zero, physicsClientId=c)
+                cx, cz = x, z
+            if time < held_until - 1e-12:
+                reset_pose(ball, (x, 0.0, z + HOME_HEIGHT), identity, physicsClientId=c)
+                reset_velocity(ball, (vx, 0.0, vz), zero, physicsClientId=c)
+            elif string_length is not None:
+                # One-sided spring-damper: pulls the ball towards the end-effector when stretched.
+                dx, dz = x - bx, z - bz
+                distance = (dx * dx + dz * dz) ** 0.5
+                stretch = distance - string_length
+                if stretch > 0.0:
+                    ux, uz = dx / distance, dz / distance
+                    tension = k * stretch + damping * (ux * (vx - bvx) + uz * (vz - bvz))
+                    if tension > 0.0:
+                        apply_force(
+                            ball, -1, (tension * ux, 0.0, tension * uz), (bx, 0.0, bz + HOME_HEIGHT),
+                            world_frame, physicsClientId=c,
+                        )
+            step_simulation(physicsClientId=c)
             time += h
-            if ball is not None:
-                (bx, _, bz), _ = p.getBasePositionAndOrientation(ball, physicsClientId=c)
+            if read_each_substep:
+                (bx, _, bz), _ = get_pose(ball, physicsClientId=c)
                 bz -= HOME_HEIGHT
-                (bvx, _, bvz), _ = p.getBaseVelocity(ball, physicsClientId=c)
+                (bvx, _, bvz), _ = get_velocity(ball, physicsClientId=c)
+        if not read_each_substep:
+            (bx, _, bz), _ = get_pose(ball, physicsClientId=c)
+            bz -= HOME_HEIGHT
+            (bvx, _, bvz), _ = get_velocity(ball, physicsClientId=c)
+        self._cup_synced = (cx, cz)
+        self.ball_position = np.array([bx, bz])
+        self.ball_velocity = np.array([bvx, bvz])
+        self._finish_tick(x, z, vx, vz)
+        return a
+
+    def _finish_tick(self, x: float, z: float, vx: float, vz: float) -> None:
         self.ee_position = np.array([x, z])
         self.ee_velocity = np.array([vx, vz])
-        if ball is not None:
-            self.ball_position = np.array([bx, bz])
-            self.ball_velocity = np.array([bvx, bvz])
         self.tick += 1
         self.time = self.tick * self.config.control_period
-        if string_length is not None:
+        if self.scene.string_length is not None:
             self._update_stretch()
-        return a
 
     def _update_stretch(self) -> None:
         if self.scene.string_length is None or self._ball is None:
@@ -334,3 +420,18 @@ class ArmWorld:
         dx = float(self.ee_position[0] - self.ball_position[0])
         dz = float(self.ee_position[1] - self.ball_position[1])
         self.string_stretch = math.hypot(dx, dz) - self.scene.string_length
+
+
+def _ee_substep(vx, x, vz, z, ax, az, h, vmax, x_low, x_high, z_low, z_high):
+    """Ideal IK for one physics step: semi-implicit Euler on the end-effector, speed and workspace clamped."""
+    vx = min(max(vx + ax * h, -vmax), vmax)
+    vz = min(max(vz + az * h, -vmax), vmax)
+    x += vx * h
+    z += vz * h
+    if x < x_low or x > x_high:
+        x = min(max(x, x_low), x_high)
+        vx = 0.0
+    if z < z_low or z > z_high:
+        z = min(max(z, z_low), z_high)
+        vz = 0.0
+    return vx, x, vz, z
