@@ -5,8 +5,19 @@ import pytest
 
 from tbtl_learner.evaluation import InProcessEvaluator, ProcessPoolEvaluator, RolloutJob
 from tbtl_learner.experiments import imitation_sources
-from tbtl_learner.learning import KP_RANGE, LearnConfig, TransferLearner, default_weights, repair
+from tbtl_learner.learning import LearnConfig, TransferLearner
+from tbtl_learner.policy_classes import KP_RANGE, POLICY_CLASSES
 from tbtl_sim.tasks import target_variants
+
+RBF_PD = POLICY_CLASSES["rbf_pd"]
+
+
+def default_weights():
+    return RBF_PD.default.copy()
+
+
+def repair(w):
+    return RBF_PD.repair(w)
 
 
 @pytest.fixture(scope="module")

@@ -25,11 +25,12 @@ from tbtl_sim.tasks import EPISODE_DURATION, TaskVariant
 
 @dataclass(frozen=True)
 class RolloutJob:
-    """One episode to run: a task variant and the policy weights W (28 x 2)."""
+    """One episode to run: a task variant and the weights W of a policy class (default RBF+PD, 28 x 2)."""
 
     variant: TaskVariant
     weights: np.ndarray
     seed: int = 0
+    policy: str = "rbf_pd"  # tbtl_learner.policy_classes
 
 
 class Evaluator(Protocol):
@@ -48,7 +49,8 @@ class InProcessEvaluator:
         self.duration = duration
 
     def evaluate(self, jobs: Sequence[RolloutJob]) -> list[EpisodeResult]:
-        return [self.rollout(job.variant, job.weights, job.seed, self.duration).result for job in jobs]
+        return [self.rollout(job.variant, job.weights, job.seed, self.duration, policy=job.policy).result
+                for job in jobs]
 
     def close(self) -> None:
         self.rollout.close()
@@ -61,7 +63,7 @@ def _init_worker(config: PhysicsConfig | None, duration: float) -> None:
 
 
 def _run_job(job: RolloutJob) -> EpisodeResult:
-    return _WORKER_ROLLOUT(job.variant, job.weights, job.seed, _WORKER_DURATION).result
+    return _WORKER_ROLLOUT(job.variant, job.weights, job.seed, _WORKER_DURATION, policy=job.policy).result
 
 
 _WORKER_ROLLOUT: InProcessRollout | None = None

@@ -21,13 +21,15 @@ s_t with the basis fixed (one ES per task), then a phase of CMA-ES on the shared
 s_t fixed (one ES whose candidates are scored on all tasks: multi-task learning through the shared
 L). Every method is charged the same way: one rollout of one task is one unit of budget.
 
-Search spaces are scaled so that one sigma fits all parameters (TASK_NOTES.md, item 3): W is
-searched as ``W0 + ROW_SCALES * x`` (Theta in units of ``THETA_SCALE`` m, kp of ``GAIN_SCALES[0]``,
-kd of ``GAIN_SCALES[1]``); s in units of the spread of the sources' task weights; L in units of
-``ROW_SCALES / rms(s)``. PD gains are kept stable by repair: every rollout uses W with kp clipped to
-``KP_RANGE`` and kd to ``KD_RANGE``, and the fitness adds the squared clipped excess (in scale units).
-The fitness also adds ``weight_decay * |(W - W_default) / ROW_SCALES|^2`` (the paper's L2 on the
-output weights), the same for every method; reported costs are the paper's J alone.
+The policy class (``config.policy``; :mod:`tbtl_learner.policy_classes`) is the paper's RBF+PD
+network by default, or one of the Sec. 4.3 competitors (ELLA, RBF-ELLA, FCNN). Search spaces are
+scaled so that one sigma fits all parameters (TASK_NOTES.md, item 3): W is searched as
+``W0 + row_scales * x`` (RBF+PD: Theta in units of 0.1 m, kp of 100, kd of 10); s in units of the
+spread of the sources' task weights; L in units of ``row_scales / rms(s)``. RBF+PD gains are kept
+stable by repair: every rollout uses W with kp and kd clipped into their stable ranges, and the
+fitness adds the squared clipped excess (in scale units). The fitness also adds
+``weight_decay * |(W - W_default) / row_scales|^2`` (the paper's L2 on the output weights), the same
+for every method; reported costs are the paper's J alone.
 
 The learner is a state machine whose :meth:`~TransferLearner.step` runs one generation; it pickles
 (pycma's ES objects included) so a run checkpoints every generation and a resumed run ends with
@@ -53,37 +55,10 @@ from tbtl_learner.latent_skills import (
     factorise,
     stack_policies,
 )
-from tbtl_policy.network import BASIS_COUNT, WEIGHT_ROWS
+from tbtl_learner.policy_classes import PolicyClass, policy_class
 from tbtl_sim.tasks import TaskVariant
 
-THETA_SCALE = 0.1  # m
-GAIN_SCALES = (100.0, 10.0)  # kp (1/s^2), kd (1/s)
-KP_RANGE = (1.0, 2500.0)  # 1/s^2: stable at 120 Hz with 2 substeps (kp dt^2 << 4)
-KD_RANGE = (0.0, 150.0)  # 1/s: kd dt < 2
-DEFAULT_GAINS = (400.0, 40.0)
-ROW_SCALES = np.concatenate([np.full(BASIS_COUNT, THETA_SCALE), GAIN_SCALES])[:, None]  # (D, 1)
 METHODS = ("scratch", "direct", "matrix", "tensor", "latent", "mtl")
-
-
-def default_weights() -> np.ndarray:
-    """Theta = 0 (stay at home) with the default PD gains."""
-    w = np.zeros((WEIGHT_ROWS, 2))
-    w[BASIS_COUNT], w[BASIS_COUNT + 1] = DEFAULT_GAINS
-    return w
-
-
-def repair(weights: np.ndarray) -> tuple[np.ndarray, float]:
-    """W with its gains clipped into the stable ranges, and the squared excess in scale units."""
-    w = np.array(weights, dtype=float)
-    raw = w[BASIS_COUNT:].copy()
-    w[BASIS_COUNT] = np.clip(w[BASIS_COUNT], *KP_RANGE)
-    w[BASIS_COUNT + 1] = np.clip(w[BASIS_COUNT + 1], *KD_RANGE)
-    excess = (raw - w[BASIS_COUNT:]) / np.asarray(GAIN_SCALES)[:, None]
-    return w, float((excess**2).sum())
-
-
-def weight_penalty(weights: np.ndarray, decay: float) -> float:
-    return decay * float((((weights - default_weights()) / ROW_SCALES) ** 2).sum())
 
 
 class GaussianSampler:
@@ -100,17 +75,18 @@ class GaussianSampler:
 class LearnConfig:
     """Configuration of one learning run (cleanrl style: one dataclass)."""
 
-    method: str = "tensor"  # scratch | direct | matrix | tensor | latent
+    method: str = "tensor"  # scratch | direct | matrix | tensor | latent | mtl
+    policy: str = "rbf_pd"  # the policy class searched (tbtl_learner.policy_classes)
     budget: int = 2000  # rollouts, all tasks together
     seed: int = 0
     rank: int = 8  # K, latent skills (matrix: singular vectors)
-    sigma_w: float = 1.0  # CMA-ES sigma0 on W (scratch, direct), in ROW_SCALES units
+    sigma_w: float = 1.0  # CMA-ES sigma0 on W (scratch, direct), in row-scale units
     sigma_s: float = 0.5  # sigma0 on s, in units of the sources' spread of task weights
-    sigma_l: float = 0.2  # sigma0 on the basis L, in units of ROW_SCALES / rms(s)
+    sigma_l: float = 0.2  # sigma0 on the basis L, in units of row_scales / rms(s)
     s_generations: int = 6  # generations of a phase on s
     l_generations: int = 3  # generations of a phase on L
     weight_decay: float = 1e-3
-    latent_init_scale: float = 0.3  # latent: std of the random L, in ROW_SCALES units
+    latent_init_scale: float = 0.3  # latent: std of the random L, in row-scale units
     sigma_f: float = 0.1  # mtl: sigma0 on the factors, in units of each factor's initial spread
     mtl_l1: float = 1e-2  # mtl: weight of |U3|_1
     mtl_l2: float = 1e-3  # mtl: weight of |G|^2 + |U1|^2 + |U2|^2
@@ -122,6 +98,7 @@ class LearnConfig:
             raise ValueError(f"budget must be >= 1 rollout, got {self.budget}")
         if self.rank < 1:
             raise ValueError(f"rank must be >= 1, got {self.rank}")
+        policy_class(self.policy)  # raises on an unknown class
         for name in ("sigma_w", "sigma_s", "sigma_l"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0")
@@ -166,11 +143,15 @@ class TransferLearner:
             raise ValueError(f"method {config.method} needs source policies / latent skills")
         self.targets = list(targets)
         self.config = config
+        pc = self.policy_class
+        if sources is not None and np.asarray(sources.source_weights).shape[1:] != pc.shape:
+            raise ValueError(f"source policies of shape {np.asarray(sources.source_weights).shape[1:]} are not "
+                             f"{config.policy} policies ({pc.shape})")
         self.rng = np.random.default_rng(config.seed)
         self._es_count = 0
         T = len(self.targets)
         self.best_cost = np.full(T, np.inf)
-        self.best_weights = [default_weights() for _ in range(T)]
+        self.best_weights = [pc.default.copy() for _ in range(T)]
         self.best_success = np.zeros(T, dtype=bool)
         self.total_cost = 0.0
         self.rollouts_used = 0
@@ -182,7 +163,7 @@ class TransferLearner:
             if len(sources.source_weights) != T:
                 raise ValueError(f"mtl learns the sources' own {len(sources.source_weights)} tasks; got {T} targets")
             factors = factorise(stack_policies(sources.source_weights), tuple(sources.metadata.get(
-                "ranks", (min(WEIGHT_ROWS, 2 * min(config.rank, T)), 2, min(config.rank, T)))), config.seed)
+                "ranks", (min(pc.rows, 2 * min(config.rank, T)), 2, min(config.rank, T)))), config.seed)
             self.factor_shapes = [factors.core.shape] + [f.shape for f in factors.factors]
             self.f_reference = np.concatenate([factors.core.ravel()] + [f.ravel() for f in factors.factors])
             self.f_scale = np.concatenate([np.full(int(np.prod(shape)), max(float(block.std()), 1e-3))
@@ -190,10 +171,10 @@ class TransferLearner:
             self.phase = "f"
         elif config.method in ("scratch", "direct"):
             if config.method == "scratch":
-                self.reference = [default_weights() for _ in range(T)]
+                self.reference = [pc.default.copy() for _ in range(T)]
             else:
                 picks = self.rng.integers(len(sources.source_weights), size=T)
-                self.reference = [repair(sources.source_weights[j])[0] for j in picks]
+                self.reference = [pc.repair(sources.source_weights[j])[0] for j in picks]
             self.phase = "w"
         else:
             self.latent, coefficients = self._initial_basis(sources)
@@ -211,6 +192,10 @@ class TransferLearner:
         self._es_l: list[cma.CMAEvolutionStrategy] | None = None
         self._start_phase()
 
+    @property
+    def policy_class(self) -> PolicyClass:
+        return policy_class(self.config.policy)
+
     # ------------------------------------------------------------------ bases
     def _initial_basis(self, sources: LatentSkills | None) -> tuple[np.ndarray, np.ndarray | None]:
         cfg = self.config
@@ -223,10 +208,11 @@ class TransferLearner:
             k = min(cfg.rank, p)
             basis = (u[:, :k] * sing[:k]).reshape(d, a, k)
             return basis, vt[:k].T.copy()  # P x K: W_p ~ basis x3 vt[:, p]
-        # latent: random Theta slices; gain slices that sum to the default gains (s starts around 1)
+        # latent: random slices around ones that sum to the default policy (s starts around 1)
         k = cfg.rank
-        basis = self.rng.normal(0.0, cfg.latent_init_scale, (WEIGHT_ROWS, 2, k)) * ROW_SCALES[:, :, None]
-        basis[BASIS_COUNT:] += default_weights()[BASIS_COUNT:, :, None] / k
+        pc = self.policy_class
+        basis = self.rng.normal(0.0, cfg.latent_init_scale, (*pc.shape, k)) * pc.row_scales[:, :, None]
+        basis += pc.default[:, :, None] / k
         return basis, None
 
     # ------------------------------------------------------------------ phases
@@ -248,7 +234,7 @@ class TransferLearner:
         if self.phase == "f":
             self.es = [self._new_es(np.zeros(self.f_reference.size), cfg.sigma_f, diagonal=True)]
         elif self.phase == "w":
-            self.es = [self._new_es(np.zeros(WEIGHT_ROWS * 2), cfg.sigma_w) for _ in range(T)]
+            self.es = [self._new_es(np.zeros(self.policy_class.rows * 2), cfg.sigma_w) for _ in range(T)]
         elif self.phase == "s":
             if self._es_s is None:
                 self.s_reference = self.task_weights.copy()
@@ -258,7 +244,7 @@ class TransferLearner:
             if self._es_l is None:
                 self.l_reference = self.latent.copy()
                 rms = math.sqrt(float(np.mean(self.task_weights**2))) or 1.0
-                self.l_scale = np.broadcast_to(ROW_SCALES[:, :, None] / rms, self.latent.shape).copy()
+                self.l_scale = np.broadcast_to(self.policy_class.row_scales[:, :, None] / rms, self.latent.shape).copy()
                 self._es_l = [self._new_es(np.zeros(self.latent.size), cfg.sigma_l, diagonal=True)]
             self.es = self._es_l
         self._phase_generations = 0
@@ -289,7 +275,8 @@ class TransferLearner:
             return [(t, contract(latent, self.task_weights[t])) for t in range(len(self.targets))]
         if self.phase == "s":
             return [(es_index, contract(self.latent, self.s_reference[es_index] + self.s_scale * x))]
-        return [(es_index, self.reference[es_index] + ROW_SCALES * x.reshape(2, WEIGHT_ROWS).T)]
+        pc = self.policy_class
+        return [(es_index, self.reference[es_index] + pc.row_scales * x.reshape(2, pc.rows).T)]
 
     def _generation_size(self) -> int:
         if self.phase in ("l", "f"):
@@ -306,6 +293,7 @@ class TransferLearner:
         if self.finished:
             return None
         cfg = self.config
+        pc = self.policy_class
         asked = [es.ask() for es in self.es]
         jobs, owners = [], []  # owners: (es index, candidate index, task)
         fitness_offsets: dict[tuple[int, int], float] = {}
@@ -314,8 +302,8 @@ class TransferLearner:
                 if self.phase == "f":
                     fitness_offsets[(e, c)] = self._factor_penalty(np.asarray(x))
                 for t, raw in self._candidate_policies(np.asarray(x), e):
-                    w, excess = repair(raw)
-                    jobs.append(RolloutJob(self.targets[t], w, cfg.seed))
+                    w, excess = pc.repair(raw)
+                    jobs.append(RolloutJob(self.targets[t], w, cfg.seed, cfg.policy))
                     owners.append((e, c, t, w, excess))
         results = evaluator.evaluate(jobs)
         fitness = [np.zeros(len(c)) for c in asked]
@@ -327,7 +315,7 @@ class TransferLearner:
             if not math.isfinite(j) or result.fault:
                 j = 1e6  # a failed rollout is counted, never silently scored
             costs.append(j)
-            fitness[e][c] += j + excess + weight_penalty(w, cfg.weight_decay)
+            fitness[e][c] += j + excess + pc.weight_penalty(w, cfg.weight_decay)
             if j < self.best_cost[t]:
                 self.best_cost[t], self.best_weights[t], self.best_success[t] = j, w, bool(result.success)
         for es, candidates, f in zip(self.es, asked, fitness):

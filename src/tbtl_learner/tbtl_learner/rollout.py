@@ -1,9 +1,10 @@
-"""In-process rollout: (task variant, W, seed) -> Episode (result + trajectory). Deterministic."""
+"""In-process rollout: (task variant, W, seed, policy class) -> Episode (result + trajectory). Deterministic."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from tbtl_learner.policy_classes import policy_class
 from tbtl_policy.network import DEFAULT_BASIS, RbfBasis, RbfPdPolicy
 from tbtl_sim.episode import Episode, run_episode
 from tbtl_sim.physics import ArmWorld, PhysicsConfig
@@ -28,10 +29,16 @@ class InProcessRollout:
         seed: int = 0,
         duration: float = EPISODE_DURATION,
         observation_noise: float = 0.0,
+        policy: str = "rbf_pd",
     ) -> Episode:
-        """One episode of ``variant`` under the policy with weights ``weights`` (28 x 2)."""
-        policy = RbfPdPolicy(weights, self.control_period, self.basis)
-        return run_episode(self.world, variant, policy, duration, seed, observation_noise)
+        """One episode of ``variant`` under the policy with weights ``weights`` (RBF+PD: 28 x 2; other
+        classes of :mod:`tbtl_learner.policy_classes` by name)."""
+        if policy == "rbf_pd":
+            controller = RbfPdPolicy(weights, self.control_period, self.basis)
+        else:
+            pc = policy_class(policy)
+            controller = pc.controller(pc.repair(weights)[0], self.control_period)
+        return run_episode(self.world, variant, controller, duration, seed, observation_noise)
 
     def close(self) -> None:
         self.world.close()

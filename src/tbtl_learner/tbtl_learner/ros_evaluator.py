@@ -49,6 +49,9 @@ class RosEvaluator:
                              f"episode failed after {self.retries + 1} attempts: {error}")
 
     def evaluate(self, jobs: Sequence[RolloutJob]) -> list[EpisodeResult]:
+        other = sorted({job.policy for job in jobs} - {"rbf_pd"})
+        if other:
+            raise ValueError(f"the policy node runs RBF+PD policies only; {other} run in-process or in a pool")
         return [self._run(job) for job in jobs]
 
     def close(self) -> None:
