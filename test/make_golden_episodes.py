@@ -3,7 +3,10 @@
 Run once, before a change to the simulation's hot path, with the code whose results are the
 reference; ``test_rollout.py::test_results_equal_the_golden_episodes`` then checks that the
 changed code gives the same trajectories bit for bit. Inputs: each family's imitation policy on
-two source variants (balls caught, thrown into baskets, cups touched) and a random policy.
+two source variants (balls caught, thrown into baskets, cups touched), a gentle random policy and
+two violent ones. (The reference for the current file: the code after the speed-ups, checked equal
+to the code before them on 120 random ball-in-cup episodes and on the ball-in-cup imitation search;
+the task changes to throw and cast came after.)
 """
 
 import json
@@ -39,6 +42,11 @@ def main() -> None:
         random[:26] = rng.normal(0.0, 0.15, (26, 2))
         random[26], random[27] = 300.0, 30.0
         cases.append((family, 1, random))
+        for _ in range(2):  # violent motion: large Theta, random gains (the ball flies far and fast)
+            wild = np.zeros((28, 2))
+            wild[:26] = rng.normal(0.0, 0.3, (26, 2))
+            wild[26], wild[27] = rng.uniform(50, 2000, 2), rng.uniform(5, 100, 2)
+            cases.append((family, 2, wild))
     records = []
     for family, index, weights in cases:
         episode = rollout(source_variants(family)[index], weights)

@@ -1,16 +1,28 @@
-"""End-to-end smoke run of the main job at a tiny scale."""
+"""The main job end to end at a tiny scale: real nodes, learning over the learn action, ROS episodes, a bag."""
 
 import json
+import subprocess
+import sys
 
-from tbtl_learner.foundation_demo import main
+from ros_support import new_domain_id, ros_env
+
+from tbtl_learner.bags import read_messages
 
 
-def test_main_job_writes_a_picture_per_family(tmp_path, capsys):
-    assert main(["--out", str(tmp_path), "--variants", "1"]) == 0
-    for family in ("reach", "throw", "bic", "cast"):
-        png = tmp_path / f"{family}.png"
-        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    report = json.loads((tmp_path / "imitation.json").read_text())
-    assert set(report["families"]) == {"reach", "throw", "bic", "cast"}
-    assert report["families"]["reach"]["imitation_success_rate"] == 1.0
-    assert "episodes/s" in capsys.readouterr().out
+def test_main_job_learns_over_ros_records_a_bag_and_writes_pictures(tmp_path):
+    out = tmp_path / "demo"
+    run = subprocess.run(
+        [sys.executable, "-m", "tbtl_learner.demo", "--out", str(out), "--targets", "1", "--budget", "60"],
+        env=ros_env(new_domain_id()), capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    assert "[learn] bic generation" in run.stdout  # progress along the way
+    assert "success rate over ROS" in run.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    episode = summary["episodes"][0]
+    assert episode["cost_ros"] == episode["cost_in_process"]  # the ROS path is the in-process episode, bit for bit
+    assert summary["bag_counts"]["/tbtl/arm_state"] >= 600 and summary["bag_counts"]["/tbtl/ee_accel_cmd"] >= 600
+    assert len(read_messages(out / "best_rollout_bag", "/tbtl/ee_accel_cmd")) == summary["bag_counts"]["/tbtl/ee_accel_cmd"]
+    for picture in summary["pictures"]:
+        assert open(picture, "rb").read(8) == b"\x89PNG\r\n\x1a\n"
+    # In a fresh folder the sources are learned and saved (a second run would load them).
+    assert "learned and saved the latent skills" in run.stdout

@@ -85,6 +85,7 @@ class LearnConfig:
     sigma_l: float = 0.2  # sigma0 on the basis L, in units of row_scales / rms(s)
     s_generations: int = 6  # generations of a phase on s
     l_generations: int = 3  # generations of a phase on L
+    s_init: str = "random"  # matrix/tensor/direct: "random" source (Algorithm 1) or the "best" source per target
     weight_decay: float = 1e-3
     latent_init_scale: float = 0.3  # latent: std of the random L, in row-scale units
     sigma_f: float = 0.1  # mtl: sigma0 on the factors, in units of each factor's initial spread
@@ -99,6 +100,8 @@ class LearnConfig:
         if self.rank < 1:
             raise ValueError(f"rank must be >= 1, got {self.rank}")
         policy_class(self.policy)  # raises on an unknown class
+        if self.s_init not in ("random", "best"):
+            raise ValueError(f"s_init must be random or best, got {self.s_init!r}")
         for name in ("sigma_w", "sigma_s", "sigma_l"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0")
@@ -159,6 +162,7 @@ class TransferLearner:
         self.history: list[Progress] = []
         self.latent: np.ndarray | None = None
         self.task_weights: np.ndarray | None = None
+        coefficients = None
         if config.method == "mtl":
             if len(sources.source_weights) != T:
                 raise ValueError(f"mtl learns the sources' own {len(sources.source_weights)} tasks; got {T} targets")
@@ -190,7 +194,16 @@ class TransferLearner:
         self._phase_generations = 0
         self._es_s: list[cma.CMAEvolutionStrategy] | None = None
         self._es_l: list[cma.CMAEvolutionStrategy] | None = None
+        self._next_phase = self.phase
+        if config.s_init == "best" and config.method in ("direct", "matrix", "tensor"):
+            # One generation that tries every source on every target and starts each target from its best.
+            self._choices = (self.reference_choices(sources) if config.method == "direct" else coefficients)
+            self.phase = "pick"
         self._start_phase()
+
+    def reference_choices(self, sources: LatentSkills) -> np.ndarray:
+        """direct: the source policies (repaired) a target may start from."""
+        return np.array([self.policy_class.repair(w)[0] for w in sources.source_weights])
 
     @property
     def policy_class(self) -> PolicyClass:
@@ -231,7 +244,9 @@ class TransferLearner:
         phases: a phase resumes its ES where it stopped, in coordinates fixed at its creation."""
         cfg = self.config
         T = len(self.targets)
-        if self.phase == "f":
+        if self.phase == "pick":
+            self.es = []
+        elif self.phase == "f":
             self.es = [self._new_es(np.zeros(self.f_reference.size), cfg.sigma_f, diagonal=True)]
         elif self.phase == "w":
             self.es = [self._new_es(np.zeros(self.policy_class.rows * 2), cfg.sigma_w) for _ in range(T)]
@@ -279,6 +294,8 @@ class TransferLearner:
         return [(es_index, self.reference[es_index] + pc.row_scales * x.reshape(2, pc.rows).T)]
 
     def _generation_size(self) -> int:
+        if self.phase == "pick":
+            return len(self._choices) * len(self.targets)
         if self.phase in ("l", "f"):
             return self.es[0].popsize * len(self.targets)
         return sum(es.popsize for es in self.es)
@@ -294,6 +311,8 @@ class TransferLearner:
             return None
         cfg = self.config
         pc = self.policy_class
+        if self.phase == "pick":
+            return self._pick(evaluator)
         asked = [es.ask() for es in self.es]
         jobs, owners = [], []  # owners: (es index, candidate index, task)
         fitness_offsets: dict[tuple[int, int], float] = {}
@@ -311,13 +330,9 @@ class TransferLearner:
             fitness[e][c] += offset
         costs = []
         for (e, c, t, w, excess), result in zip(owners, results):
-            j = float(result.cost)
-            if not math.isfinite(j) or result.fault:
-                j = 1e6  # a failed rollout is counted, never silently scored
+            j = self._record(t, w, result)
             costs.append(j)
             fitness[e][c] += j + excess + pc.weight_penalty(w, cfg.weight_decay)
-            if j < self.best_cost[t]:
-                self.best_cost[t], self.best_weights[t], self.best_success[t] = j, w, bool(result.success)
         for es, candidates, f in zip(self.es, asked, fitness):
             es.tell(candidates, f.tolist())
         self.rollouts_used += len(jobs)
@@ -329,6 +344,50 @@ class TransferLearner:
                             self.best_cost.tolist(), self.best_success.tolist())
         self.history.append(progress)
         self._maybe_switch_phase()
+        return progress
+
+    def _record(self, t: int, w: np.ndarray, result) -> float:
+        j = float(result.cost)
+        if not math.isfinite(j) or result.fault:
+            j = 1e6  # a failed rollout is counted, never silently scored
+        if j < self.best_cost[t]:
+            self.best_cost[t], self.best_weights[t], self.best_success[t] = j, w, bool(result.success)
+        return j
+
+    def _pick(self, evaluator: Evaluator) -> Progress:
+        """s_init = best: every source (its task weights, or its policy for direct) on every target; each
+        target starts from the source with the lowest penalised cost."""
+        cfg = self.config
+        pc = self.policy_class
+        T, P = len(self.targets), len(self._choices)
+        jobs, policies = [], []
+        for t in range(T):
+            for choice in self._choices:
+                w = choice if cfg.method == "direct" else contract(self.latent, choice)
+                w, excess = pc.repair(w)
+                policies.append((t, w, excess))
+                jobs.append(RolloutJob(self.targets[t], w, cfg.seed, cfg.policy))
+        results = evaluator.evaluate(jobs)
+        fitness = np.zeros((T, P))
+        costs = []
+        for k, ((t, w, excess), result) in enumerate(zip(policies, results)):
+            j = self._record(t, w, result)
+            costs.append(j)
+            fitness[t, k % P] = j + excess + pc.weight_penalty(w, cfg.weight_decay)
+        picks = fitness.argmin(axis=1)
+        if cfg.method == "direct":
+            self.reference = [self._choices[j].copy() for j in picks]
+        else:
+            self.task_weights = self._choices[picks].copy()
+        self.rollouts_used += len(jobs)
+        self.total_cost += float(np.sum(costs))
+        self.generation += 1
+        progress = Progress(self.generation, "pick", self.rollouts_used, float(np.mean(costs)),
+                            float(self.best_cost.min()), float(self.best_success.mean()),
+                            self.best_cost.tolist(), self.best_success.tolist())
+        self.history.append(progress)
+        self.phase = self._next_phase
+        self._start_phase()
         return progress
 
     def _maybe_switch_phase(self) -> None:

@@ -123,7 +123,6 @@ class _BuiltScene:
     client: int
     ball: int | None
     cup: int | None  # the cup on the end-effector (ball-in-cup), moved kinematically
-    cup_reach: float  # m, a ball farther than this from the cup cannot touch it within a physics step
     start_state: int  # pybullet saveState id of the scene at rest
 
 
@@ -148,7 +147,6 @@ class ArmWorld:
         self._built_scenes: OrderedDict[SceneSpec, _BuiltScene] = OrderedDict()
         self._built: _BuiltScene | None = None
         self._closed = False
-        self._cup_synced: tuple[float, float] = (0.0, 0.0)
         self.scene = SceneSpec()
         self.time = 0.0
         self.tick = 0
@@ -199,7 +197,6 @@ class ArmWorld:
             self._built_scenes.move_to_end(scene)
             self._p.restoreState(built.start_state, physicsClientId=built.client)
         self._built = built
-        self._cup_synced = (0.0, 0.0)
         self.scene = scene
         self.time = 0.0
         self.tick = 0
@@ -221,14 +218,9 @@ class ArmWorld:
         p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=c)
         ground = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
         p.createMultiBody(0.0, ground, basePosition=[0, 0, 0], physicsClientId=c)
-        cup, cup_reach = None, math.inf
+        cup = None
         if scene.cup_on_effector is not None:
-            geometry = scene.cup_on_effector
-            cup = self._make_cup(c, geometry, np.zeros(2))
-            # Farthest point of the cup from its floor centre, plus the ball, a contact margin and
-            # more than any distance ball and cup can close within one physics step.
-            half_width = geometry.inner_radius + geometry.wall
-            cup_reach = math.hypot(half_width, max(geometry.depth, geometry.wall)) + BALL_RADIUS + 0.1
+            cup = self._make_cup(c, scene.cup_on_effector, np.zeros(2))
         if scene.fixed_cup is not None:
             self._make_cup(c, scene.fixed_cup, np.asarray(scene.fixed_cup_position, dtype=float))
         ball = None
@@ -240,7 +232,7 @@ class ArmWorld:
                 ball, -1, linearDamping=0.0, angularDamping=0.0, restitution=0.2,
                 lateralFriction=0.5, physicsClientId=c,
             )
-        return _BuiltScene(c, ball, cup, cup_reach, p.saveState(physicsClientId=c))
+        return _BuiltScene(c, ball, cup, p.saveState(physicsClientId=c))
 
     def place_ball(self, position, velocity=(0.0, 0.0)) -> None:
         """Put the ball at ``position`` (m) with ``velocity`` (m/s), tbtl_home frame (for set-ups and tests)."""
@@ -314,10 +306,10 @@ class ArmWorld:
 
         The hot path of every rollout: the substep loop works on Python floats and makes only the
         pybullet calls the scene needs. The end-effector's state is what was commanded (never
-        queried back); the ball is read back only when a string pulls it or the cup may touch it;
-        the cup on the end-effector is moved only while the ball is within reach of where it is
-        or where pybullet last had it (elsewhere it cannot touch the ball, so this changes nothing);
-        a scene without a ball is not stepped in pybullet at all.
+        queried back); the ball is read back every step only when a string pulls it or a cup
+        rides on the end-effector; a scene without a ball is not stepped in pybullet at all.
+        (Moving the cup only while the ball is near it was tried: it changed trajectories whose
+        ball was 0.39 m away, so the cup is moved every step.)
         """
         a = self.clamp_command(acceleration)
         ax, az = float(a[0]), float(a[1])
@@ -341,8 +333,6 @@ class ArmWorld:
             return a
         scene = self.scene
         cup = built.cup
-        cup_reach2 = built.cup_reach**2
-        cx, cz = self._cup_synced
         string_length = scene.string_length
         held_until = scene.ball_held_until if scene.ball_held_until is not None else -math.inf
         k, damping = self.config.string.stiffness, self.config.string.damping
@@ -367,12 +357,9 @@ class ArmWorld:
             if z < z_low or z > z_high:
                 z = min(max(z, z_low), z_high)
                 vz = 0.0
-            if cup is not None and (
-                (bx - x) ** 2 + (bz - z) ** 2 < cup_reach2 or (bx - cx) ** 2 + (bz - cz) ** 2 < cup_reach2
-            ):
+            if cup is not None:
                 reset_pose(cup, (x, 0.0, z + HOME_HEIGHT), identity, physicsClientId=c)
                 reset_velocity(cup, (vx, 0.0, vz), zero, physicsClientId=c)
-                cx, cz = x, z
             if time < held_until - 1e-12:
                 reset_pose(ball, (x, 0.0, z + HOME_HEIGHT), identity, physicsClientId=c)
                 reset_velocity(ball, (vx, 0.0, vz), zero, physicsClientId=c)
@@ -399,7 +386,6 @@ class ArmWorld:
             (bx, _, bz), _ = get_pose(ball, physicsClientId=c)
             bz -= HOME_HEIGHT
             (bvx, _, bvz), _ = get_velocity(ball, physicsClientId=c)
-        self._cup_synced = (cx, cz)
         self.ball_position = np.array([bx, bz])
         self.ball_velocity = np.array([bvx, bvz])
         self._finish_tick(x, z, vx, vz)

@@ -57,8 +57,17 @@ class FamilySpec:
 BIC_CUP = CupGeometry(inner_radius=0.05, depth=0.08)
 BASKET = CupGeometry(inner_radius=0.10, depth=0.10)
 CAST_CUP = CupGeometry(inner_radius=0.06, depth=0.10)
-CAST_CUP_POSITION = (0.9, -HOME_HEIGHT)  # m: on the ground, 0.9 m in front of home
+# m: floor centre 0.25 m above the ground (held there; no stand is modelled), 0.9 m in front of home. On the ground, a string
+# shorter than about 0.41 m could not bring the ball down to its rim from the workspace edge
+# (x <= 0.7 m, z >= -0.5 m): half of the casting variants had no solution.
+CAST_CUP_POSITION = (0.9, -HOME_HEIGHT + 0.25)
 
+# Throw's b1 trades the reward radius sqrt(b / b1) against precision (measured, throw -> throw and
+# reach -> throw, 4 targets, 1500 rollouts, seed 0). With b1 = 250 (radius 2 m) a hit and a 0.15 m
+# miss differ by 5 in cost, less than landing 0.1 s earlier earns through the discount (10), so
+# the learners stopped at near misses (75% success from throw sources); with b1 = 2500 (0.63 m)
+# transfer from throwing hit 4/4 but Scratch and reach sources got no signal (0/4, 1-2/4); b1 = 1000
+# (1 m): 4/4 from throwing, 2-3/4 from reaching, Scratch 1/4.
 FAMILY_SPECS: dict[str, FamilySpec] = {
     "reach": FamilySpec(
         name="reach",
@@ -76,7 +85,7 @@ FAMILY_SPECS: dict[str, FamilySpec] = {
         parameter_names=("basket_x", "basket_z"),
         parameter_ranges=((1.0, 2.0), (-1.0, -0.6)),  # basket floor centre; floor -1.0 = on the ground
         b=1000.0,
-        b1=250.0,  # reward radius 2 m: first throws that miss by a metre still get a signal
+        b1=1000.0,  # reward radius 1 m (see the note above FAMILY_SPECS)
         success_radius=BASKET.inner_radius - BALL_RADIUS,
         cup=BASKET,
         release_time=0.8,

@@ -1,0 +1,283 @@
+"""Main job: learn ball-in-cup by tensor transfer from throwing, over a running ROS 2 system.
+
+1. Sources: the latent skills of the throw family's source policies, loaded from
+   ``<out>/sources`` if a previous run left them there, else learned (imitation of computed
+   demonstrations) and saved there.
+2. Brings up sim_node, policy_node and learner_node (``config/tbtl.yaml``) as processes.
+3. Sends the learner's ``learn`` action (family bic, method tensor, the sources' artifact) and
+   prints its feedback every few generations (rollouts, success, ETA). The learner runs the
+   rollouts on its ``--evaluator`` (default: the in-process pool; ``ros`` drives every rollout
+   over the sim and policy nodes, about 2 episodes/s).
+4. Drives every learned target policy over ROS (reset_task, set_policy, run_episode) and prints
+   the success rate measured there, next to the in-process one.
+5. Runs the best policy again over ROS while ``tbtl record`` writes the live topics to a bag.
+6. Writes the pictures (best episode, learning curve) and ``summary.json``; stops the nodes.
+
+    python -m tbtl_learner.demo [--out out/demo] [--budget 2400] [--targets 4] [--seed 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import rclpy  # noqa: E402
+from rclpy.action import ActionClient  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+
+from tbtl_learner.bags import bag_info  # noqa: E402
+from tbtl_learner.commander import EpisodeCommander, EpisodeError, init_context  # noqa: E402
+from tbtl_learner.experiments import imitation_sources  # noqa: E402
+from tbtl_learner.latent_skills import load_policies  # noqa: E402
+from tbtl_learner.rollout import InProcessRollout  # noqa: E402
+from tbtl_msgs.action import Learn  # noqa: E402
+from tbtl_sim.figures import plot_episode  # noqa: E402
+from tbtl_sim.tasks import target_variants  # noqa: E402
+
+ROOT = Path(__file__).resolve()
+
+
+def _find_config() -> Path:
+    """config/tbtl.yaml of the checkout this package was built from (or the current folder's)."""
+    for folder in [Path.cwd(), *ROOT.parents]:
+        candidate = folder / "config" / "tbtl.yaml"
+        if candidate.exists():
+            return candidate
+    raise SystemExit("demo: config/tbtl.yaml not found; run from the repository")
+
+
+def _executable(name: str, module: str) -> list[str]:
+    found = shutil.which(name)
+    return [found] if found else [sys.executable, "-m", module]
+
+
+class Nodes:
+    """The three nodes as processes, stopped by PID (SIGINT, then SIGKILL after 10 s)."""
+
+    def __init__(self, params: Path, runs_dir: Path, logs: Path, evaluator_workers: int) -> None:
+        logs.mkdir(parents=True, exist_ok=True)
+        self.procs: list[tuple[str, subprocess.Popen, object]] = []
+        specs = [
+            ("sim_node", "tbtl_sim.sim_node", []),
+            ("policy_node", "tbtl_policy.policy_node", []),
+            ("learner_node", "tbtl_learner.learner_node",
+             ["-p", f"runs_dir:={runs_dir}", "-p", "episodes_on_start:=0", "-p", f"pool_workers:={evaluator_workers}"]),
+        ]
+        for name, module, extra in specs:
+            log = open(logs / f"{name}.log", "w")  # noqa: SIM115 - closed in stop()
+            argv = [*_executable(name, module), "--ros-args", "--params-file", str(params), *extra]
+            self.procs.append((name, subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT), log))
+            print(f"[demo] started {name} (pid {self.procs[-1][1].pid}), log {logs / f'{name}.log'}", flush=True)
+
+    def check(self) -> None:
+        for name, proc, _ in self.procs:
+            if proc.poll() is not None:
+                raise RuntimeError(f"{name} exited with code {proc.returncode}; see its log")
+
+    def stop(self) -> None:
+        for _, proc, _ in self.procs:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        for _, proc, log in self.procs:
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(5)
+            log.close()
+        print(f"[demo] stopped {', '.join(name for name, _, _ in self.procs)}", flush=True)
+
+
+def learn_over_ros(context, goal: Learn.Goal, timeout: float) -> tuple[Learn.Result, list]:
+    """Send the learn goal, print feedback with an ETA, return the result and the feedback history."""
+    node = rclpy.create_node("tbtl_demo", namespace="/tbtl", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    history, started = [], time.monotonic()
+    try:
+        client = ActionClient(node, Learn, "learn")
+        if not client.wait_for_server(timeout_sec=60.0):
+            raise RuntimeError("the learner's /tbtl/learn action is not available after 60 s")
+
+        def on_feedback(msg) -> None:
+            p = msg.feedback.progress
+            history.append((p.rollouts_used, p.mean_cost, p.success_rate))
+            if p.generation % 5 == 0 or p.rollouts_used >= p.rollout_budget - 100:
+                elapsed = time.monotonic() - started
+                eta = elapsed * (p.rollout_budget - p.rollouts_used) / max(p.rollouts_used, 1)
+                print(f"[learn] {p.family} generation {p.generation}: {p.rollouts_used}/{p.rollout_budget} rollouts, "
+                      f"mean cost {p.mean_cost:.1f}, targets solved {p.success_rate:.0%}, ETA {eta:.0f} s", flush=True)
+
+        done = threading.Event()
+        future = client.send_goal_async(goal, feedback_callback=on_feedback)
+        future.add_done_callback(lambda _: done.set())
+        if not done.wait(30.0) or not future.result().accepted:
+            raise RuntimeError("the learn goal was not accepted (see the learner_node log)")
+        result_future = future.result().get_result_async()
+        done.clear()
+        result_future.add_done_callback(lambda _: done.set())
+        if not done.wait(timeout):
+            raise RuntimeError(f"learning did not finish within {timeout:.0f} s")
+        return result_future.result().result, history
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        spinner.join(timeout=2.0)
+
+
+def record_episode_bag(commander: EpisodeCommander, variant, weights, path: Path) -> dict:
+    """Run one episode over ROS while ``tbtl record`` writes the live /tbtl topics to ``path``."""
+    if path.exists():
+        shutil.rmtree(path)
+    recorder = subprocess.Popen([*_executable("tbtl", "tbtl_learner.cli"), "record", "-o", str(path)],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        line = recorder.stdout.readline()
+        if not line.startswith("recording"):
+            raise RuntimeError(f"tbtl record did not start: {line.strip()} {recorder.stdout.read()}")
+        time.sleep(1.0)  # subscriptions matched
+        result = commander.run(variant, weights)
+        time.sleep(0.5)
+    finally:
+        recorder.send_signal(signal.SIGINT)
+        output, _ = recorder.communicate(timeout=30)
+    if recorder.returncode != 0:
+        raise RuntimeError(f"tbtl record failed: {output}")
+    return {"result": result, "bag": bag_info(path)}
+
+
+def learning_curve_png(history: list, path: Path, title: str) -> Path:
+    data = np.array(history, dtype=float)
+    fig, ax = plt.subplots(figsize=(6.5, 3.6), dpi=100)
+    ax.plot(data[:, 0], data[:, 1], color="tab:blue", label="mean cost of the generation")
+    ax.set_xlabel("rollouts")
+    ax.set_ylabel("cost", color="tab:blue")
+    ax2 = ax.twinx()
+    ax2.plot(data[:, 0], data[:, 2], color="tab:green", label="targets solved")
+    ax2.set_ylim(-0.05, 1.05)
+    ax2.set_ylabel("targets solved", color="tab:green")
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    parser.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
+    parser.add_argument("--source", default="throw", help="source family (default throw)")
+    parser.add_argument("--family", default="bic", help="target family (default bic)")
+    parser.add_argument("--method", default="tensor", help="scratch | direct | matrix | tensor (default tensor)")
+    parser.add_argument("--targets", type=int, default=4, help="target variants learned together (default 4)")
+    parser.add_argument("--budget", type=int, default=2400, help="rollouts, all targets together (default 2400)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--evaluator", default="pool", choices=["pool", "inprocess", "ros"],
+                        help="who runs the learning rollouts (default pool: worker processes)")
+    parser.add_argument("--workers", type=int, default=0, help="pool processes (0 = one per core)")
+    parser.add_argument("--params", default=None, help="parameter file (default config/tbtl.yaml)")
+    args = parser.parse_args(argv)
+    out = Path(args.out).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    started = time.monotonic()
+
+    print(f"[demo] sources: {args.source} (cache {out / 'sources'})", flush=True)
+    cached = (out / "sources" / f"{args.source}_imitation_16.npz").exists()
+    imitation_sources(args.source, cache=out / "sources")
+    artifact = out / "sources" / f"{args.source}_imitation_16.npz"
+    print(f"[demo] {'loaded' if cached else 'learned and saved'} the latent skills {artifact}", flush=True)
+
+    runs_dir = out / "runs"
+    if runs_dir.exists():
+        shutil.rmtree(runs_dir)  # a fresh run each time (the learner would resume a finished one)
+    nodes = Nodes(Path(args.params) if args.params else _find_config(), runs_dir, out / "logs", args.workers)
+    context = init_context()
+    commander = None
+    try:
+        goal = Learn.Goal(family=args.family, method=args.method, source_artifact=str(artifact),
+                          target_task_count=args.targets, rollout_budget=args.budget, seed=args.seed,
+                          evaluator=args.evaluator)
+        print(f"[demo] learn: {args.family} by {args.method} transfer from {args.source}, {args.targets} targets, "
+              f"{args.budget} rollouts on the {args.evaluator} evaluator", flush=True)
+        learn_started = time.monotonic()
+        result, history = learn_over_ros(context, goal, timeout=3600.0)
+        learn_wall = time.monotonic() - learn_started
+        if not result.success:
+            raise RuntimeError(f"learning failed: {result.message}")
+        print(f"[demo] learned in {learn_wall:.0f} s: {result.message}", flush=True)
+        nodes.check()
+
+        policies, _ = load_policies(Path(result.artifact_path) / "policies.npz")
+        variants = target_variants(args.family, args.targets)
+        commander = EpisodeCommander("/tbtl", node_name="demo_commander", context=context)
+        commander.wait_for_servers(30.0)
+        rollout = InProcessRollout()
+        rows = []
+        for i, (variant, weights) in enumerate(zip(variants, policies)):
+            over_ros = commander.run(variant, weights)
+            in_process = rollout(variant, weights).result
+            rows.append({"parameters": variant.named(), "success_ros": bool(over_ros.success), "cost_ros": over_ros.cost,
+                         "cost_in_process": in_process.cost, "success_in_process": bool(in_process.success)})
+            print(f"[ros] target {i + 1}/{len(variants)} {variant.named()}: "
+                  f"{'success' if over_ros.success else 'miss'}, cost {over_ros.cost:.2f} over ROS "
+                  f"(in-process {in_process.cost:.2f})", flush=True)
+        success_ros = float(np.mean([r["success_ros"] for r in rows]))
+        print(f"[demo] success rate over ROS: {success_ros:.0%} of {len(rows)} {args.family} targets", flush=True)
+
+        best = int(np.argmin([r["cost_ros"] for r in rows]))
+        bag_path = out / "best_rollout_bag"
+        recorded = record_episode_bag(commander, variants[best], policies[best], bag_path)
+        counts = {t: v["count"] for t, v in recorded["bag"]["topics"].items()}
+        print(f"[demo] best rollout (target {best + 1}, cost {recorded['result'].cost:.2f}) recorded to {bag_path}: "
+              f"{counts}", flush=True)
+
+        episode = rollout(variants[best], policies[best])
+        pictures = [
+            plot_episode(episode, variants[best], out / f"{args.family}_best.png",
+                         title=f"{args.family} by {args.method} transfer from {args.source}: best target\n"
+                               f"cost {episode.result.cost:.1f}, {'success' if episode.result.success else 'miss'}"),
+            learning_curve_png(history, out / "learning_curve.png",
+                               f"{args.family}: {args.method} transfer from {args.source}, {args.targets} targets"),
+        ]
+        rollout.close()
+        summary = {
+            "source": args.source, "family": args.family, "method": args.method, "targets": args.targets,
+            "budget": args.budget, "seed": args.seed, "evaluator": args.evaluator, "learn_message": result.message,
+            "learn_wall_s": learn_wall, "success_rate_ros": success_ros, "episodes": rows,
+            "bag": str(bag_path), "bag_counts": counts, "pictures": [str(p) for p in pictures],
+            "wall_s": time.monotonic() - started,
+        }
+        (out / "summary.json").write_text(json.dumps(summary, indent=1))
+        print(f"[demo] pictures {', '.join(str(p) for p in pictures)}; summary {out / 'summary.json'}; "
+              f"{summary['wall_s']:.0f} s in all", flush=True)
+        return 0
+    except (RuntimeError, EpisodeError, ValueError) as error:
+        print(f"[demo] failed: {error}", file=sys.stderr, flush=True)
+        return 1
+    finally:
+        if commander is not None:
+            commander.close()
+        rclpy.try_shutdown(context=context)
+        nodes.stop()
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,34 @@
+"""The paper's experiments at the --quick scale: every pair, method and picture, and a report."""
+
+import csv
+import json
+
+from tbtl_learner.experiments import METHODS, QUICK, main, seed_targets
+from tbtl_sim.tasks import FAMILIES
+
+
+def test_quick_study_runs_every_pair_and_method_and_writes_the_report(tmp_path, capsys):
+    assert main(["all", "--quick", "--out", str(tmp_path)]) == 0
+    transfer = json.loads((tmp_path / "transfer.json").read_text())
+    runs = transfer["runs"]
+    # Scratch once per target family; every other method on all 16 pairs.
+    assert len(runs) == len(FAMILIES) * (1 + (len(METHODS) - 1) * len(FAMILIES)) * len(QUICK.seeds)
+    assert all(r["rollouts"] <= QUICK.budget and r["curve"] for r in runs)
+    with open(tmp_path / "transfer.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 16 * len(METHODS)
+    curriculum = json.loads((tmp_path / "curriculum.json").read_text())
+    assert curriculum["runs"][0]["curve_cl"] and curriculum["runs"][0]["curve_nc"]
+    report = (tmp_path / "REPORT.md").read_text()
+    for claim in ("Tensor reaches >= 90% success on every pair", "Tensor < Matrix < Direct < Scratch",
+                  "Tensor wins >= 80%", "CL reaches >= 90% BIC success", "--quick"):
+        assert claim in report
+    for name in ("fig4a_learning_curves", "fig4b_success_and_total_cost", "fig5ab_comparison", "fig5cd_curriculum"):
+        assert (tmp_path / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    out = capsys.readouterr().out
+    assert "ETA" in out and "rollouts" in out  # progress on the terminal
+
+
+def test_seeds_learn_different_targets_of_the_fifty():
+    first, second = seed_targets("bic", 4, 0), seed_targets("bic", 4, 1)
+    assert len({v.parameters for v in first + second}) == 8
