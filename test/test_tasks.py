@@ -7,6 +7,7 @@ import pytest
 
 from tbtl_sim.tasks import (
     ALPHA,
+    CATCH_GAMMA,
     COST_STEP,
     FAMILIES,
     GAMMA,
@@ -49,7 +50,7 @@ def test_catch_cost_at_the_descending_crossing():
     actions = np.array([[1.0, 0.0], [0.0, 2.0], [0.0, 0.0], [0.0, 0.0]])
     result = catch_cost(variant, ball, cup, actions, DT)
     miss = abs(0.8 - spec.cup_position[0])  # x interpolated halfway between ticks 1 and 2
-    expected = GAMMA ** (1.5 * DT / 0.1) * min(spec.b1 * miss**2 - spec.b, 0.0) + W * ALPHA * 3.0
+    expected = CATCH_GAMMA ** (1.5 * DT / 0.1) * min(spec.b1 * miss**2 - spec.b, 0.0) + W * ALPHA * 3.0
     assert result.heights_matched
     assert result.match_time == pytest.approx(1.5 * DT)
     assert result.miss_distance == pytest.approx(miss)

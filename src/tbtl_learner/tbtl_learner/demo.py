@@ -13,7 +13,7 @@
 5. Runs the best policy again over ROS while ``tbtl record`` writes the live topics to a bag.
 6. Writes the pictures (best episode, learning curve) and ``summary.json``; stops the nodes.
 
-    python -m tbtl_learner.demo [--out out/demo] [--budget 2400] [--targets 4] [--seed 0]
+    python -m tbtl_learner.demo [--out out/demo] [--budget 4800] [--targets 8] [--seed 0]
 """
 
 from __future__ import annotations
@@ -186,8 +186,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--source", default="throw", help="source family (default throw)")
     parser.add_argument("--family", default="bic", help="target family (default bic)")
     parser.add_argument("--method", default="tensor", help="scratch | direct | matrix | tensor (default tensor)")
-    parser.add_argument("--targets", type=int, default=4, help="target variants learned together (default 4)")
-    parser.add_argument("--budget", type=int, default=2400, help="rollouts, all targets together (default 2400)")
+    parser.add_argument("--targets", type=int, default=8, help="target variants learned together (default 8)")
+    parser.add_argument("--budget", type=int, default=4800, help="rollouts, all targets together (default 4800)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--evaluator", default="pool", choices=["pool", "inprocess", "ros"],
                         help="who runs the learning rollouts (default pool: worker processes)")

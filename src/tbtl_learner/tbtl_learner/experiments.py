@@ -6,10 +6,10 @@
     python -m tbtl_learner.experiments all        [--quick]  # the three above
 
 Transfer: every family as source and as target (16 pairs). Methods: Scratch, Direct, Matrix and
-Tensor on the RBF+PD network (Sec. 4.2), and the competitors ELLA, RBF-ELLA and FCNN, each with
-its matrix transfer (Sec. 4.3). Sources: the 16 source variants of the source family; RBF+PD
+Tensor on the RBF+PD network (Sec. 4.2), our Tensor-best (s initialised from each target's best
+source), and the competitors ELLA, RBF-ELLA and FCNN, each with its matrix transfer (Sec. 4.3). Sources: the 16 source variants of the source family; RBF+PD
 sources are imitation fits of computed demonstrations, competitor sources are behavioural clones
-of those (``tbtl_learner.cloning``); all are cached under ``<out>/sources``. Seed s learns the
+of those (``tbtl_learner.cloning``); all are cached under ``out/sources``. Seed s learns the
 target variants ``s*T .. s*T+T-1`` of the family's 50, so seeds also sample different targets.
 Every method gets the same rollout budget on the same targets with the same seeds. Scratch
 does not depend on the source, so it is run once per target family and seed.
@@ -38,15 +38,18 @@ from tbtl_learner.rollout import InProcessRollout
 from tbtl_sim.physics import ArmWorld
 from tbtl_sim.tasks import FAMILIES, TARGET_COUNT, source_variants, target_variants
 
-# (label, learning method, policy class): the paper's four on RBF+PD, then the competitors
+# label: (learning method, policy class, learner options). The paper's four on RBF+PD; ours,
+# tensor_best (Algorithm 1 with each target's s initialised from its best source instead of a
+# random one: one rollout of every source per target, charged to the budget); the competitors.
 METHODS = {
-    "scratch": ("scratch", "rbf_pd"),
-    "direct": ("direct", "rbf_pd"),
-    "matrix": ("matrix", "rbf_pd"),
-    "tensor": ("tensor", "rbf_pd"),
-    "ella": ("matrix", "ella"),
-    "rbf_ella": ("matrix", "rbf_ella"),
-    "fcnn": ("matrix", "fcnn"),
+    "scratch": ("scratch", "rbf_pd", {}),
+    "direct": ("direct", "rbf_pd", {}),
+    "matrix": ("matrix", "rbf_pd", {}),
+    "tensor": ("tensor", "rbf_pd", {}),
+    "tensor_best": ("tensor", "rbf_pd", {"s_init": "best"}),
+    "ella": ("matrix", "ella", {}),
+    "rbf_ella": ("matrix", "rbf_ella", {}),
+    "fcnn": ("matrix", "fcnn", {}),
 }
 PAPER_METHODS = ("scratch", "direct", "matrix", "tensor")
 COMPETITORS = ("ella", "rbf_ella", "fcnn")
@@ -162,20 +165,21 @@ def seed_targets(family: str, count: int, seed: int) -> list:
 
 
 def _row(source: str, target: str, label: str, seed: int, targets: int, result: LearnResult, wall: float) -> dict:
-    method, policy = METHODS[label]
+    method, policy, _ = METHODS[label]
     return {
         "source": source, "target": target, "method": label, "learner": method, "policy": policy, "seed": seed,
         "targets": targets, "rollouts": result.rollouts_used, "success_rate": result.success_rate,
         "total_cost": result.total_cost, "final_costs": result.costs.tolist(), "wall_s": wall,
         "curve": [(p.rollouts_used, p.mean_cost, p.success_rate) for p in result.history],
-        **({"weights": np.round(result.weights, 6).tolist()} if label == "tensor" else {}),
+        **({"weights": np.round(result.weights, 6).tolist()} if label.startswith("tensor") else {}),
     }
 
 
 def transfer_study(scale: Scale, evaluator: Evaluator, out: Path, families=FAMILIES, methods=tuple(METHODS),
-                   log=print) -> dict:
-    """Every (source, target) pair of ``families`` with every method; writes transfer.json/.csv."""
-    cache = out / "sources"
+                   cache: str | Path = "out/sources", log=print) -> dict:
+    """Every (source, target) pair of ``families`` with every method; writes transfer.json/.csv.
+    Source policies are cached in ``cache`` (files named by family, class and count)."""
+    cache = Path(cache)
     started = time.perf_counter()
     sources: dict[tuple[str, str], LatentSkills] = {}
     source_rates: dict[str, dict[str, float]] = {}
@@ -200,11 +204,11 @@ def transfer_study(scale: Scale, evaluator: Evaluator, out: Path, families=FAMIL
     progress = Progress(len(runs) * scale.budget, log)
     rows = []
     for source, target, label, seed in runs:
-        method, policy = METHODS[label]
+        method, policy, options = METHODS[label]
         targets = seed_targets(target, scale.targets, seed)
         began = time.perf_counter()
         result = learn(targets, method, scale.budget, seed, evaluator,
-                       None if source is None else sources[(source, policy)], policy=policy, label=label)
+                       None if source is None else sources[(source, policy)], policy=policy, label=label, **options)
         rows.append(_row(source or "-", target, label, seed, scale.targets, result, time.perf_counter() - began))
         progress.add(result.rollouts_used, f"{source or '(none)'} -> {target} {label} seed {seed}: "
                      f"success {result.success_rate:.0%}, total cost {result.total_cost:.0f}")

@@ -59,6 +59,10 @@ PARAMETERS = {
     "runs_dir": ("out/runs", ParameterDescriptor(
         description="folder of learning runs (checkpoints, policies, latent skills)", read_only=True,
         type=ParameterType.PARAMETER_STRING)),
+    "ros_workers": ([""], ParameterDescriptor(
+        description="namespaces of the sim+policy pairs the ros evaluator spreads rollouts over "
+                    "([\"\"] = the pair in this node's namespace), e.g. [/w0, /w1] (scripts/ros_workers.sh)",
+        read_only=True, type=ParameterType.PARAMETER_STRING_ARRAY)),
     "pool_workers": (0, ParameterDescriptor(
         description="processes of the pool evaluator (0 = one per core)", read_only=True,
         type=ParameterType.PARAMETER_INTEGER)),
@@ -217,7 +221,8 @@ class LearnerNode(Node):
 
     def _evaluator(self, kind: str):
         if kind == "ros":
-            return RosEvaluator(self.get_namespace(), context=self.context,
+            workers = [name for name in self.get_parameter("ros_workers").value if name]
+            return RosEvaluator(workers or self.get_namespace(), context=self.context,
                                 server_timeout=float(self.get_parameter("server_timeout").value))
         return make_evaluator(kind, int(self.get_parameter("pool_workers").value) or None)
 

@@ -19,7 +19,8 @@ from tbtl_learner.experiments import COMPETITORS, PAPER_METHODS, pair_rows, seed
 from tbtl_learner.rollout import InProcessRollout  # noqa: E402
 from tbtl_sim.figures import plot_episode  # noqa: E402
 
-LABELS = {"scratch": "Scratch", "direct": "Direct", "matrix": "Matrix", "tensor": "Tensor", "ella": "ELLA",
+LABELS = {"scratch": "Scratch", "direct": "Direct", "matrix": "Matrix", "tensor": "Tensor",
+          "tensor_best": "Tensor-best (ours)", "ella": "ELLA",
           "rbf_ella": "RBF-ELLA", "fcnn": "FCNN"}
 NAMES = {"reach": "Reach", "throw": "Throw", "bic": "BIC", "cast": "Cast"}
 
@@ -80,7 +81,7 @@ def learning_curves(study: dict, methods, path: Path, column: int = 1, ylabel: s
 def matrix_heatmaps(study: dict, path: Path) -> Path:
     """Fig. 4b: success at the end and total cost per pair, one panel per method (rows: source)."""
     families = study["families"]
-    methods = [m for m in PAPER_METHODS if m in study["methods"]]
+    methods = [m for m in (*PAPER_METHODS, "tensor_best") if m in study["methods"]]
     fig, axes = plt.subplots(2, len(methods), figsize=(3.3 * len(methods), 6.4), squeeze=False)
     totals = {m: np.array([[_mean(pair_rows(study, s, t, m), "total_cost") for t in families] for s in families])
               for m in methods}
@@ -197,8 +198,9 @@ def write_report(folder: str | Path) -> Path:
     scale = transfer["scale"]
     methods = [m for m in PAPER_METHODS if m in transfer["methods"]]
     pairs = [(s, t) for s in families for t in families]
-    pictures = [learning_curves(transfer, methods, folder / "fig4a_learning_curves.png"),
-                learning_curves(transfer, methods, folder / "fig4a_success_curves.png", 2, "success rate"),
+    curves = methods + [m for m in ("tensor_best",) if m in transfer["methods"]]
+    pictures = [learning_curves(transfer, curves, folder / "fig4a_learning_curves.png"),
+                learning_curves(transfer, curves, folder / "fig4a_success_curves.png", 2, "success rate"),
                 matrix_heatmaps(transfer, folder / "fig4b_success_and_total_cost.png")]
     comparison = None
     if any(m in transfer["methods"] for m in COMPETITORS) and "tensor" in transfer["methods"]:
@@ -238,27 +240,35 @@ def write_report(folder: str | Path) -> Path:
     ]
     for f in families:
         lines.append(f"| {NAMES[f]} | " + " | ".join(f"{v:.0%}" for v in transfer["source_success"][f].values()) + " |")
+    table = methods + (["tensor_best"] if "tensor_best" in transfer["methods"] else [])
     lines += ["", "## 1. Transfer matrix (Sec. 4.2, Fig. 4)", "",
               "Success at the end (mean over seeds and targets) / total cost during learning (mean over seeds; "
               "lower is better; rewards make costs negative).", "",
-              "| source -> target | " + " | ".join(LABELS[m] for m in methods) + " | Tensor < Matrix < Direct < Scratch |",
-              "|---|" + "---|" * (len(methods) + 1)]
-    tensor_90, ordered = 0, 0
+              "| source -> target | " + " | ".join(LABELS[m] for m in table) + " | Tensor < Matrix < Direct < Scratch |",
+              "|---|" + "---|" * (len(table) + 1)]
+    reached = {m: 0 for m in ("tensor", "tensor_best")}
+    ordered, best_beats_tensor = 0, 0
     for s, t in pairs:
         cells = []
-        for m in methods:
+        for m in table:
             rows = pair_rows(transfer, s, t, m)
             cells.append(f"{_mean(rows, 'success_rate'):.0%} / {cost_text(_mean(rows, 'total_cost'))}")
         holds = ordering_holds(transfer, s, t) if len(methods) == 4 else False
         ordered += holds
-        tensor_90 += _mean(pair_rows(transfer, s, t, "tensor"), "success_rate") >= 0.9
+        for m in reached:
+            reached[m] += _mean(pair_rows(transfer, s, t, m), "success_rate") >= 0.9
+        best_beats_tensor += (_mean(pair_rows(transfer, s, t, "tensor_best"), "total_cost")
+                              < _mean(pair_rows(transfer, s, t, "tensor"), "total_cost"))
         lines.append(f"| {NAMES[s]} -> {NAMES[t]} | " + " | ".join(cells) + f" | {'yes' if holds else 'no'} |")
     scratch = {t: _mean(pair_rows(transfer, families[0], t, "scratch"), "success_rate") for t in families}
     lines += ["", "| paper claim / our goal | measured |", "|---|---|",
-              f"| Tensor reaches >= 90% success on every pair | {tensor_90} of {len(pairs)} pairs |",
+              f"| Tensor reaches >= 90% success on every pair | {reached['tensor']} of {len(pairs)} pairs |",
               f"| total cost Tensor < Matrix < Direct < Scratch on >= 12 of 16 pairs | {ordered} of {len(pairs)} pairs |",
               "| Scratch succeeds on reach and throw, mostly fails BIC and casting | "
               + ", ".join(f"{NAMES[t]} {v:.0%}" for t, v in scratch.items()) + " |"]
+    if "tensor_best" in table:
+        lines += [f"| (ours) Tensor-best reaches >= 90% success | {reached['tensor_best']} of {len(pairs)} pairs |",
+                  f"| (ours) Tensor-best has a lower total cost than Tensor | {best_beats_tensor} of {len(pairs)} pairs |"]
     if comparison:
         lines += ["", "## 2. Comparative analysis (Sec. 4.3, Fig. 5a,b)", "",
                   "Each competitor with its matrix transfer from its own (cloned) sources, on the same pairs.", "",

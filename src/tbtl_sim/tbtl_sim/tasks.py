@@ -6,15 +6,24 @@ every sum over time steps is the sum over ticks weighted by ``dt / COST_STEP`` (
 the 10 Hz cost). The cost then does not change with the control rate, and gamma = 0.99 stays a
 mild discount (0.95 over 0.5 s); counted per 120 Hz tick instead, it would make a throw that
 lands early and 0.5 m off cheaper than a later one that hits (measured), so accuracy could never
-win. With gamma = 0.99 and alpha = 0.001:
+win. With alpha = 0.001:
 
-* reach: ``J = sum_k w [gamma^(t_k/tau) (|x_k - x_target|^2 - b) + alpha |a_k|]``, w = dt / tau;
-* throw, bic, cast: ``J = gamma^(t_m/tau) min(b1 (x_b - x_c)^2 - b, 0) + sum_k w alpha |a_k|``,
+* reach (gamma = ``GAMMA`` = 0.99): ``J = sum_k w [gamma^(t_k/tau) (|x_k - x_target|^2 - b) + alpha |a_k|]``,
+  w = dt / tau;
+* throw, bic, cast (gamma = ``CATCH_GAMMA`` = 0.999):
+  ``J = gamma^(t_m/tau) min(b1 (x_b - x_c)^2 - b, 0) + sum_k w alpha |a_k|``,
   where t_m is the first time the *descending* ball reaches the height of the cup/basket rim
   (linearly interpolated between ticks); when that never happens, ``J = sum_k w alpha |a_k|``.
 
 ``|a_k|`` is the Euclidean norm of the acceleration the end-effector executed (after clamping).
 The reward radius of a family is ``sqrt(b / b1)``: misses beyond it earn nothing.
+
+Why the catch families discount less: with gamma = 0.99, landing 0.1 s earlier earns 1% of b
+(10), as much as a miss of 0.1 m costs with b1 = 1000, so learners traded accuracy for early
+landings: the final costs of hits and near misses were the same (-880 .. -900). Measured
+(4 targets, 1500 rollouts, seed 0), gamma 0.99 -> 0.999: cast -> cast tensor 75% -> 100%;
+Scratch on cast 75% and throw -> cast 25% either way, throw -> throw 100% either way. Reach
+keeps 0.99: its success (touching the target) does not depend on it.
 """
 
 from __future__ import annotations
@@ -25,7 +34,8 @@ import numpy as np
 
 from tbtl_sim.physics import BALL_RADIUS, HOME_HEIGHT, CupGeometry, SceneSpec
 
-GAMMA = 0.99  # discount per cost step
+GAMMA = 0.99  # discount per cost step (reach)
+CATCH_GAMMA = 0.999  # discount per cost step of the catch time t_m (throw, bic, cast; see above)
 ALPHA = 0.001  # weight of the action cost, per (m/s^2) and cost step
 COST_STEP = 0.1  # s, tau: the time step of the cost (see the module docstring)
 EPISODE_DURATION = 5.0  # s, T: the RBF centres span [0, 5] s
@@ -284,5 +294,5 @@ def catch_cost(
     dx = (ball_positions[:, 0] - cup_positions[:, 0])
     miss = abs(float(dx[k] + frac * (dx[min(k + 1, len(dx) - 1)] - dx[k])))
     match_time = crossing * control_period
-    task = float(GAMMA ** (match_time / COST_STEP) * min(spec.b1 * miss**2 - spec.b, 0.0))
+    task = float(CATCH_GAMMA ** (match_time / COST_STEP) * min(spec.b1 * miss**2 - spec.b, 0.0))
     return CostBreakdown(task + act, act, task, miss < spec.success_radius, True, match_time, miss)

@@ -1,0 +1,43 @@
+"""ROS worker namespaces: one CMA-ES population spread over two sim+policy pairs (/w0, /w1)."""
+
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from ros_support import NodeProcess, new_domain_id
+
+from tbtl_learner.commander import init_context
+from tbtl_learner.evaluation import InProcessEvaluator
+from tbtl_learner.learning import LearnConfig, TransferLearner
+from tbtl_learner.ros_evaluator import RosEvaluator
+from tbtl_sim.tasks import target_variants
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_two_worker_pairs_share_a_population_and_give_the_in_process_results(tmp_path):
+    domain = new_domain_id()
+    workers = NodeProcess(["bash", str(ROOT / "scripts" / "ros_workers.sh"), "2"], domain, tmp_path, "ros_workers")
+    context = init_context(domain)
+    evaluator = None
+    try:
+        evaluator = RosEvaluator(["/w0", "/w1"], context=context, server_timeout=60.0)
+        variants = target_variants("bic", 2)
+        config = LearnConfig(method="scratch", budget=40, seed=3)
+        over_ros, in_process = TransferLearner(variants, config), TransferLearner(variants, config)
+        local = InProcessEvaluator()
+        progress_ros, progress_local = over_ros.step(evaluator), in_process.step(local)  # one generation, 32 rollouts
+        local.close()
+        assert progress_ros.rollouts_used == progress_local.rollouts_used == 32
+        assert progress_ros.mean_cost == progress_local.mean_cost  # bit for bit, whichever pair ran a job
+        assert np.array_equal(over_ros.best_cost, in_process.best_cost)
+        assert min(evaluator.episodes_per_pair.values()) >= 8, evaluator.episodes_per_pair  # both pairs worked
+        assert sum(evaluator.episodes_per_pair.values()) == 32
+    finally:
+        if evaluator is not None:
+            evaluator.close()
+        rclpy.try_shutdown(context=context)
+        code = workers.stop()
+    log = workers.log_path.read_text()
+    assert code == 0, log
+    assert "/w0: sim_node" in log and "/w1: sim_node" in log
