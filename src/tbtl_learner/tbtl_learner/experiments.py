@@ -8,11 +8,12 @@
 Transfer: every family as source and as target (16 pairs). Methods: Scratch, Direct, Matrix and
 Tensor on the RBF+PD network (Sec. 4.2), our Tensor-best (s initialised from each target's best
 source), and the competitors ELLA, RBF-ELLA and FCNN, each with its matrix transfer (Sec. 4.3).
-Sources: the 16 source variants of the source family; RBF+PD sources are imitation fits of computed demonstrations, competitor sources are behavioural clones
-of those (``tbtl_learner.cloning``); all are cached under ``out/sources``. Seed s learns the
-target variants ``s*T .. s*T+T-1`` of the family's 50, so seeds also sample different targets.
-Every method gets the same rollout budget on the same targets with the same seeds. Scratch
-does not depend on the source, so it is run once per target family and seed.
+Sources: the 16 source variants of the source family; RBF+PD sources are imitation fits of
+computed demonstrations, competitor sources are behavioural clones of those
+(``tbtl_learner.cloning``); all are cached under ``out/sources``. Seed s learns the target
+variants ``s*T .. s*T+T-1`` of the family's 50, so seeds also sample different targets. Every
+method gets the same rollout budget on the same targets with the same seeds. Scratch does not
+depend on the source, so it is run once per target family and seed.
 
 Results are JSON (every run, with learning curves) and CSV (one row per pair and method) under
 ``--out`` (default ``results/study``; ``out/study-quick`` with ``--quick``).
