@@ -32,3 +32,7 @@
     episodes_on_start: 3         # not the default (0): the bring-up runs three episodes over ROS
     record_best: ""              # bag folder for the best one ("" = none)
     server_timeout: 30.0         # s
+    runs_dir: out/runs           # learning runs: checkpoints, policies, latent skills
+    pool_workers: 0              # processes of the pool evaluator / actors of the ray evaluator (0 = one per core)
+    ray_address: ""              # ray evaluator: "" = start Ray locally, else a cluster (ray://head:10001)
+    ros_workers: [""]            # ros evaluator: [""] = the pair in /tbtl; or [/w0, /w1] (scripts/ros_workers.sh)

@@ -5,9 +5,12 @@
    next to the bare DDS round-trip bound for the same number of steps: an echo process that
    answers each ArmState (sensor-data QoS) with an AccelStamped (reliable), driven the way the
    sim node drives its ticks. Also the in-process rate of the same episode.
-2. The policy node's period jitter at a fixed rate on the wall clock (default 100 Hz): a fake arm
-   publishes ArmState at 1 kHz, and the intervals between commands are measured where they are
-   received (so DDS delivery jitter is included: an upper bound on the node's own jitter).
+2. Scaling over ROS worker namespaces: the same batch of episodes through the RosEvaluator on one
+   sim+policy pair and on two (/w0, /w1).
+3. The policy node's period jitter at fixed rates on the wall clock (default 100 and 500 Hz): a
+   fake arm process publishes ArmState at 1 kHz, and the intervals between commands are measured
+   where they are received, in a process that does nothing else (so DDS delivery jitter is
+   included: an upper bound on the node's own jitter).
 
 Run: ``. scripts/setup.sh && python scripts/bench_ros.py [--episodes N] [--jitter-seconds S]``.
 """
@@ -49,6 +52,29 @@ def answer(state):
 node.create_subscription(ArmState, "/bench/state", answer, qos_profile_sensor_data)
 try:
     rclpy.spin(node)
+except KeyboardInterrupt:
+    pass
+"""
+
+
+FAKE_ARM = """
+import sys, time
+import rclpy
+from rclpy.qos import qos_profile_sensor_data
+from tbtl_msgs.msg import ArmState
+rclpy.init()
+node = rclpy.create_node("bench_fake_arm")
+pub = node.create_publisher(ArmState, sys.argv[1] + "/arm_state", qos_profile_sensor_data)
+k, next_state = 0, time.perf_counter()
+try:
+    while True:
+        while time.perf_counter() < next_state:
+            pass
+        state = ArmState(in_episode=True, tick=k, episode_time=(k % 4900) / 1000.0)
+        state.header.stamp = node.get_clock().now().to_msg()
+        pub.publish(state)
+        k += 1
+        next_state += 0.001
 except KeyboardInterrupt:
     pass
 """
@@ -103,38 +129,29 @@ def round_trip_bound(context, steps: int, repeats: int) -> float:
 
 
 def jitter(env: dict, context, seconds: float, rate: float, weights: np.ndarray) -> dict:
+    namespace = f"/jitter{int(rate)}"
     policy = spawn([sys.executable, "-m", "tbtl_policy.policy_node", "--ros-args", "-p", f"control_rate:={rate}",
-                    "-r", "__ns:=/jitter"], env)
-    node = rclpy.create_node("bench_arm", context=context)
+                    "-r", f"__ns:={namespace}"], env)
+    arm = spawn([sys.executable, "-c", FAKE_ARM, namespace], env)
+    node = rclpy.create_node("bench_receiver", context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     arrivals: list[float] = []
-    node.create_subscription(AccelStamped, "/jitter/ee_accel_cmd", lambda _: arrivals.append(time.perf_counter()),
+    node.create_subscription(AccelStamped, f"{namespace}/ee_accel_cmd", lambda _: arrivals.append(time.perf_counter()),
                              RELIABLE)
-    pub = node.create_publisher(ArmState, "/jitter/arm_state", qos_profile_sensor_data)
-    commander = EpisodeCommander("/jitter", node_name="bench_jitter_commander", context=context,
+    commander = EpisodeCommander(namespace, node_name="bench_jitter_commander", context=context,
                                  control_period=1.0 / rate)
     try:
-        ready = commander._set_policy.wait_for_service(timeout_sec=20.0)
-        if not ready:
+        if not commander._set_policy.wait_for_service(timeout_sec=20.0):
             raise SystemExit("policy node not discovered")
         commander.set_policy(weights)
         start = time.perf_counter()
-        next_state = start
-        k = 0
-        while time.perf_counter() - start < seconds:
-            now = time.perf_counter()
-            if now >= next_state:
-                state = ArmState(in_episode=True, tick=k, episode_time=min(k / 1000.0, 4.9))
-                state.header.stamp = node.get_clock().now().to_msg()
-                pub.publish(state)
-                k += 1
-                next_state += 0.001
-            executor.spin_once(timeout_sec=max(0.0, min(next_state - time.perf_counter(), 0.001)))
+        while time.perf_counter() - start < seconds + 1.0:
+            executor.spin_once(timeout_sec=0.1)
     finally:
         commander.close()
         node.destroy_node()
-        stop([policy])
+        stop([arm, policy])
     intervals = np.diff(np.array(arrivals[int(rate):]))  # skip the first second
     deviation = np.abs(intervals - 1.0 / rate)
     return {
@@ -145,11 +162,38 @@ def jitter(env: dict, context, seconds: float, rate: float, weights: np.ndarray)
     }
 
 
+def worker_scaling(env: dict, context, variant, weights: np.ndarray, episodes: int) -> dict:
+    """Episodes/s of the RosEvaluator on one pair (/w0) and on two (/w0, /w1), same batch."""
+    from tbtl_learner.evaluation import RolloutJob
+    from tbtl_learner.ros_evaluator import RosEvaluator
+
+    nodes = []
+    for ns in ("/w0", "/w1"):
+        remap = ["-r", f"__ns:={ns}", "-r", f"/clock:={ns}/clock"]
+        nodes.append(spawn([sys.executable, "-m", "tbtl_sim.sim_node", "--ros-args", *remap], env))
+        nodes.append(spawn([sys.executable, "-m", "tbtl_policy.policy_node", "--ros-args", *remap,
+                            "-p", "use_sim_time:=true"], env))
+    rates = {}
+    try:
+        for pairs in (["/w0"], ["/w0", "/w1"]):
+            evaluator = RosEvaluator(pairs, context=context, server_timeout=30.0)
+            try:
+                evaluator.evaluate([RolloutJob(variant, weights)] * len(pairs))  # warm-up
+                t = time.perf_counter()
+                evaluator.evaluate([RolloutJob(variant, weights)] * episodes)
+                rates[len(pairs)] = episodes / (time.perf_counter() - t)
+            finally:
+                evaluator.close()
+    finally:
+        stop(nodes)
+    return rates
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--jitter-seconds", type=float, default=10.0)
-    parser.add_argument("--jitter-rate", type=float, default=100.0)
+    parser.add_argument("--jitter-rates", type=float, nargs="+", default=[100.0, 500.0])
     parser.add_argument("--domain", type=int, default=90 + os.getpid() % 10)
     args = parser.parse_args()
     env = {**os.environ, "ROS_DOMAIN_ID": str(args.domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
@@ -189,8 +233,13 @@ def main() -> int:
         stop([echo])
     bound = 1.0 / bound_seconds
 
-    print(f"[bench] policy node jitter at {args.jitter_rate:g} Hz on wall time for {args.jitter_seconds:g} s", flush=True)
-    j = jitter(env, context, args.jitter_seconds, args.jitter_rate, weights)
+    print(f"[bench] ROS worker namespaces: {2 * args.episodes} episodes on 1 and on 2 pairs", flush=True)
+    scaling = worker_scaling(env, context, variant, weights, 2 * args.episodes)
+
+    jitters = {}
+    for rate in args.jitter_rates:
+        print(f"[bench] policy node jitter at {rate:g} Hz on wall time for {args.jitter_seconds:g} s", flush=True)
+        jitters[rate] = jitter(env, context, args.jitter_seconds, rate, weights)
     rclpy.try_shutdown(context=context)
 
     print("\n== ROS lockstep throughput ==")
@@ -198,10 +247,13 @@ def main() -> int:
     print(f"over ROS (lockstep):        {over_ros:7.2f} episodes/s  ({1e3 / (over_ros * steps):.3f} ms per tick)")
     print(f"bare DDS round-trip bound:  {bound:7.2f} episodes/s  ({1e3 * bound_seconds / steps:.3f} ms per tick)")
     print(f"ratio over ROS / bound:     {over_ros / bound:7.2f}")
-    print(f"\n== policy node period at {args.jitter_rate:g} Hz, wall clock (receive side) ==")
-    print(f"commands: {j['commands']}, median period {j['period_ms_p50']:.3f} ms")
-    print(f"|period - {1e3 / args.jitter_rate:g} ms|: p50 {j['deviation_ms_p50']:.3f} ms, "
-          f"p99 {j['deviation_ms_p99']:.3f} ms, max {j['deviation_ms_max']:.3f} ms")
+    print("\n== ROS worker namespaces (RosEvaluator) ==")
+    print(f"1 pair: {scaling[1]:.2f} episodes/s, 2 pairs: {scaling[2]:.2f} episodes/s, scaling {scaling[2] / scaling[1]:.2f}x")
+    for rate, j in jitters.items():
+        print(f"\n== policy node period at {rate:g} Hz, wall clock (receive side) ==")
+        print(f"commands: {j['commands']}, median period {j['period_ms_p50']:.3f} ms")
+        print(f"|period - {1e3 / rate:g} ms|: p50 {j['deviation_ms_p50']:.3f} ms, "
+              f"p99 {j['deviation_ms_p99']:.3f} ms, max {j['deviation_ms_max']:.3f} ms")
     return 0
 
 

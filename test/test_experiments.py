@@ -32,3 +32,23 @@ def test_quick_study_runs_every_pair_and_method_and_writes_the_report(tmp_path, 
 def test_seeds_learn_different_targets_of_the_fifty():
     first, second = seed_targets("bic", 4, 0), seed_targets("bic", 4, 1)
     assert len({v.parameters for v in first + second}) == 8
+
+
+def test_cached_sources_from_other_task_code_are_rebuilt(tmp_path):
+    from tbtl_learner.experiments import imitation_sources, source_fingerprint
+    from tbtl_learner.latent_skills import load_latent_skills, save_latent_skills
+
+    first = imitation_sources("reach", 2, cache=tmp_path)
+    path = tmp_path / "reach_imitation_2.npz"
+    assert load_latent_skills(path).metadata["fingerprint"] == source_fingerprint("reach")
+    before = path.stat().st_mtime_ns
+    imitation_sources("reach", 2, cache=tmp_path)
+    assert path.stat().st_mtime_ns == before  # loaded, not rebuilt
+    stale = load_latent_skills(path)
+    stale.metadata["fingerprint"] = "made-by-old-code"
+    stale.source_weights[:] = 0.0
+    save_latent_skills(stale, path)
+    rebuilt = imitation_sources("reach", 2, cache=tmp_path)
+    assert path.stat().st_mtime_ns != before
+    assert rebuilt.metadata["fingerprint"] == source_fingerprint("reach")
+    assert (rebuilt.source_weights == first.source_weights).all()

@@ -2,9 +2,11 @@
 
 Learners never know who runs an episode (dmpbbo-style). Implementations return identical
 results for identical jobs: :class:`InProcessEvaluator` (a pybullet world in this process),
-:class:`ProcessPoolEvaluator` (worlds in worker processes), and
-:class:`tbtl_learner.ros_evaluator.RosEvaluator` (a sim_node + policy_node pair over DDS, in
-lockstep; kept in its own module so that this one, and the learners, import no rclpy).
+:class:`ProcessPoolEvaluator` (worlds in worker processes), :class:`tbtl_learner.ray_evaluator.
+RayEvaluator` (worlds in Ray actors, on this machine or a cluster), and
+:class:`tbtl_learner.ros_evaluator.RosEvaluator` (sim_node + policy_node pairs over DDS, in
+lockstep). The last two live in their own modules so that this one, and the learners, import
+neither ray nor rclpy.
 """
 
 from __future__ import annotations
@@ -91,14 +93,22 @@ class ProcessPoolEvaluator:
         self.pool.join()
 
 
+EVALUATORS = ("inprocess", "pool", "ray", "ros")
+
+
 def make_evaluator(kind: str = "inprocess", workers: int | None = None, **options) -> Evaluator:
-    """``inprocess`` (one process), ``pool`` (processes), or ``ros`` (a sim+policy pair over DDS)."""
+    """``inprocess`` (one process), ``pool`` (processes on this machine), ``ray`` (Ray actors, local or
+    on a cluster: ``address=``), or ``ros`` (sim+policy pairs over DDS: ``namespace=`` one or a list)."""
     if kind == "inprocess":
         return InProcessEvaluator(**options)
     if kind == "pool":
         return ProcessPoolEvaluator(workers, **options)
+    if kind == "ray":
+        from tbtl_learner.ray_evaluator import RayEvaluator  # the only module that imports ray
+
+        return RayEvaluator(workers, **options)
     if kind == "ros":
         from tbtl_learner.ros_evaluator import RosEvaluator  # the only evaluator that needs rclpy
 
         return RosEvaluator(**options)
-    raise ValueError(f"unknown evaluator {kind!r}; expected inprocess, pool or ros")
+    raise ValueError(f"unknown evaluator {kind!r}; expected one of {', '.join(EVALUATORS)}")

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import json
 import time
 from dataclasses import dataclass
@@ -37,7 +38,7 @@ from tbtl_learner.latent_skills import LatentSkills, extract_latent_skills, load
 from tbtl_learner.learning import LearnConfig, LearnResult, TransferLearner
 from tbtl_learner.rollout import InProcessRollout
 from tbtl_sim.physics import ArmWorld
-from tbtl_sim.tasks import FAMILIES, TARGET_COUNT, source_variants, target_variants
+from tbtl_sim.tasks import FAMILIES, TARGET_COUNT, family_spec, source_variants, target_variants
 
 # label: (learning method, policy class, learner options). The paper's four on RBF+PD; ours,
 # tensor_best (Algorithm 1 with each target's s initialised from its best source instead of a
@@ -96,17 +97,46 @@ class Progress:
 
 
 # ---------------------------------------------------------------------------------------- sources
+def source_fingerprint(family: str, policy: str = "rbf_pd") -> str:
+    """What cached sources depend on: the family's constants and the code of the world, the tasks,
+    the demonstrations and (competitors) the cloning. A cache whose fingerprint differs is rebuilt."""
+    import tbtl_learner.cloning
+    import tbtl_learner.demonstrations
+    import tbtl_sim.physics
+    import tbtl_sim.tasks
+
+    modules = [tbtl_sim.physics, tbtl_sim.tasks, tbtl_learner.demonstrations]
+    if policy != "rbf_pd":
+        modules.append(tbtl_learner.cloning)
+    digest = hashlib.sha1(repr((family_spec(family), policy)).encode())
+    for module in modules:
+        digest.update(Path(module.__file__).read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _cached(path: Path | None, fingerprint: str) -> LatentSkills | None:
+    if path is None or not path.exists():
+        return None
+    skills = load_latent_skills(path)
+    if skills.metadata.get("fingerprint") == fingerprint:
+        return skills
+    print(f"{path}: made by other task or demonstration code; rebuilding it", flush=True)
+    return None
+
+
 def imitation_sources(family: str, count: int = 16, rank: int = 8, cache: str | Path | None = None) -> LatentSkills:
     """Latent skills of the imitation-fitted policies of ``family``'s first ``count`` source variants."""
     path = Path(cache) / f"{family}_imitation_{count}.npz" if cache else None
-    if path is not None and path.exists():
-        return load_latent_skills(path)
+    fingerprint = source_fingerprint(family)
+    cached = _cached(path, fingerprint)
+    if cached is not None:
+        return cached
     variants = source_variants(family, count)
     with ArmWorld() as world:
         weights = [imitation_policy(v, world, seed=i) for i, v in enumerate(variants)]
     skills = extract_latent_skills(weights, rank, metadata={
         "families": [family], "policy": "rbf_pd", "source": "imitation of computed demonstrations",
-        "source_parameters": [v.named() for v in variants]})
+        "fingerprint": fingerprint, "source_parameters": [v.named() for v in variants]})
     if path is not None:
         save_latent_skills(skills, path)
     return skills
@@ -117,8 +147,10 @@ def cloned_sources(family: str, policy: str, rbf_pd: LatentSkills, cache: str | 
     """Source policies of class ``policy`` cloned from the RBF+PD sources' behaviour (Sec. 4.3)."""
     count = len(rbf_pd.source_weights)
     path = Path(cache) / f"{family}_{policy}_{count}.npz" if cache else None
-    if path is not None and path.exists():
-        return load_latent_skills(path)
+    fingerprint = source_fingerprint(family, policy)
+    cached = _cached(path, fingerprint)
+    if cached is not None:
+        return cached
     variants = source_variants(family, count)
     rollout = InProcessRollout()
     try:
@@ -128,7 +160,7 @@ def cloned_sources(family: str, policy: str, rbf_pd: LatentSkills, cache: str | 
         rollout.close()
     skills = extract_latent_skills(weights, 8, metadata={
         "families": [family], "policy": policy, "source": "behavioural clones of the RBF+PD sources",
-        "source_parameters": [v.named() for v in variants]})
+        "fingerprint": fingerprint, "source_parameters": [v.named() for v in variants]})
     if path is not None:
         save_latent_skills(skills, path)
     return skills
@@ -310,7 +342,10 @@ def main(argv: list[str] | None = None) -> int:
         p.add_argument("--out", default=None, help="results folder (default results/study, or out/study-quick)")
         if name != "report":
             p.add_argument("--quick", action="store_true", help="the minutes-long smoke scale")
-            p.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
+            p.add_argument("--workers", type=int, default=None, help="worker processes or actors (default: one per core)")
+            p.add_argument("--evaluator", choices=["pool", "ray", "inprocess"], default="pool",
+                           help="pool: processes on this machine (default); ray: Ray actors; inprocess: one process")
+            p.add_argument("--ray-address", default=None, help="a running Ray cluster (default: start Ray locally)")
             p.add_argument("--seeds", type=int, nargs="+", default=None, help="override the scale's seeds")
             p.add_argument("--budget", type=int, default=None, help="override the rollouts per run")
             p.add_argument("--families", nargs="+", choices=FAMILIES, default=list(FAMILIES))
@@ -328,7 +363,10 @@ def main(argv: list[str] | None = None) -> int:
         scale = Scale(**{**scale.__dict__, "seeds": tuple(args.seeds), "curriculum_seeds": tuple(args.seeds)})
     if args.budget:
         scale = Scale(**{**scale.__dict__, "budget": args.budget})
-    evaluator = make_evaluator("pool", args.workers)
+    if args.evaluator == "ray":
+        evaluator = make_evaluator("ray", args.workers, address=args.ray_address)
+    else:
+        evaluator = make_evaluator(args.evaluator, args.workers) if args.evaluator == "pool" else make_evaluator()
     try:
         if args.command in ("transfer", "all"):
             study = transfer_study(scale, evaluator, out, tuple(args.families), tuple(args.methods))

@@ -2,8 +2,8 @@
 
 * Action ``learn`` (tbtl_msgs/Learn): learns ``target_task_count`` target variants of ``family`` by
   ``method`` (scratch | direct | matrix | tensor | curriculum) within ``rollout_budget`` rollouts,
-  on the ``evaluator`` (inprocess | pool | ros: the sim and policy nodes under this node's
-  namespace). Sources for direct/matrix/tensor: ``source_artifact`` = a latent-skill file,
+  on the ``evaluator`` (inprocess | pool | ray | ros: the sim and policy nodes under this node's
+  namespace, or the pairs named by ``ros_workers``). Sources for direct/matrix/tensor: ``source_artifact`` = a latent-skill file,
   ``imitation:FAMILY`` (imitation of computed demonstrations), or "" = the tensor loaded with
   ``load_latent_skills`` / learned last. Feedback and ``learner/progress`` (LearningProgress) every
   generation; cancel stops after the current generation and saves a checkpoint; sending the same
@@ -63,8 +63,12 @@ PARAMETERS = {
         description="namespaces of the sim+policy pairs the ros evaluator spreads rollouts over "
                     "([\"\"] = the pair in this node's namespace), e.g. [/w0, /w1] (scripts/ros_workers.sh)",
         read_only=True, type=ParameterType.PARAMETER_STRING_ARRAY)),
+    "ray_address": ("", ParameterDescriptor(
+        description="Ray cluster of the ray evaluator (\"\" = start Ray locally; e.g. ray://head:10001)",
+        read_only=True, type=ParameterType.PARAMETER_STRING)),
     "pool_workers": (0, ParameterDescriptor(
-        description="processes of the pool evaluator (0 = one per core)", read_only=True,
+        description="worker processes of the pool evaluator, actors of the ray evaluator (0 = one per core)",
+        read_only=True,
         type=ParameterType.PARAMETER_INTEGER)),
 }
 
@@ -224,7 +228,10 @@ class LearnerNode(Node):
             workers = [name for name in self.get_parameter("ros_workers").value if name]
             return RosEvaluator(workers or self.get_namespace(), context=self.context,
                                 server_timeout=float(self.get_parameter("server_timeout").value))
-        return make_evaluator(kind, int(self.get_parameter("pool_workers").value) or None)
+        workers = int(self.get_parameter("pool_workers").value) or None
+        if kind == "ray":
+            return make_evaluator("ray", workers, address=self.get_parameter("ray_address").value or None)
+        return make_evaluator(kind, workers)
 
     def destroy_node(self) -> None:
         self.commander.close()

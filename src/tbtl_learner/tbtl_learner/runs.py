@@ -24,7 +24,7 @@ from tbtl_learner.learning import LearnConfig, LearnResult, Progress, TransferLe
 from tbtl_sim.tasks import FAMILIES, TARGET_COUNT, target_variants
 
 RUN_METHODS = ("scratch", "direct", "matrix", "tensor", "curriculum")
-EVALUATORS = ("inprocess", "pool", "ros")
+EVALUATORS = ("inprocess", "pool", "ray", "ros")
 CURRICULUM_PRETRAIN_SHARE = 0.6  # the paper's 6000 of 10000 trials
 
 

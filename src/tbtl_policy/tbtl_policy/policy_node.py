@@ -5,11 +5,14 @@ Subscribes to ``arm_state`` (tbtl_msgs/ArmState, sensor-data QoS) and publishes 
 it answers). Service ``set_policy`` (tbtl_msgs/SetPolicy) loads validated weights. Names are
 relative; the default namespace is ``/tbtl``.
 
-Timing: a timer at ``control_rate`` on the node clock marks a tick as due; the command for a due
-tick is computed from the newest state that is no older than half a period. With
-``use_sim_time`` (lockstep simulation) the timer follows ``/clock``, i.e. the simulator's ticks,
-and every tick is answered exactly once; on wall time (a real arm, or the realtime simulator) it
-is an ordinary fixed-rate loop. The policy's time input is ``ArmState.episode_time``.
+Timing: with ``use_sim_time`` (the lockstep simulator) time advances only by the simulator's
+ticks, and each tick's state is answered exactly once, as soon as it arrives (one wake-up per
+tick; an earlier design waited for a timer on ``/clock`` as well, three wake-ups per tick). On
+wall time (a real arm, or the realtime simulator) a rate thread marks a tick as due every
+``1 / control_rate`` s on the monotonic clock (it sleeps until shortly before the tick and spins
+the last ``spin_margin`` s, which keeps the period jitter to tens of microseconds) and the command
+for a due tick is computed from the newest state no older than half a period. The policy's time
+input is ``ArmState.episode_time``.
 
 Command-path safety: no command is ever published without valid weights or outside an episode;
 a non-finite action is dropped (and logged); the action is clamped to ``max_acceleration``.
@@ -18,6 +21,7 @@ a non-finite action is dropped (and logged); the action is clamped to ``max_acce
 from __future__ import annotations
 
 import threading
+import time
 
 import numpy as np
 import rclpy
@@ -51,6 +55,8 @@ PARAMETERS = {
         description="optional .npz to load at start: 'weights' of shape 28 x 2, or T x 28 x 2 (a learned "
                     "policies artifact; weights_index picks one)", read_only=True,
         type=ParameterType.PARAMETER_STRING)),
+    "spin_margin": _double("s, wall clock: how long before a tick the rate thread stops sleeping and spins",
+                           0.0005, 0.0, 0.01),
     "weights_index": (0, ParameterDescriptor(
         description="which policy of a T x 28 x 2 weights_file to run", read_only=True,
         type=ParameterType.PARAMETER_INTEGER)),
@@ -96,7 +102,12 @@ class PolicyNode(Node):
         self.command_pub = self.create_publisher(AccelStamped, "ee_accel_cmd", COMMAND_QOS)
         self.create_subscription(ArmState, "arm_state", self._on_state, qos_profile_sensor_data)
         self.create_service(SetPolicy, "set_policy", self._on_set_policy)
-        self.timer = self.create_timer(self.control_period, self._on_timer)
+        self._running = threading.Event()
+        self._rate_thread: threading.Thread | None = None
+        if not self._uses_sim_time():
+            self._running.set()
+            self._rate_thread = threading.Thread(target=self._rate_loop, name="policy_rate", daemon=True)
+            self._rate_thread.start()
         weights_file = self.get_parameter("weights_file").value
         if weights_file:
             weights = load_weights_file(weights_file, int(self.get_parameter("weights_index").value))
@@ -131,12 +142,32 @@ class PolicyNode(Node):
     def _on_state(self, msg: ArmState) -> None:
         with self._lock:
             self._state = msg
+            if self._rate_thread is None:  # sim time: every new tick's state is due when it arrives
+                self._due_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         self._answer()
 
-    def _on_timer(self) -> None:
-        with self._lock:
-            self._due_ns = self.get_clock().now().nanoseconds
-        self._answer()
+    def _rate_loop(self) -> None:
+        """Wall clock: mark a tick due every period (sleep, then spin the last ``spin_margin`` s)."""
+        margin = float(self.get_parameter("spin_margin").value)
+        next_tick = time.monotonic() + self.control_period
+        while self._running.is_set():
+            remaining = next_tick - time.monotonic()
+            if remaining > margin:
+                time.sleep(remaining - margin)
+            while time.monotonic() < next_tick:
+                pass
+            with self._lock:
+                self._due_ns = self.get_clock().now().nanoseconds
+            self._answer()
+            next_tick += self.control_period
+            if time.monotonic() > next_tick:  # fell behind by a whole period: skip, do not burst
+                next_tick = time.monotonic() + self.control_period
+
+    def destroy_node(self) -> None:
+        self._running.clear()
+        if self._rate_thread is not None:
+            self._rate_thread.join(timeout=1.0)
+        super().destroy_node()
 
     def _answer(self) -> None:
         """Publish the command for the due tick once a fresh state for it is here (once per state)."""
