@@ -16,17 +16,8 @@ while [ $# -gt 0 ]; do
 done
 [ -f "$params" ] || { echo "bringup: parameter file $params not found" >&2; exit 2; }
 echo "[bringup] ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-0} ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-SUBNET} params $params"
-pids=()
-stop() {
-  trap - INT TERM
-  echo "[bringup] stopping ${pids[*]}"
-  for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null || true; done
-  for pid in "${pids[@]}"; do
-    for _ in $(seq 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
-    kill -KILL "$pid" 2>/dev/null || true
-  done
-  wait 2>/dev/null || true
-}
+. "$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/children.sh"
+stop() { echo "[bringup] stopping ${pids[*]}"; stop_children; }
 trap 'stop; exit 0' INT TERM
 sim_node --ros-args --params-file "$params" & pids+=($!)
 policy_node --ros-args --params-file "$params" & pids+=($!)

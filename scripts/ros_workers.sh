@@ -22,16 +22,8 @@ while [ $# -gt 0 ]; do
     *) echo "ros_workers: unknown argument $1" >&2; exit 2;;
   esac
 done
-pids=()
-stop() {
-  trap - INT TERM
-  for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null || true; done
-  for pid in "${pids[@]}"; do
-    for _ in $(seq 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
-    kill -KILL "$pid" 2>/dev/null || true
-  done
-  wait 2>/dev/null || true
-}
+. "$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/children.sh"
+stop() { stop_children; }
 trap 'stop; exit 0' INT TERM
 for ((k = first; k < first + count; k++)); do
   ns="/w$k"

@@ -1,0 +1,12 @@
+# Sourced by bringup.sh and ros_workers.sh: the processes they start (append PIDs to `pids`) and
+# `stop_children`, which sends SIGINT to each, waits up to 5 s, then SIGKILLs what is left.
+pids=()
+stop_children() {
+  trap - INT TERM
+  for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null || true; done
+  for pid in "${pids[@]}"; do
+    for _ in $(seq 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+    kill -KILL "$pid" 2>/dev/null || true
+  done
+  wait 2>/dev/null || true
+}
