@@ -3,11 +3,15 @@
 import csv
 import json
 
+from ros_support import new_domain_id
+
 from tbtl_learner.experiments import METHODS, QUICK, main, seed_targets
 from tbtl_sim.tasks import FAMILIES
 
 
-def test_quick_study_runs_every_pair_and_method_and_writes_the_report(tmp_path, capsys):
+def test_quick_study_runs_every_pair_and_method_and_writes_the_report(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(new_domain_id()))  # the validation sample runs real nodes
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     assert main(["all", "--quick", "--out", str(tmp_path)]) == 0
     transfer = json.loads((tmp_path / "transfer.json").read_text())
     runs = transfer["runs"]
@@ -19,9 +23,11 @@ def test_quick_study_runs_every_pair_and_method_and_writes_the_report(tmp_path, 
     assert len(rows) == 16 * len(METHODS)
     curriculum = json.loads((tmp_path / "curriculum.json").read_text())
     assert curriculum["runs"][0]["curve_cl"] and curriculum["runs"][0]["curve_nc"]
+    validation = json.loads((tmp_path / "validation.json").read_text())
+    assert validation["count"] == 2 and validation["equal"] == 2  # over ROS == in-process, bit for bit
     report = (tmp_path / "REPORT.md").read_text()
     for claim in ("Tensor reaches >= 90% success on every pair", "Tensor < Matrix < Direct < Scratch",
-                  "Tensor wins >= 80%", "CL reaches >= 90% BIC success", "--quick"):
+                  "Tensor wins >= 80%", "CL reaches >= 90% BIC success", "--quick", "Validation over ROS"):
         assert claim in report
     for name in ("fig4a_learning_curves", "fig4b_success_and_total_cost", "fig5ab_comparison", "fig5cd_curriculum"):
         assert (tmp_path / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

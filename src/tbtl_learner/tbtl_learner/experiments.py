@@ -2,8 +2,9 @@
 
     python -m tbtl_learner.experiments transfer   [--quick]  # Sec. 4.2 + 4.3: 16 pairs, every method
     python -m tbtl_learner.experiments curriculum [--quick]  # Sec. 4.4: Reach -> Throw -> BIC vs none
+    python -m tbtl_learner.experiments validate   [--out D]  # a sample of the policies over ROS
     python -m tbtl_learner.experiments report     [--out D]  # results/REPORT.md and the pictures
-    python -m tbtl_learner.experiments all        [--quick]  # the three above
+    python -m tbtl_learner.experiments all        [--quick]  # the four above
 
 Transfer: every family as source and as target (16 pairs). Methods: Scratch, Direct, Matrix and
 Tensor on the RBF+PD network (Sec. 4.2), our Tensor-best (s initialised from each target's best
@@ -334,13 +335,14 @@ def main(argv: list[str] | None = None) -> int:
     commands = {
         "transfer": "Sec. 4.2 + 4.3: the 16 source/target pairs with every method",
         "curriculum": "Sec. 4.4: Reach -> Throw -> BIC against no curriculum",
+        "validate": "re-run a sample of the learned policies over ROS (starts a sim and a policy node)",
         "report": "write REPORT.md and the pictures from the JSON results",
-        "all": "transfer, curriculum, report",
+        "all": "transfer, curriculum, validate, report",
     }
     for name, text in commands.items():
         p = sub.add_parser(name, help=text)
         p.add_argument("--out", default=None, help="results folder (default results/study, or out/study-quick)")
-        if name != "report":
+        if name not in ("report", "validate"):
             p.add_argument("--quick", action="store_true", help="the minutes-long smoke scale")
             p.add_argument("--workers", type=int, default=None, help="worker processes or actors (default: one per core)")
             p.add_argument("--evaluator", choices=["pool", "ray", "inprocess"], default="pool",
@@ -357,6 +359,11 @@ def main(argv: list[str] | None = None) -> int:
         from tbtl_learner.report import write_report
 
         print(f"wrote {write_report(out)}")
+        return 0
+    if args.command == "validate":
+        from tbtl_learner.validation import validate_over_ros  # the only part that needs rclpy
+
+        validate_over_ros(out)
         return 0
     scale = QUICK if quick else FULL
     if args.seeds:
@@ -380,7 +387,9 @@ def main(argv: list[str] | None = None) -> int:
         evaluator.close()
     if args.command == "all":
         from tbtl_learner.report import write_report
+        from tbtl_learner.validation import validate_over_ros
 
+        validate_over_ros(out, sample=2 if quick else 8)
         print(f"wrote {write_report(out)}")
     return 0
 

@@ -293,6 +293,14 @@ def write_report(folder: str | Path) -> Path:
                          f"{cost_text(r['cl_last_stage_cost'])} vs {cost_text(r['nc_cost_same_trials'])} |")
         reached = sum(r["cl_first_90_at"] is not None for r in runs)
         lines += ["", f"Goal: CL reaches >= 90% BIC success within the trials: {reached} of {len(runs)} seeds."]
+    validation_path = folder / "validation.json"
+    if validation_path.exists():
+        v = json.loads(validation_path.read_text())
+        lines += ["", "## Validation over ROS", "",
+                  f"{v['count']} learned Tensor / Tensor-best policies, drawn at random, re-run on a sim_node + "
+                  f"policy_node pair (lockstep): {v['equal']} of {v['count']} have exactly the in-process cost "
+                  f"({sum(e['success_ros'] for e in v['episodes'])} succeed over ROS). `python -m "
+                  "tbtl_learner.experiments validate`."]
     lines += ["", "## Pictures", ""] + [f"- [{p.name}]({p.name})" for p in pictures] + [""]
     path = folder / "REPORT.md"
     path.write_text("\n".join(lines))
