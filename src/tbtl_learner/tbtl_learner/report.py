@@ -73,7 +73,7 @@ def learning_curves(study: dict, methods, path: Path, column: int = 1, ylabel: s
                 ax.set_xlabel("rollouts", fontsize=8)
     axes[0][0].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=65)
     plt.close(fig)
     return path
 
@@ -261,14 +261,23 @@ def write_report(folder: str | Path) -> Path:
                               < _mean(pair_rows(transfer, s, t, "tensor"), "total_cost"))
         lines.append(f"| {NAMES[s]} -> {NAMES[t]} | " + " | ".join(cells) + f" | {'yes' if holds else 'no'} |")
     scratch = {t: _mean(pair_rows(transfer, families[0], t, "scratch"), "success_rate") for t in families}
+
+    def lower(a: str, b: str) -> int:
+        return sum(_mean(pair_rows(transfer, s, t, a), "total_cost") < _mean(pair_rows(transfer, s, t, b), "total_cost")
+                   for s, t in pairs)
+
     lines += ["", "| paper claim / our goal | measured |", "|---|---|",
               f"| Tensor reaches >= 90% success on every pair | {reached['tensor']} of {len(pairs)} pairs |",
               f"| total cost Tensor < Matrix < Direct < Scratch on >= 12 of 16 pairs | {ordered} of {len(pairs)} pairs |",
+              f"| (pairwise) total cost Tensor < Matrix / < Direct / < Scratch | {lower('tensor', 'matrix')} / "
+              f"{lower('tensor', 'direct')} / {lower('tensor', 'scratch')} of {len(pairs)} pairs |",
               "| Scratch succeeds on reach and throw, mostly fails BIC and casting | "
               + ", ".join(f"{NAMES[t]} {v:.0%}" for t, v in scratch.items()) + " |"]
     if "tensor_best" in table:
         lines += [f"| (ours) Tensor-best reaches >= 90% success | {reached['tensor_best']} of {len(pairs)} pairs |",
-                  f"| (ours) Tensor-best has a lower total cost than Tensor | {best_beats_tensor} of {len(pairs)} pairs |"]
+                  f"| (ours) Tensor-best has a lower total cost than Tensor | {best_beats_tensor} of {len(pairs)} pairs |",
+                  f"| (ours) total cost Tensor-best < Direct / < Scratch | {lower('tensor_best', 'direct')} / "
+                  f"{lower('tensor_best', 'scratch')} of {len(pairs)} pairs |"]
     if comparison:
         lines += ["", "## 2. Comparative analysis (Sec. 4.3, Fig. 5a,b)", "",
                   "Each competitor with its matrix transfer from its own (cloned) sources, on the same pairs.", "",

@@ -29,8 +29,9 @@ def _start(name: str, module: str, log: Path, *args: str) -> subprocess.Popen:
     return subprocess.Popen([*argv, "--ros-args", *args], stdout=open(log, "w"), stderr=subprocess.STDOUT)  # noqa: SIM115
 
 
-def validate_over_ros(folder: str | Path, sample: int = 8, log=print) -> dict:
-    """Re-run up to ``sample`` learned policies over ROS and in-process; the costs must be equal."""
+def validate_over_ros(folder: str | Path, sample: int = 8, logs: str | Path = "out/validation_logs", log=print) -> dict:
+    """Re-run up to ``sample`` learned policies over ROS and in-process; the costs must be equal.
+    The nodes' logs go to ``logs``."""
     import rclpy
 
     from tbtl_learner.commander import init_context
@@ -47,8 +48,8 @@ def validate_over_ros(folder: str | Path, sample: int = 8, log=print) -> dict:
                 picks.append((row, variant, np.array(weights), cost))
     rng = np.random.default_rng(0)
     chosen = [picks[i] for i in sorted(rng.choice(len(picks), size=min(sample, len(picks)), replace=False))]
-    logs = folder / "validation_logs"
-    logs.mkdir(exist_ok=True)
+    logs = Path(logs)
+    logs.mkdir(parents=True, exist_ok=True)
     nodes = [_start("sim_node", "tbtl_sim.sim_node", logs / "sim_node.log"),
              _start("policy_node", "tbtl_policy.policy_node", logs / "policy_node.log", "-p", "use_sim_time:=true")]
     context = init_context()
