@@ -21,6 +21,7 @@ import argparse
 import os
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -68,6 +69,8 @@ pub = node.create_publisher(ArmState, sys.argv[1] + "/arm_state", qos_profile_se
 k, next_state = 0, time.perf_counter()
 try:
     while True:
+        if next_state - time.perf_counter() > 0.0003:
+            time.sleep(next_state - time.perf_counter() - 0.0003)
         while time.perf_counter() < next_state:
             pass
         state = ArmState(in_episode=True, tick=k, episode_time=(k % 4900) / 1000.0)
@@ -130,8 +133,10 @@ def round_trip_bound(context, steps: int, repeats: int) -> float:
 
 def jitter(env: dict, context, seconds: float, rate: float, weights: np.ndarray) -> dict:
     namespace = f"/jitter{int(rate)}"
-    policy = spawn([sys.executable, "-m", "tbtl_policy.policy_node", "--ros-args", "-p", f"control_rate:={rate}",
-                    "-r", f"__ns:={namespace}"], env)
+    log = tempfile.NamedTemporaryFile("w+", suffix=".log")  # noqa: SIM115 - closed below
+    policy = subprocess.Popen([sys.executable, "-m", "tbtl_policy.policy_node", "--ros-args", "-p",
+                               f"control_rate:={rate}", "-r", f"__ns:={namespace}"], env=env, stdout=log,
+                              stderr=subprocess.STDOUT)
     arm = spawn([sys.executable, "-c", FAKE_ARM, namespace], env)
     node = rclpy.create_node("bench_receiver", context=context)
     executor = SingleThreadedExecutor(context=context)
@@ -152,10 +157,13 @@ def jitter(env: dict, context, seconds: float, rate: float, weights: np.ndarray)
         commander.close()
         node.destroy_node()
         stop([arm, policy])
+    log.seek(0)
+    own = next((line.split("rate loop: ", 1)[1].strip() for line in log if "rate loop:" in line), "not logged")
+    log.close()
     intervals = np.diff(np.array(arrivals[int(rate):]))  # skip the first second
     deviation = np.abs(intervals - 1.0 / rate)
     return {
-        "commands": len(arrivals), "period_ms_p50": 1e3 * float(np.median(intervals)),
+        "node_own": own, "commands": len(arrivals), "period_ms_p50": 1e3 * float(np.median(intervals)),
         "deviation_ms_p50": 1e3 * float(np.percentile(deviation, 50)),
         "deviation_ms_p99": 1e3 * float(np.percentile(deviation, 99)),
         "deviation_ms_max": 1e3 * float(deviation.max()),
@@ -250,9 +258,10 @@ def main() -> int:
     print("\n== ROS worker namespaces (RosEvaluator) ==")
     print(f"1 pair: {scaling[1]:.2f} episodes/s, 2 pairs: {scaling[2]:.2f} episodes/s, scaling {scaling[2] / scaling[1]:.2f}x")
     for rate, j in jitters.items():
-        print(f"\n== policy node period at {rate:g} Hz, wall clock (receive side) ==")
-        print(f"commands: {j['commands']}, median period {j['period_ms_p50']:.3f} ms")
-        print(f"|period - {1e3 / rate:g} ms|: p50 {j['deviation_ms_p50']:.3f} ms, "
+        print(f"\n== policy node period at {rate:g} Hz, wall clock ==")
+        print(f"the node's own rate loop (its log): {j['node_own']}")
+        print(f"commands received: {j['commands']}, median period {j['period_ms_p50']:.3f} ms")
+        print(f"at the receiver, |period - {1e3 / rate:g} ms|: p50 {j['deviation_ms_p50']:.3f} ms, "
               f"p99 {j['deviation_ms_p99']:.3f} ms, max {j['deviation_ms_max']:.3f} ms")
     return 0
 

@@ -10,8 +10,9 @@ ticks, and each tick's state is answered exactly once, as soon as it arrives (on
 tick; an earlier design waited for a timer on ``/clock`` as well, three wake-ups per tick). On
 wall time (a real arm, or the realtime simulator) a rate thread marks a tick as due every
 ``1 / control_rate`` s on the monotonic clock (it sleeps until shortly before the tick and spins
-the last ``spin_margin`` s, which keeps the period jitter to tens of microseconds) and the command
-for a due tick is computed from the newest state no older than half a period. The policy's time
+the last ``spin_margin`` s, which keeps the period jitter to tens of microseconds; the node logs
+its period statistics when it stops) and the command for a due tick is computed from the newest
+state no older than half a period. The policy's time
 input is ``ArmState.episode_time``.
 
 Command-path safety: no command is ever published without valid weights or outside an episode;
@@ -20,8 +21,10 @@ a non-finite action is dropped (and logged); the action is clamped to ``max_acce
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
+from collections import deque
 
 import numpy as np
 import rclpy
@@ -104,7 +107,11 @@ class PolicyNode(Node):
         self.create_service(SetPolicy, "set_policy", self._on_set_policy)
         self._running = threading.Event()
         self._rate_thread: threading.Thread | None = None
+        self.tick_times: deque[float] = deque(maxlen=1_000_000)  # wall clock: when each tick was marked due
         if not self._uses_sim_time():
+            # The executor thread (state callbacks) and the rate thread share the GIL: hand it over
+            # within 0.1 ms rather than Python's default 5 ms, or a tick can wait for a callback.
+            sys.setswitchinterval(1e-4)
             self._running.set()
             self._rate_thread = threading.Thread(target=self._rate_loop, name="policy_rate", daemon=True)
             self._rate_thread.start()
@@ -156,6 +163,7 @@ class PolicyNode(Node):
                 time.sleep(remaining - margin)
             while time.monotonic() < next_tick:
                 pass
+            self.tick_times.append(time.monotonic())
             with self._lock:
                 self._due_ns = self.get_clock().now().nanoseconds
             self._answer()
@@ -163,10 +171,20 @@ class PolicyNode(Node):
             if time.monotonic() > next_tick:  # fell behind by a whole period: skip, do not burst
                 next_tick = time.monotonic() + self.control_period
 
+    def period_statistics(self) -> str:
+        """The rate thread's own timing: |period - 1/control_rate| over the ticks so far (wall clock)."""
+        if len(self.tick_times) < 3:
+            return "rate loop: fewer than 3 ticks"
+        deviation = np.abs(np.diff(np.array(self.tick_times)) - self.control_period) * 1e3
+        return (f"rate loop: {len(self.tick_times)} ticks, |period - {1e3 * self.control_period:g} ms| "
+                f"p50 {np.percentile(deviation, 50):.3f} ms, p99 {np.percentile(deviation, 99):.3f} ms, "
+                f"max {deviation.max():.3f} ms")
+
     def destroy_node(self) -> None:
         self._running.clear()
         if self._rate_thread is not None:
             self._rate_thread.join(timeout=1.0)
+            self.get_logger().info(self.period_statistics())
         super().destroy_node()
 
     def _answer(self) -> None:
