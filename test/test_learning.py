@@ -102,3 +102,32 @@ def test_constructive_mtl_trains_the_tucker_factors(tmp_path):
     assert learner.phase == "f" and result.rollouts_used % 4 == 0 and result.rollouts_used <= 200
     assert learner.es[0].popsize * 4 * len(result.history) == result.rollouts_used  # every candidate on every task
     assert learner._factor_penalty(x0) > 0
+
+
+class _DistanceEvaluator:
+    """Cost of a job = squared distance of its W to a chosen policy (no physics): the best source is known."""
+
+    def __init__(self, goal: np.ndarray) -> None:
+        self.goal = goal
+
+    def evaluate(self, jobs):
+        from tbtl_sim.episode import EpisodeResult
+
+        return [EpisodeResult(j.variant.family, float(((j.weights - self.goal) ** 2).sum()), 0.0, 0.0, False, False,
+                              float("nan"), float("nan"), 600) for j in jobs]
+
+
+@pytest.mark.parametrize("method", ["tensor", "matrix", "direct"])
+def test_best_source_initialisation_starts_every_target_from_its_best_source(method):
+    sources = imitation_sources("reach", 4)
+    targets = target_variants("reach", 2)
+    goal = repair(sources.source_weights[2])[0]
+    learner = TransferLearner(targets, LearnConfig(method=method, budget=200, seed=0, s_init="best"), sources)
+    progress = learner.step(_DistanceEvaluator(goal))
+    assert progress.phase == "pick" and progress.rollouts_used == 4 * 2  # every source on every target, charged
+    if method == "direct":
+        assert all(np.array_equal(ref, goal) for ref in learner.reference)
+    else:
+        picked = learner.task_weights
+        assert np.allclose(picked, np.asarray(learner._choices)[[2, 2]])
+    assert learner.step(_DistanceEvaluator(goal)).phase in ("s", "w")  # then the method's own search
