@@ -20,6 +20,9 @@ For matrix, tensor and latent, the learner alternates (Algorithm 1): a phase of 
 s_t with the basis fixed (one ES per task), then a phase of CMA-ES on the shared basis with every
 s_t fixed (one ES whose candidates are scored on all tasks: multi-task learning through the shared
 L). Every method is charged the same way: one rollout of one task is one unit of budget.
+With ``s_init="best"`` (ours; the paper starts from a random source) direct, matrix and tensor
+first spend one generation rolling out every source on every target and start each target from
+the source that did best on it.
 
 The policy class (``config.policy``; :mod:`tbtl_learner.policy_classes`) is the paper's RBF+PD
 network by default, or one of the Sec. 4.3 competitors (ELLA, RBF-ELLA, FCNN). Search spaces are
@@ -197,11 +200,11 @@ class TransferLearner:
         self._next_phase = self.phase
         if config.s_init == "best" and config.method in ("direct", "matrix", "tensor"):
             # One generation that tries every source on every target and starts each target from its best.
-            self._choices = (self.reference_choices(sources) if config.method == "direct" else coefficients)
+            self._choices = (self._source_policies(sources) if config.method == "direct" else coefficients)
             self.phase = "pick"
         self._start_phase()
 
-    def reference_choices(self, sources: LatentSkills) -> np.ndarray:
+    def _source_policies(self, sources: LatentSkills) -> np.ndarray:
         """direct: the source policies (repaired) a target may start from."""
         return np.array([self.policy_class.repair(w)[0] for w in sources.source_weights])
 
