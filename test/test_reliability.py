@@ -433,8 +433,17 @@ def test_learner_killed_mid_run_resumes_and_ends_as_uninterrupted(tmp_path):
         assert killed_at - saved.generation <= 1  # at most one generation lost
         learner = start_learner()
         wait_until(lambda: "ready: learn action" in learner.log(), 30.0, "the restarted learner")
-        time.sleep(1.0)  # discovery of the new server (the killed one may linger on the graph)
-        accepted, result = client.goal(action, goal, timeout=180.0)
+        # The killed server lingers on the graph until its DDS lease ends, so being "ready" says
+        # nothing about the new one: a goal sent before the new server is matched gets no answer.
+        # A goal without an answer within 10 s is sent again (up to four times).
+        for attempt in range(4):
+            time.sleep(1.0 + attempt)
+            try:
+                accepted, result = client.goal(action, goal, timeout=180.0)
+                break
+            except AssertionError as error:
+                if "goal response" not in str(error) or attempt == 3:
+                    raise
         assert accepted and result.result.success
     finally:
         client.close()

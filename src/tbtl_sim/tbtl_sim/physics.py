@@ -326,11 +326,6 @@ class ArmWorld:
         vx, vz = float(self.ee_velocity[0]), float(self.ee_velocity[1])
         substeps = self.config.substeps
         ball = built.ball
-        if ball is None:
-            for _ in range(substeps):
-                vx, x, vz, z = _ee_substep(vx, x, vz, z, ax, az, h, vmax, x_low, x_high, z_low, z_high)
-            self._finish_tick(x, z, vx, vz)
-            return a
         scene = self.scene
         cup = built.cup
         string_length = scene.string_length
@@ -346,7 +341,7 @@ class ArmWorld:
         step_simulation, reset_pose, reset_velocity = p.stepSimulation, p.resetBasePositionAndOrientation, p.resetBaseVelocity
         get_pose, get_velocity, apply_force = p.getBasePositionAndOrientation, p.getBaseVelocity, p.applyExternalForce
         for _ in range(substeps):
-            # _ee_substep, inlined (hot path)
+            # Ideal IK: semi-implicit Euler on the end-effector, speed and workspace clamped.
             vx = min(max(vx + ax * h, -vmax), vmax)
             vz = min(max(vz + az * h, -vmax), vmax)
             x += vx * h
@@ -357,6 +352,8 @@ class ArmWorld:
             if z < z_low or z > z_high:
                 z = min(max(z, z_low), z_high)
                 vz = 0.0
+            if ball is None:
+                continue
             if cup is not None:
                 reset_pose(cup, (x, 0.0, z + HOME_HEIGHT), identity, physicsClientId=c)
                 reset_velocity(cup, (vx, 0.0, vz), zero, physicsClientId=c)
@@ -382,22 +379,20 @@ class ArmWorld:
                 (bx, _, bz), _ = get_pose(ball, physicsClientId=c)
                 bz -= HOME_HEIGHT
                 (bvx, _, bvz), _ = get_velocity(ball, physicsClientId=c)
-        if not read_each_substep:
-            (bx, _, bz), _ = get_pose(ball, physicsClientId=c)
-            bz -= HOME_HEIGHT
-            (bvx, _, bvz), _ = get_velocity(ball, physicsClientId=c)
-        self.ball_position = np.array([bx, bz])
-        self.ball_velocity = np.array([bvx, bvz])
-        self._finish_tick(x, z, vx, vz)
-        return a
-
-    def _finish_tick(self, x: float, z: float, vx: float, vz: float) -> None:
+        if ball is not None:
+            if not read_each_substep:
+                (bx, _, bz), _ = get_pose(ball, physicsClientId=c)
+                bz -= HOME_HEIGHT
+                (bvx, _, bvz), _ = get_velocity(ball, physicsClientId=c)
+            self.ball_position = np.array([bx, bz])
+            self.ball_velocity = np.array([bvx, bvz])
         self.ee_position = np.array([x, z])
         self.ee_velocity = np.array([vx, vz])
         self.tick += 1
         self.time = self.tick * self.config.control_period
-        if self.scene.string_length is not None:
+        if string_length is not None:
             self._update_stretch()
+        return a
 
     def _update_stretch(self) -> None:
         if self.scene.string_length is None or self._ball is None:
@@ -407,17 +402,3 @@ class ArmWorld:
         dz = float(self.ee_position[1] - self.ball_position[1])
         self.string_stretch = math.hypot(dx, dz) - self.scene.string_length
 
-
-def _ee_substep(vx, x, vz, z, ax, az, h, vmax, x_low, x_high, z_low, z_high):
-    """Ideal IK for one physics step: semi-implicit Euler on the end-effector, speed and workspace clamped."""
-    vx = min(max(vx + ax * h, -vmax), vmax)
-    vz = min(max(vz + az * h, -vmax), vmax)
-    x += vx * h
-    z += vz * h
-    if x < x_low or x > x_high:
-        x = min(max(x, x_low), x_high)
-        vx = 0.0
-    if z < z_low or z > z_high:
-        z = min(max(z, z_low), z_high)
-        vz = 0.0
-    return vx, x, vz, z
