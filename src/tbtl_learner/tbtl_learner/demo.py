@@ -209,9 +209,9 @@ def main(argv: list[str] | None = None) -> int:
     if runs_dir.exists():
         shutil.rmtree(runs_dir)  # a fresh run each time (the learner would resume a finished one)
     nodes = Nodes(Path(args.params) if args.params else _find_config(), runs_dir, out / "logs", args.workers)
-    context = init_context()
-    commander = None
+    context, commander = None, None
     try:
+        context = init_context()
         goal = Learn.Goal(family=args.family, method=args.method, source_artifact=str(artifact),
                           target_task_count=args.targets, rollout_budget=args.budget, seed=args.seed,
                           evaluator=args.evaluator)
@@ -275,7 +275,8 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if commander is not None:
             commander.close()
-        rclpy.try_shutdown(context=context)
+        if context is not None:
+            rclpy.try_shutdown(context=context)
         nodes.stop()
 
 
