@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import itertools
 import os
-import shutil
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
+
+from tbtl_learner.processes import command  # noqa: F401 - the tests' way to name a node's program
 
 _domains = itertools.count((os.getpid() * 7) % 60)
 
@@ -22,12 +22,6 @@ def new_domain_id() -> int:
 def ros_env(domain_id: int) -> dict[str, str]:
     return {**os.environ, "ROS_DOMAIN_ID": str(domain_id), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
             "PYTHONUNBUFFERED": "1"}
-
-
-def command(name: str, module: str) -> list[str]:
-    """The console script when it is on PATH (the colcon install), else ``python -m module``."""
-    found = shutil.which(name)
-    return [found] if found else [sys.executable, "-m", module]
 
 
 class NodeProcess:

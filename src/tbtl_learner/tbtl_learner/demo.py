@@ -42,6 +42,7 @@ from tbtl_learner.bags import bag_info  # noqa: E402
 from tbtl_learner.commander import EpisodeCommander, EpisodeError, init_context  # noqa: E402
 from tbtl_learner.experiments import imitation_sources  # noqa: E402
 from tbtl_learner.latent_skills import load_policies  # noqa: E402
+from tbtl_learner.processes import NodeProcesses, command  # noqa: E402
 from tbtl_learner.rollout import InProcessRollout  # noqa: E402
 from tbtl_msgs.action import Learn  # noqa: E402
 from tbtl_sim.figures import plot_episode  # noqa: E402
@@ -59,46 +60,18 @@ def _find_config() -> Path:
     raise SystemExit("demo: config/tbtl.yaml not found; run from the repository")
 
 
-def _executable(name: str, module: str) -> list[str]:
-    found = shutil.which(name)
-    return [found] if found else [sys.executable, "-m", module]
-
-
-class Nodes:
-    """The three nodes as processes, stopped by PID (SIGINT, then SIGKILL after 10 s)."""
-
-    def __init__(self, params: Path, runs_dir: Path, logs: Path, evaluator_workers: int) -> None:
-        logs.mkdir(parents=True, exist_ok=True)
-        self.procs: list[tuple[str, subprocess.Popen, object]] = []
-        specs = [
-            ("sim_node", "tbtl_sim.sim_node", []),
-            ("policy_node", "tbtl_policy.policy_node", []),
-            ("learner_node", "tbtl_learner.learner_node",
-             ["-p", f"runs_dir:={runs_dir}", "-p", "episodes_on_start:=0", "-p", f"pool_workers:={evaluator_workers}"]),
-        ]
-        for name, module, extra in specs:
-            log = open(logs / f"{name}.log", "w")  # noqa: SIM115 - closed in stop()
-            argv = [*_executable(name, module), "--ros-args", "--params-file", str(params), *extra]
-            self.procs.append((name, subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT), log))
-            print(f"[demo] started {name} (pid {self.procs[-1][1].pid}), log {logs / f'{name}.log'}", flush=True)
-
-    def check(self) -> None:
-        for name, proc, _ in self.procs:
-            if proc.poll() is not None:
-                raise RuntimeError(f"{name} exited with code {proc.returncode}; see its log")
-
-    def stop(self) -> None:
-        for _, proc, _ in self.procs:
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-        for _, proc, log in self.procs:
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(5)
-            log.close()
-        print(f"[demo] stopped {', '.join(name for name, _, _ in self.procs)}", flush=True)
+def start_nodes(params: Path, runs_dir: Path, logs: Path, evaluator_workers: int) -> NodeProcesses:
+    """sim_node, policy_node and learner_node with the parameter file (learner: no start-up episodes)."""
+    nodes = NodeProcesses()
+    for name, module, extra in [
+        ("sim_node", "tbtl_sim.sim_node", []),
+        ("policy_node", "tbtl_policy.policy_node", []),
+        ("learner_node", "tbtl_learner.learner_node",
+         ["-p", f"runs_dir:={runs_dir}", "-p", "episodes_on_start:=0", "-p", f"pool_workers:={evaluator_workers}"]),
+    ]:
+        proc = nodes.start(name, module, logs / f"{name}.log", "--params-file", str(params), *extra)
+        print(f"[demo] started {name} (pid {proc.pid}), log {logs / f'{name}.log'}", flush=True)
+    return nodes
 
 
 def learn_over_ros(context, goal: Learn.Goal, timeout: float) -> tuple[Learn.Result, list]:
@@ -144,7 +117,7 @@ def record_episode_bag(commander: EpisodeCommander, variant, weights, path: Path
     """Run one episode over ROS while ``tbtl record`` writes the live /tbtl topics to ``path``."""
     if path.exists():
         shutil.rmtree(path)
-    recorder = subprocess.Popen([*_executable("tbtl", "tbtl_learner.cli"), "record", "-o", str(path)],
+    recorder = subprocess.Popen([*command("tbtl", "tbtl_learner.cli"), "record", "-o", str(path)],
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         line = recorder.stdout.readline()
@@ -208,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
     runs_dir = out / "runs"
     if runs_dir.exists():
         shutil.rmtree(runs_dir)  # a fresh run each time (the learner would resume a finished one)
-    nodes = Nodes(Path(args.params) if args.params else _find_config(), runs_dir, out / "logs", args.workers)
+    nodes = start_nodes(Path(args.params) if args.params else _find_config(), runs_dir, out / "logs", args.workers)
     context, commander = None, None
     try:
         context = init_context()
@@ -278,6 +251,7 @@ def main(argv: list[str] | None = None) -> int:
         if context is not None:
             rclpy.try_shutdown(context=context)
         nodes.stop()
+        print(f"[demo] stopped {', '.join(nodes.names)}", flush=True)
 
 
 if __name__ == "__main__":

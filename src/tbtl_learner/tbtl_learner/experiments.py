@@ -370,10 +370,8 @@ def main(argv: list[str] | None = None) -> int:
         scale = Scale(**{**scale.__dict__, "seeds": tuple(args.seeds), "curriculum_seeds": tuple(args.seeds)})
     if args.budget:
         scale = Scale(**{**scale.__dict__, "budget": args.budget})
-    if args.evaluator == "ray":
-        evaluator = make_evaluator("ray", args.workers, address=args.ray_address)
-    else:
-        evaluator = make_evaluator(args.evaluator, args.workers) if args.evaluator == "pool" else make_evaluator()
+    options = {"address": args.ray_address} if args.evaluator == "ray" else {}
+    evaluator = make_evaluator(args.evaluator, args.workers, **options)
     try:
         if args.command in ("transfer", "all"):
             study = transfer_study(scale, evaluator, out, tuple(args.families), tuple(args.methods))

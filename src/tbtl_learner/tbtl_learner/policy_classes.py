@@ -121,11 +121,19 @@ class PolicyClass:
     def shape(self) -> tuple[int, int]:
         return self.rows, ACTUATORS
 
-    def repair(self, weights: np.ndarray) -> tuple[np.ndarray, float]:
-        """W with PD gains clipped into the stable ranges, and the squared excess in scale units."""
-        w = np.array(weights, dtype=float)
+    def make_controller(self, weights: np.ndarray, control_period: float):
+        """The controller (``start``/``act``) running W of this class; ``ValueError`` on a wrong shape."""
+        return self.controller(self._checked(weights), control_period)
+
+    def _checked(self, weights: np.ndarray) -> np.ndarray:
+        w = np.asarray(weights, dtype=float)
         if w.shape != self.shape:
             raise ValueError(f"{self.name} weights must have shape {self.shape}, got {w.shape}")
+        return w
+
+    def repair(self, weights: np.ndarray) -> tuple[np.ndarray, float]:
+        """W with PD gains clipped into the stable ranges, and the squared excess in scale units."""
+        w = self._checked(weights).copy()
         if not self.gain_rows:
             return w, 0.0
         raw = w[-2:].copy()

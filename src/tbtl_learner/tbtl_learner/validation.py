@@ -11,22 +11,13 @@ little). Writes ``validation.json`` next to the study.
 from __future__ import annotations
 
 import json
-import shutil
-import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
 from tbtl_learner.evaluation import InProcessEvaluator, RolloutJob
-
-
-def _start(name: str, module: str, log: Path, *args: str) -> subprocess.Popen:
-    found = shutil.which(name)
-    argv = [found] if found else [sys.executable, "-m", module]
-    return subprocess.Popen([*argv, "--ros-args", *args], stdout=open(log, "w"), stderr=subprocess.STDOUT)  # noqa: SIM115
+from tbtl_learner.processes import NodeProcesses
 
 
 def validate_over_ros(folder: str | Path, sample: int = 8, logs: str | Path = "out/validation_logs", log=print) -> dict:
@@ -50,8 +41,9 @@ def validate_over_ros(folder: str | Path, sample: int = 8, logs: str | Path = "o
     chosen = [picks[i] for i in sorted(rng.choice(len(picks), size=min(sample, len(picks)), replace=False))]
     logs = Path(logs)
     logs.mkdir(parents=True, exist_ok=True)
-    nodes = [_start("sim_node", "tbtl_sim.sim_node", logs / "sim_node.log"),
-             _start("policy_node", "tbtl_policy.policy_node", logs / "policy_node.log", "-p", "use_sim_time:=true")]
+    nodes = NodeProcesses()
+    nodes.start("sim_node", "tbtl_sim.sim_node", logs / "sim_node.log")
+    nodes.start("policy_node", "tbtl_policy.policy_node", logs / "policy_node.log", "-p", "use_sim_time:=true")
     context = init_context()
     started = time.perf_counter()
     try:
@@ -62,13 +54,7 @@ def validate_over_ros(folder: str | Path, sample: int = 8, logs: str | Path = "o
             evaluator.close()
     finally:
         rclpy.try_shutdown(context=context)
-        for node in nodes:
-            node.send_signal(signal.SIGINT)
-        for node in nodes:
-            try:
-                node.wait(10)
-            except subprocess.TimeoutExpired:
-                node.kill()
+        nodes.stop()
     local = InProcessEvaluator()
     in_process = local.evaluate([RolloutJob(variant, w) for _, variant, w, _ in chosen])
     local.close()
