@@ -19,7 +19,7 @@ from rclpy.action import ActionClient
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from ros_support import NodeProcess, command, new_domain_id, start_policy, start_sim, wait_until
 
-from tbtl_learner.commander import EpisodeCommander, init_context
+from tbtl_learner.commander import EpisodeCommander, NoAnswer, init_context
 from tbtl_learner.demonstrations import imitation_policy
 from tbtl_learner.evaluation import InProcessEvaluator, RolloutJob
 from tbtl_learner.learning import LearnConfig, TransferLearner
@@ -397,6 +397,48 @@ def test_sim_killed_the_ros_evaluator_retries_and_counts_the_failure(tmp_path):
         client.close()
         policy.stop()
         sim.stop()
+
+
+def test_an_unanswered_service_request_is_sent_again():
+    """A server that has not yet discovered the client's response reader drops the answer (seen in
+    CI right after start-up); the commander sends an idempotent request again instead of failing."""
+    domain = new_domain_id()
+    server_context = init_context(domain)
+    server = rclpy.create_node("slow_sim", namespace="/tbtl", context=server_context)
+    requests, answered = [], []
+
+    def on_reset(request, response):
+        requests.append(request.task.family)
+        if len(requests) == 1 or request.task.family == "throw":
+            time.sleep(3.0)  # this answer comes after the commander gave up on it
+        response.success = True
+        answered.append(request.task.family)
+        return response
+
+    server.create_service(ResetTask, "reset_task", on_reset,
+                          callback_group=rclpy.callback_groups.ReentrantCallbackGroup())
+    executor = rclpy.executors.MultiThreadedExecutor(num_threads=2, context=server_context)
+    executor.add_node(server)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    client_context = init_context(domain)
+    commander = EpisodeCommander(context=client_context)
+    try:
+        assert commander._reset.wait_for_service(timeout_sec=20.0)
+        started = time.monotonic()
+        commander.reset_task(target_variants("reach", 1)[0], timeout=10.0)
+        assert requests == ["reach", "reach"] and 1.0 <= time.monotonic() - started < 3.0
+        started = time.monotonic()
+        with pytest.raises(NoAnswer, match="reset_task: no answer within 2.5 s"):  # never in time: sent
+            commander.reset_task(target_variants("throw", 1)[0], timeout=2.5)  # after 1 s, given up at 2.5 s
+        assert requests[2:] == ["throw", "throw"] and 2.4 <= time.monotonic() - started < 3.5
+        wait_until(lambda: len(answered) == len(requests), 10.0, "the slow answers")
+    finally:
+        commander.close()
+        executor.shutdown(timeout_sec=2.0)
+        server.destroy_node()
+        rclpy.try_shutdown(context=client_context)
+        rclpy.try_shutdown(context=server_context)
 
 
 class _OneShotEvaluator:

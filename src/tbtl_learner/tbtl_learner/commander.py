@@ -8,6 +8,7 @@ node it owns.
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable
 
 import numpy as np
@@ -28,6 +29,10 @@ from tbtl_sim.tasks import TaskVariant
 
 class EpisodeError(RuntimeError):
     """An episode over ROS could not be run (a service refused, a server is missing, a timeout)."""
+
+
+class NoAnswer(EpisodeError):
+    """A request got no answer in time."""
 
 
 def task_spec(variant: TaskVariant, seed: int = 0) -> TaskSpec:
@@ -81,20 +86,36 @@ class EpisodeCommander:
         future.add_done_callback(lambda _: done.set())
         if not done.wait(timeout):
             future.cancel()
-            raise EpisodeError(f"{what}: no answer within {timeout:g} s")
+            raise NoAnswer(f"{what}: no answer within {timeout:g} s")
         if future.exception() is not None:
             raise EpisodeError(f"{what}: {future.exception()!r}")
         return future.result()
 
+    def _call(self, client, request, timeout: float, what: str, first_attempt: float = 1.0):
+        """Call an idempotent service, resending after 1, 2, 4 ... s without an answer until
+        ``timeout``: a server that has not yet discovered this client's response reader drops the
+        response (rmw_fastrtps waits only 100 ms for it), which happens right after start-up on a
+        loaded machine."""
+        deadline = time.monotonic() + timeout
+        attempt = first_attempt
+        while True:
+            remaining = deadline - time.monotonic()
+            try:
+                return self._wait(client.call_async(request), min(attempt, remaining), what)
+            except NoAnswer:
+                if attempt >= remaining:
+                    raise NoAnswer(f"{what}: no answer within {timeout:g} s") from None
+                self.node.get_logger().warn(f"{what}: no answer within {attempt:g} s, sending again")
+                attempt *= 2.0
+
     def reset_task(self, variant: TaskVariant, seed: int = 0, timeout: float = 10.0) -> None:
-        response = self._wait(self._reset.call_async(ResetTask.Request(task=task_spec(variant, seed))),
-                              timeout, "reset_task")
+        response = self._call(self._reset, ResetTask.Request(task=task_spec(variant, seed)), timeout, "reset_task")
         if not response.success:
             raise EpisodeError(f"reset_task refused: {response.message}")
 
     def set_policy(self, weights: np.ndarray, timeout: float = 10.0) -> None:
         msg = PolicyWeights(**weights_to_message_fields(weights, self.control_period))
-        response = self._wait(self._set_policy.call_async(SetPolicy.Request(weights=msg)), timeout, "set_policy")
+        response = self._call(self._set_policy, SetPolicy.Request(weights=msg), timeout, "set_policy")
         if not response.success:
             raise EpisodeError(f"set_policy refused: {response.message}")
 
