@@ -27,6 +27,7 @@ from tbtl_learner.rollout import InProcessRollout
 from tbtl_learner.ros_evaluator import RosEvaluator
 from tbtl_msgs.action import Learn, RunEpisode
 from tbtl_msgs.msg import ArmState, LearningProgress, PolicyWeights, TaskSpec
+from tbtl_msgs.msg import EpisodeResult as EpisodeResultMsg
 from tbtl_msgs.srv import LoadLatentSkills, ResetTask, SetPolicy
 from tbtl_policy.network import weights_to_message_fields
 from tbtl_sim.physics import ArmWorld
@@ -399,12 +400,33 @@ def test_sim_killed_the_ros_evaluator_retries_and_counts_the_failure(tmp_path):
         sim.stop()
 
 
-def test_an_unanswered_service_request_is_sent_again():
-    """A server that has not yet discovered the client's response reader drops the answer (seen in
-    CI right after start-up); the commander sends an idempotent request again instead of failing."""
+@pytest.fixture
+def fake_sim():
+    """An in-process stand-in for the sim's servers under /tbtl (a node the test gives servers to,
+    spun by its own executor) and an EpisodeCommander talking to it over DDS."""
     domain = new_domain_id()
     server_context = init_context(domain)
-    server = rclpy.create_node("slow_sim", namespace="/tbtl", context=server_context)
+    server = rclpy.create_node("fake_sim", namespace="/tbtl", context=server_context)
+    executor = rclpy.executors.MultiThreadedExecutor(num_threads=2, context=server_context)
+    executor.add_node(server)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    client_context = init_context(domain)
+    commander = EpisodeCommander(context=client_context)
+    try:
+        yield server, commander
+    finally:
+        commander.close()
+        executor.shutdown(timeout_sec=2.0)
+        server.destroy_node()
+        rclpy.try_shutdown(context=client_context)
+        rclpy.try_shutdown(context=server_context)
+
+
+def test_an_unanswered_service_request_is_sent_again(fake_sim):
+    """A server that has not yet discovered the client's response reader drops the answer (seen in
+    CI right after start-up); the commander sends an idempotent request again instead of failing."""
+    server, commander = fake_sim
     requests, answered = [], []
 
     def on_reset(request, response):
@@ -417,28 +439,40 @@ def test_an_unanswered_service_request_is_sent_again():
 
     server.create_service(ResetTask, "reset_task", on_reset,
                           callback_group=rclpy.callback_groups.ReentrantCallbackGroup())
-    executor = rclpy.executors.MultiThreadedExecutor(num_threads=2, context=server_context)
-    executor.add_node(server)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
-    spinner.start()
-    client_context = init_context(domain)
-    commander = EpisodeCommander(context=client_context)
-    try:
-        assert commander._reset.wait_for_service(timeout_sec=20.0)
-        started = time.monotonic()
-        commander.reset_task(target_variants("reach", 1)[0], timeout=10.0)
-        assert requests == ["reach", "reach"] and 1.0 <= time.monotonic() - started < 3.0
-        started = time.monotonic()
-        with pytest.raises(NoAnswer, match="reset_task: no answer within 2.5 s"):  # never in time: sent
-            commander.reset_task(target_variants("throw", 1)[0], timeout=2.5)  # after 1 s, given up at 2.5 s
-        assert requests[2:] == ["throw", "throw"] and 2.4 <= time.monotonic() - started < 3.5
-        wait_until(lambda: len(answered) == len(requests), 10.0, "the slow answers")
-    finally:
-        commander.close()
-        executor.shutdown(timeout_sec=2.0)
-        server.destroy_node()
-        rclpy.try_shutdown(context=client_context)
-        rclpy.try_shutdown(context=server_context)
+    assert commander._reset.wait_for_service(timeout_sec=20.0)
+    started = time.monotonic()
+    commander.reset_task(target_variants("reach", 1)[0], timeout=10.0)
+    assert requests == ["reach", "reach"] and 1.0 <= time.monotonic() - started < 3.0
+    started = time.monotonic()
+    with pytest.raises(NoAnswer, match="reset_task: no answer within 2.5 s"):  # never in time: sent
+        commander.reset_task(target_variants("throw", 1)[0], timeout=2.5)  # after 1 s, given up at 2.5 s
+    assert requests[2:] == ["throw", "throw"] and 2.4 <= time.monotonic() - started < 3.5
+    wait_until(lambda: len(answered) == len(requests), 10.0, "the slow answers")
+
+
+def test_a_goal_whose_answer_was_lost_is_followed_by_its_status(fake_sim):
+    """The same race on an action: the server accepts and runs the goal but its answer is lost (here
+    dropped on the client's side). The commander takes the goal's entry on the status topic as the
+    answer and gets the episode's result."""
+    server, commander = fake_sim
+
+    def execute(goal_handle):
+        time.sleep(0.3)
+        goal_handle.succeed()
+        return RunEpisode.Result(result=EpisodeResultMsg(family="reach", ticks=7, cost=1.5))
+
+    rclpy.action.ActionServer(server, RunEpisode, "run_episode", execute,
+                              callback_group=rclpy.callback_groups.ReentrantCallbackGroup())
+    assert commander._run.wait_for_server(timeout_sec=20.0)
+    assert commander.run_episode(duration=1.0).ticks == 7  # answered normally
+    send = commander._run.client.send_goal_async
+    commander._run.client.send_goal_async = lambda *a, **k: (send(*a, **k), rclpy.task.Future())[1]  # lost
+    started = time.monotonic()
+    result = commander.run_episode(duration=1.0)
+    assert result.ticks == 7 and result.cost == 1.5 and time.monotonic() - started < 5.0
+    commander._run.client.send_goal_async = lambda *a, **k: rclpy.task.Future()  # never reached the server
+    with pytest.raises(NoAnswer, match="run_episode goal: no answer within 1 s"):
+        commander._run.send(RunEpisode.Goal(duration=1.0), None, 1.0, "run_episode goal")
 
 
 class _OneShotEvaluator:

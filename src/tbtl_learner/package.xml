@@ -10,6 +10,8 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
+  <exec_depend>unique_identifier_msgs</exec_depend>
   <exec_depend>tbtl_msgs</exec_depend>
   <exec_depend>tbtl_sim</exec_depend>
   <exec_depend>tbtl_policy</exec_depend>

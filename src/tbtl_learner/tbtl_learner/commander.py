@@ -9,15 +9,19 @@ from __future__ import annotations
 
 import threading
 import time
+import uuid
 from collections.abc import Callable
 
 import numpy as np
 import rclpy
-from action_msgs.msg import GoalStatus
+from action_msgs.msg import GoalStatus, GoalStatusArray
 from rclpy.action import ActionClient
+from rclpy.action.client import ClientGoalHandle
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import qos_profile_action_status_default
+from unique_identifier_msgs.msg import UUID
 
 from tbtl_msgs.action import RunEpisode
 from tbtl_msgs.msg import PolicyWeights, TaskSpec
@@ -48,6 +52,60 @@ def from_result_message(msg) -> EpisodeResult:
     )
 
 
+class GoalSender:
+    """An ActionClient whose goals survive a lost goal response.
+
+    A server that has not yet discovered the client's response reader drops the answer to a goal
+    (rmw_fastrtps waits only 100 ms for it; seen in CI right after start-up) although it accepted
+    and runs the goal. The goal's entry on the server's status topic then stands for the answer."""
+
+    def __init__(self, node: Node, action_type, name: str) -> None:
+        self.node = node
+        self.action_type = action_type
+        self.client = ActionClient(node, action_type, name)
+        self._waiting: set[bytes] = set()
+        self._listed: set[bytes] = set()
+        self._lock = threading.Lock()
+        node.create_subscription(GoalStatusArray, f"{name}/_action/status", self._on_status,
+                                 qos_profile_action_status_default)
+
+    def _on_status(self, msg: GoalStatusArray) -> None:
+        with self._lock:
+            if self._waiting:
+                self._listed.update(self._waiting & {bytes(s.goal_info.goal_id.uuid) for s in msg.status_list})
+
+    def wait_for_server(self, timeout_sec: float) -> bool:
+        return self.client.wait_for_server(timeout_sec=timeout_sec)
+
+    def send(self, goal, feedback_callback=None, timeout: float = 10.0, what: str = "goal") -> ClientGoalHandle:
+        """The goal's handle (maybe not accepted); ``NoAnswer`` if neither an answer nor the goal's
+        status comes within ``timeout``."""
+        goal_id = UUID(uuid=list(uuid.uuid4().bytes))
+        key = bytes(goal_id.uuid)
+        with self._lock:
+            self._waiting.add(key)
+        future = self.client.send_goal_async(goal, feedback_callback=feedback_callback, goal_uuid=goal_id)
+        deadline = time.monotonic() + timeout
+        try:
+            while not future.done():
+                if key in self._listed:  # accepted: the server lists it, its answer was lost
+                    future.cancel()
+                    self.node.get_logger().warn(f"{what}: the answer was lost; the server lists the goal as accepted")
+                    return ClientGoalHandle(self.client, goal_id,
+                                            self.action_type.Impl.SendGoalService.Response(accepted=True))
+                if time.monotonic() > deadline:
+                    future.cancel()
+                    raise NoAnswer(f"{what}: no answer within {timeout:g} s")
+                time.sleep(0.002)
+            if future.exception() is not None:
+                raise EpisodeError(f"{what}: {future.exception()!r}")
+            return future.result()
+        finally:
+            with self._lock:
+                self._waiting.discard(key)
+                self._listed.discard(key)
+
+
 class EpisodeCommander:
     """Clients of one sim+policy pair under ``namespace`` (default ``/tbtl``)."""
 
@@ -60,7 +118,7 @@ class EpisodeCommander:
         prefix = self.namespace
         self._reset = self.node.create_client(ResetTask, f"{prefix}/reset_task")
         self._set_policy = self.node.create_client(SetPolicy, f"{prefix}/set_policy")
-        self._run = ActionClient(self.node, RunEpisode, f"{prefix}/run_episode")
+        self._run = GoalSender(self.node, RunEpisode, f"{prefix}/run_episode")
         self._executor = SingleThreadedExecutor(context=context)
         self._executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, daemon=True)
@@ -125,8 +183,7 @@ class EpisodeCommander:
         ``timeout`` (wall s) defaults to 30 s + 3 x the duration."""
         wait = timeout if timeout is not None else 30.0 + 3.0 * (duration or 5.0)
         callback = (lambda msg: feedback(msg.feedback)) if feedback else None
-        handle = self._wait(self._run.send_goal_async(RunEpisode.Goal(duration=float(duration)),
-                                                      feedback_callback=callback), 10.0, "run_episode goal")
+        handle = self._run.send(RunEpisode.Goal(duration=float(duration)), callback, 10.0, "run_episode goal")
         if not handle.accepted:
             raise EpisodeError("run_episode goal rejected (an episode is running, or the duration is invalid)")
         response = self._wait(handle.get_result_async(), wait, "run_episode result")

@@ -35,11 +35,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
-from rclpy.action import ActionClient  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 
 from tbtl_learner.bags import bag_info  # noqa: E402
-from tbtl_learner.commander import EpisodeCommander, EpisodeError, init_context  # noqa: E402
+from tbtl_learner.commander import EpisodeCommander, EpisodeError, GoalSender, init_context  # noqa: E402
 from tbtl_learner.experiments import imitation_sources  # noqa: E402
 from tbtl_learner.latent_skills import load_policies  # noqa: E402
 from tbtl_learner.processes import NodeProcesses, command  # noqa: E402
@@ -83,7 +82,7 @@ def learn_over_ros(context, goal: Learn.Goal, timeout: float) -> tuple[Learn.Res
     spinner.start()
     history, started = [], time.monotonic()
     try:
-        client = ActionClient(node, Learn, "learn")
+        client = GoalSender(node, Learn, "learn")
         if not client.wait_for_server(timeout_sec=60.0):
             raise RuntimeError("the learner's /tbtl/learn action is not available after 60 s")
 
@@ -96,13 +95,11 @@ def learn_over_ros(context, goal: Learn.Goal, timeout: float) -> tuple[Learn.Res
                 print(f"[learn] {p.family} generation {p.generation}: {p.rollouts_used}/{p.rollout_budget} rollouts, "
                       f"mean cost {p.mean_cost:.1f}, targets solved {p.success_rate:.0%}, ETA {eta:.0f} s", flush=True)
 
-        done = threading.Event()
-        future = client.send_goal_async(goal, feedback_callback=on_feedback)
-        future.add_done_callback(lambda _: done.set())
-        if not done.wait(30.0) or not future.result().accepted:
+        handle = client.send(goal, on_feedback, 30.0, "learn goal")
+        if not handle.accepted:
             raise RuntimeError("the learn goal was not accepted (see the learner_node log)")
-        result_future = future.result().get_result_async()
-        done.clear()
+        done = threading.Event()
+        result_future = handle.get_result_async()
         result_future.add_done_callback(lambda _: done.set())
         if not done.wait(timeout):
             raise RuntimeError(f"learning did not finish within {timeout:.0f} s")
