@@ -85,8 +85,6 @@ def test_bad_configuration_is_named():
         TransferLearner(target_variants("bic", 1), LearnConfig(method="tensor"))
     with pytest.raises(ValueError, match="budget"):
         LearnConfig(budget=0)
-    with pytest.raises(ValueError, match=r"refine_at must be in \[0, 1\)"):
-        LearnConfig(refine_at=1.0)
 
 
 def test_constructive_mtl_trains_the_tucker_factors(tmp_path):
@@ -109,15 +107,14 @@ def test_constructive_mtl_trains_the_tucker_factors(tmp_path):
 class _DistanceEvaluator:
     """Cost of a job = squared distance of its W to a chosen policy (no physics): the best source is known."""
 
-    def __init__(self, goal: np.ndarray, scales: np.ndarray | float = 1.0) -> None:
+    def __init__(self, goal: np.ndarray) -> None:
         self.goal = goal
-        self.scales = scales
 
     def evaluate(self, jobs):
         from tbtl_sim.episode import EpisodeResult
 
-        return [EpisodeResult(j.variant.family, float((((j.weights - self.goal) / self.scales) ** 2).sum()), 0.0, 0.0,
-                              False, False, float("nan"), float("nan"), 600) for j in jobs]
+        return [EpisodeResult(j.variant.family, float(((j.weights - self.goal) ** 2).sum()), 0.0, 0.0, False, False,
+                              float("nan"), float("nan"), 600) for j in jobs]
 
 
 @pytest.mark.parametrize("method", ["tensor", "matrix", "direct"])
@@ -134,35 +131,3 @@ def test_best_source_initialisation_starts_every_target_from_its_best_source(met
         picked = learner.task_weights
         assert np.allclose(picked, np.asarray(learner._choices)[[2, 2]])
     assert learner.step(_DistanceEvaluator(goal)).phase in ("s", "w")  # then the method's own search
-
-
-def test_refinement_frees_w_from_the_incumbents_at_its_share_of_the_budget():
-    """refine_at (ours): after that share of the budget each target's W is searched in full from its
-    best policy so far. On a goal outside the span of the latent skills (cost: squared distance in
-    the search's units) it ends below the span's floor and below plain tensor transfer."""
-    sources = imitation_sources("reach", 4, rank=4)
-    latent = np.asarray(sources.latent)
-    span = latent.reshape(-1, latent.shape[2])
-    rng = np.random.default_rng(0)
-    off = np.zeros(RBF_PD.shape)
-    off[:26] = rng.normal(0.0, 0.03, (26, 2))  # Theta rows only: repair leaves them alone
-    off -= (span @ np.linalg.lstsq(span, off.ravel(), rcond=None)[0]).reshape(off.shape)  # out of the span
-    goal = repair(sources.source_weights[0])[0] + off
-    scales = np.broadcast_to(RBF_PD.row_scales, RBF_PD.shape).ravel()
-    evaluator = _DistanceEvaluator(goal, RBF_PD.row_scales)
-    fit = np.linalg.lstsq(span / scales[:, None], goal.ravel() / scales, rcond=None)[0]
-    floor = float((((goal.ravel() - span @ fit) / scales) ** 2).sum())  # least cost with the initial L
-    assert floor > 0.5
-    targets = target_variants("reach", 1)
-    config = LearnConfig(method="tensor", budget=1500, seed=0, rank=4)
-    plain = TransferLearner(targets, config, sources).run(evaluator)
-    assert {p.phase for p in plain.history} == {"s", "l"}
-    learner = TransferLearner(targets, LearnConfig(**{**config.__dict__, "refine_at": 0.3}), sources)
-    while learner.phase != "w":
-        before = learner.rollouts_used
-        learner.step(evaluator)
-    assert before < 0.3 * 1500 <= learner.rollouts_used  # freed at the first generation past 30%
-    assert np.array_equal(learner.reference[0], learner.best_weights[0])  # from the incumbent
-    refined = learner.run(evaluator)
-    assert refined.history[-1].phase == "w" and refined.rollouts_used <= 1500
-    assert refined.costs[0] < floor and refined.costs[0] < 0.5 * plain.costs[0]

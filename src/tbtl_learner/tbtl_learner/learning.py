@@ -22,10 +22,7 @@ s_t fixed (one ES whose candidates are scored on all tasks: multi-task learning 
 L). Every method is charged the same way: one rollout of one task is one unit of budget.
 With ``s_init="best"`` (ours; the paper starts from a random source) direct, matrix and tensor
 first spend one generation rolling out every source on every target and start each target from
-the source that did best on it. With ``refine_at=f`` (ours) matrix, tensor and latent leave the
-subspace after a fraction f of the budget: each target's W is then searched in full (CMA-ES, as
-direct) from its best policy so far, so a target the latent skills cannot quite express is still
-solved.
+the source that did best on it.
 
 The policy class (``config.policy``; :mod:`tbtl_learner.policy_classes`) is the paper's RBF+PD
 network by default, or one of the Sec. 4.3 competitors (ELLA, RBF-ELLA, FCNN). Search spaces are
@@ -92,8 +89,6 @@ class LearnConfig:
     s_generations: int = 6  # generations of a phase on s
     l_generations: int = 3  # generations of a phase on L
     s_init: str = "random"  # matrix/tensor/direct: "random" source (Algorithm 1) or the "best" source per target
-    refine_at: float = 0.0  # matrix/tensor/latent: fraction of the budget after which each target's W is freed (0: never)
-    sigma_refine: float = 0.5  # sigma0 on W when freed, in row-scale units
     weight_decay: float = 1e-3
     latent_init_scale: float = 0.3  # latent: std of the random L, in row-scale units
     sigma_f: float = 0.1  # mtl: sigma0 on the factors, in units of each factor's initial spread
@@ -110,9 +105,7 @@ class LearnConfig:
         policy_class(self.policy)  # raises on an unknown class
         if self.s_init not in ("random", "best"):
             raise ValueError(f"s_init must be random or best, got {self.s_init!r}")
-        if not 0.0 <= self.refine_at < 1.0:
-            raise ValueError(f"refine_at must be in [0, 1), got {self.refine_at}")
-        for name in ("sigma_w", "sigma_s", "sigma_l", "sigma_refine"):
+        for name in ("sigma_w", "sigma_s", "sigma_l"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0")
 
@@ -259,8 +252,7 @@ class TransferLearner:
         elif self.phase == "f":
             self.es = [self._new_es(np.zeros(self.f_reference.size), cfg.sigma_f, diagonal=True)]
         elif self.phase == "w":
-            sigma = cfg.sigma_refine if self.config.method in ("matrix", "tensor", "latent") else cfg.sigma_w
-            self.es = [self._new_es(np.zeros(self.policy_class.rows * 2), sigma) for _ in range(T)]
+            self.es = [self._new_es(np.zeros(self.policy_class.rows * 2), cfg.sigma_w) for _ in range(T)]
         elif self.phase == "s":
             if self._es_s is None:
                 self.s_reference = self.task_weights.copy()
@@ -402,14 +394,8 @@ class TransferLearner:
         return progress
 
     def _maybe_switch_phase(self) -> None:
-        """Algorithm 1's alternation: the phase's block is handed over at its ES mean; with
-        ``refine_at``, after that share of the budget every target's W is freed (phase w)."""
+        """Algorithm 1's alternation: the phase's block is handed over at its ES mean."""
         if self.phase in ("w", "f"):
-            return
-        if self.config.refine_at and self.rollouts_used >= self.config.refine_at * self.config.budget:
-            self.reference = [w.copy() for w in self.best_weights]
-            self.phase = "w"
-            self._start_phase()
             return
         if self.phase == "s" and self._phase_generations >= self.config.s_generations:
             self.task_weights = np.array([self.s_reference[t] + self.s_scale * np.asarray(es.mean)
