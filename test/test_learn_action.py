@@ -4,28 +4,18 @@ import threading
 
 import rclpy
 from action_msgs.msg import GoalStatus
-from rclpy.action import ActionClient
 from ros_support import NodeProcess, command, new_domain_id, start_policy, start_sim, wait_until
 
-from tbtl_learner.commander import init_context
+from tbtl_learner.commander import GoalSender, call_service, init_context
 from tbtl_learner.latent_skills import load_latent_skills, load_policies
 from tbtl_msgs.action import Learn
 from tbtl_msgs.msg import LearningProgress
 from tbtl_msgs.srv import DescribeLatentSkills
 
 
-def send(client: ActionClient, goal: Learn.Goal, timeout: float = 120.0):
+def send(client: GoalSender, goal: Learn.Goal, timeout: float = 120.0):
     feedback = []
-    accepted = threading.Event()
-    holder = {}
-
-    def on_goal(future):
-        holder["handle"] = future.result()
-        accepted.set()
-
-    client.send_goal_async(goal, feedback_callback=lambda m: feedback.append(m.feedback)).add_done_callback(on_goal)
-    assert accepted.wait(20.0)
-    handle = holder["handle"]
+    handle = client.send(goal, lambda m: feedback.append(m.feedback), 20.0, "learn goal")
     if not handle.accepted:
         return None, feedback
     result_future = handle.get_result_async()
@@ -46,7 +36,7 @@ def test_learn_action_over_ros_and_in_process(tmp_path):
     spinner.start()
     progress: list[LearningProgress] = []
     node.create_subscription(LearningProgress, "/tbtl/learner/progress", progress.append, 10)
-    client = ActionClient(node, Learn, "/tbtl/learn")
+    client = GoalSender(node, Learn, "/tbtl/learn")
     try:
         assert client.wait_for_server(timeout_sec=30.0)
         # Over ROS: one generation of scratch CMA-ES on one reach task (16 rollouts on the sim node).
@@ -70,9 +60,8 @@ def test_learn_action_over_ros_and_in_process(tmp_path):
         assert skills.latent.shape == (28, 2, 2) and skills.metadata["families"] == ["bic"]
         describe = node.create_client(DescribeLatentSkills, "/tbtl/describe_latent_skills")
         assert describe.wait_for_service(timeout_sec=10.0)
-        future = describe.call_async(DescribeLatentSkills.Request())
-        wait_until(future.done, 10.0, "describe_latent_skills")
-        assert future.result().available and "latent_shape: [28, 2, 2]" in future.result().description
+        description = call_service(describe, DescribeLatentSkills.Request())
+        assert description.available and "latent_shape: [28, 2, 2]" in description.description
         # A bad goal is rejected and the node keeps serving.
         response, _ = send(client, Learn.Goal(family="juggle", method="tensor"))
         assert response is None

@@ -15,11 +15,11 @@ import rclpy
 from geometry_msgs.msg import AccelStamped
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
-from rclpy.action import ActionClient
+from rclpy.action import ActionServer
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from ros_support import NodeProcess, command, new_domain_id, start_policy, start_sim, wait_until
 
-from tbtl_learner.commander import EpisodeCommander, NoAnswer, init_context
+from tbtl_learner.commander import EpisodeCommander, GoalSender, NoAnswer, call_service, init_context
 from tbtl_learner.demonstrations import imitation_policy
 from tbtl_learner.evaluation import InProcessEvaluator, RolloutJob
 from tbtl_learner.learning import LearnConfig, TransferLearner
@@ -49,15 +49,11 @@ class Client:
         self.thread.start()
 
     def call(self, client, request, timeout: float = 10.0):
-        future = client.call_async(request)
-        wait_until(future.done, timeout, f"an answer from {client.srv_name}")
-        return future.result()
+        return call_service(client, request, timeout)
 
-    def goal(self, client: ActionClient, goal, timeout: float = 60.0):
+    def goal(self, sender: GoalSender, goal, timeout: float = 60.0):
         """(accepted, result or None)."""
-        future = client.send_goal_async(goal)
-        wait_until(future.done, 10.0, "a goal response")
-        handle = future.result()
+        handle = sender.send(goal, timeout=10.0)
         if not handle.accepted:
             return False, None
         result = handle.get_result_async()
@@ -219,8 +215,8 @@ def test_bad_input_campaign(system):
     set_policy = node.create_client(SetPolicy, "/tbtl/set_policy")
     reset = node.create_client(ResetTask, "/tbtl/reset_task")
     load = node.create_client(LoadLatentSkills, "/tbtl/load_latent_skills")
-    run = ActionClient(node, RunEpisode, "/tbtl/run_episode")
-    learn = ActionClient(node, Learn, "/tbtl/learn")
+    run = GoalSender(node, RunEpisode, "/tbtl/run_episode")
+    learn = GoalSender(node, Learn, "/tbtl/learn")
     params = {n: node.create_client(SetParameters, f"/tbtl/{n}/set_parameters")
               for n in ("sim_node", "policy_node", "learner_node")}
     for c in (set_policy, reset, load, *params.values()):
@@ -274,7 +270,7 @@ def test_bad_input_campaign(system):
             publisher.publish(cmd)
 
     node.create_subscription(ArmState, "/bare/arm_state", answer_badly, qos_profile_sensor_data)
-    bare_run = ActionClient(node, RunEpisode, "/bare/run_episode")
+    bare_run = GoalSender(node, RunEpisode, "/bare/run_episode")
     assert bare_run.wait_for_server(timeout_sec=30.0)
     wait_until(lambda: publisher.get_subscription_count() > 0, 20.0, "the bare sim's command subscription")
     accepted, result = client.goal(bare_run, RunEpisode.Goal(duration=2.0), timeout=120.0)
@@ -461,7 +457,7 @@ def test_a_goal_whose_answer_was_lost_is_followed_by_its_status(fake_sim):
         goal_handle.succeed()
         return RunEpisode.Result(result=EpisodeResultMsg(family="reach", ticks=7, cost=1.5))
 
-    rclpy.action.ActionServer(server, RunEpisode, "run_episode", execute,
+    ActionServer(server, RunEpisode, "run_episode", execute,
                               callback_group=rclpy.callback_groups.ReentrantCallbackGroup())
     assert commander._run.wait_for_server(timeout_sec=20.0)
     assert commander.run_episode(duration=1.0).ticks == 7  # answered normally
@@ -497,10 +493,10 @@ def test_learner_killed_mid_run_resumes_and_ends_as_uninterrupted(tmp_path):
     client = Client(domain)
     progress: list[LearningProgress] = []
     client.node.create_subscription(LearningProgress, "/tbtl/learner/progress", progress.append, 100)
-    action = ActionClient(client.node, Learn, "/tbtl/learn")
+    action = GoalSender(client.node, Learn, "/tbtl/learn")
     try:
         assert action.wait_for_server(timeout_sec=30.0)
-        action.send_goal_async(goal)
+        action.client.send_goal_async(goal)
         wait_until(lambda: any(p.generation >= 4 for p in progress), 120.0, "four generations")
         learner.stop(signal.SIGKILL)
         killed_at = max(p.generation for p in progress)
@@ -517,8 +513,8 @@ def test_learner_killed_mid_run_resumes_and_ends_as_uninterrupted(tmp_path):
             try:
                 accepted, result = client.goal(action, goal, timeout=180.0)
                 break
-            except AssertionError as error:
-                if "goal response" not in str(error) or attempt == 3:
+            except NoAnswer:
+                if attempt == 3:
                     raise
         assert accepted and result.result.success
     finally:

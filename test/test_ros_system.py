@@ -14,7 +14,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from ros_support import NodeProcess, command, new_domain_id, ros_env, start_policy, start_sim, wait_until
 
 from tbtl_learner.bags import bag_info, read_messages
-from tbtl_learner.commander import EpisodeCommander, init_context
+from tbtl_learner.commander import EpisodeCommander, call_service, init_context
 from tbtl_learner.demonstrations import imitation_policy
 from tbtl_learner.rollout import InProcessRollout
 from tbtl_msgs.msg import ArmState, PolicyWeights, TaskSpec
@@ -60,9 +60,7 @@ def test_episode_over_ros_equals_in_process(system, family):
 
 
 def _call(client, request):
-    future = client.call_async(request)
-    wait_until(future.done, 10.0, "a service answer")
-    return future.result()
+    return call_service(client, request)
 
 
 def test_bad_weights_and_tasks_get_clear_errors_and_the_nodes_keep_serving(system):

@@ -52,6 +52,37 @@ def from_result_message(msg) -> EpisodeResult:
     )
 
 
+def _wait(future, timeout: float, what: str):
+    done = threading.Event()
+    future.add_done_callback(lambda _: done.set())
+    if not done.wait(timeout):
+        future.cancel()
+        raise NoAnswer(f"{what}: no answer within {timeout:g} s")
+    if future.exception() is not None:
+        raise EpisodeError(f"{what}: {future.exception()!r}")
+    return future.result()
+
+
+def call_service(client, request, timeout: float = 10.0, what: str = "", logger=None, first_attempt: float = 1.0):
+    """Call an idempotent service (its client's node spun elsewhere), resending after 1, 2, 4 ... s
+    without an answer until ``timeout``: a server that has not yet discovered the client's response
+    reader drops the answer (rmw_fastrtps waits only 100 ms for it), which happens right after
+    start-up on a loaded machine. ``NoAnswer`` when no answer came in time."""
+    what = what or client.srv_name
+    deadline = time.monotonic() + timeout
+    attempt = first_attempt
+    while True:
+        remaining = deadline - time.monotonic()
+        try:
+            return _wait(client.call_async(request), min(attempt, remaining), what)
+        except NoAnswer:
+            if attempt >= remaining:
+                raise NoAnswer(f"{what}: no answer within {timeout:g} s") from None
+            if logger is not None:
+                logger.warn(f"{what}: no answer within {attempt:g} s, sending again")
+            attempt *= 2.0
+
+
 class GoalSender:
     """An ActionClient whose goals survive a lost goal response.
 
@@ -138,42 +169,16 @@ class EpisodeCommander:
             if not ready(timeout):
                 raise EpisodeError(f"{self.namespace}/{name} not available after {timeout:g} s")
 
-    @staticmethod
-    def _wait(future, timeout: float, what: str):
-        done = threading.Event()
-        future.add_done_callback(lambda _: done.set())
-        if not done.wait(timeout):
-            future.cancel()
-            raise NoAnswer(f"{what}: no answer within {timeout:g} s")
-        if future.exception() is not None:
-            raise EpisodeError(f"{what}: {future.exception()!r}")
-        return future.result()
-
-    def _call(self, client, request, timeout: float, what: str, first_attempt: float = 1.0):
-        """Call an idempotent service, resending after 1, 2, 4 ... s without an answer until
-        ``timeout``: a server that has not yet discovered this client's response reader drops the
-        response (rmw_fastrtps waits only 100 ms for it), which happens right after start-up on a
-        loaded machine."""
-        deadline = time.monotonic() + timeout
-        attempt = first_attempt
-        while True:
-            remaining = deadline - time.monotonic()
-            try:
-                return self._wait(client.call_async(request), min(attempt, remaining), what)
-            except NoAnswer:
-                if attempt >= remaining:
-                    raise NoAnswer(f"{what}: no answer within {timeout:g} s") from None
-                self.node.get_logger().warn(f"{what}: no answer within {attempt:g} s, sending again")
-                attempt *= 2.0
-
     def reset_task(self, variant: TaskVariant, seed: int = 0, timeout: float = 10.0) -> None:
-        response = self._call(self._reset, ResetTask.Request(task=task_spec(variant, seed)), timeout, "reset_task")
+        response = call_service(self._reset, ResetTask.Request(task=task_spec(variant, seed)), timeout, "reset_task",
+                                self.node.get_logger())
         if not response.success:
             raise EpisodeError(f"reset_task refused: {response.message}")
 
     def set_policy(self, weights: np.ndarray, timeout: float = 10.0) -> None:
         msg = PolicyWeights(**weights_to_message_fields(weights, self.control_period))
-        response = self._call(self._set_policy, SetPolicy.Request(weights=msg), timeout, "set_policy")
+        response = call_service(self._set_policy, SetPolicy.Request(weights=msg), timeout, "set_policy",
+                                self.node.get_logger())
         if not response.success:
             raise EpisodeError(f"set_policy refused: {response.message}")
 
@@ -186,7 +191,7 @@ class EpisodeCommander:
         handle = self._run.send(RunEpisode.Goal(duration=float(duration)), callback, 10.0, "run_episode goal")
         if not handle.accepted:
             raise EpisodeError("run_episode goal rejected (an episode is running, or the duration is invalid)")
-        response = self._wait(handle.get_result_async(), wait, "run_episode result")
+        response = _wait(handle.get_result_async(), wait, "run_episode result")
         result = from_result_message(response.result.result)
         if response.status not in (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_ABORTED,
                                    GoalStatus.STATUS_CANCELED):
