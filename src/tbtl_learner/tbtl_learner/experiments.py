@@ -8,7 +8,7 @@
 
 Transfer: every family as source and as target (16 pairs). Methods: Scratch, Direct, Matrix and
 Tensor on the RBF+PD network (Sec. 4.2), our Tensor-best (s initialised from each target's best
-source), and the competitors ELLA, RBF-ELLA and FCNN, each with its matrix transfer (Sec. 4.3).
+source) and Tensor-wide (the L phases explore at sigma_l 0.5 instead of 0.2), and the competitors ELLA, RBF-ELLA and FCNN, each with its matrix transfer (Sec. 4.3).
 Sources: the 16 source variants of the source family; RBF+PD sources are imitation fits of
 computed demonstrations, competitor sources are behavioural clones of those
 (``tbtl_learner.cloning``); all are cached under ``out/sources``. Seed s learns the target
@@ -41,20 +41,24 @@ from tbtl_learner.rollout import InProcessRollout
 from tbtl_sim.physics import ArmWorld
 from tbtl_sim.tasks import FAMILIES, TARGET_COUNT, family_spec, source_variants, target_variants
 
-# label: (learning method, policy class, learner options). The paper's four on RBF+PD; ours,
+# label: (learning method, policy class, learner options). The paper's four on RBF+PD; ours:
 # tensor_best (Algorithm 1 with each target's s initialised from its best source instead of a
-# random one: one rollout of every source per target, charged to the budget); the competitors.
+# random one: one rollout of every source per target, charged to the budget) and tensor_wide
+# (Algorithm 1 with the L phases exploring at sigma_l 0.5 instead of 0.2: about the W step of
+# Scratch and Direct's sigma_w 1, which catching tasks need; TASK_NOTES.md item 3); the competitors.
 METHODS = {
     "scratch": ("scratch", "rbf_pd", {}),
     "direct": ("direct", "rbf_pd", {}),
     "matrix": ("matrix", "rbf_pd", {}),
     "tensor": ("tensor", "rbf_pd", {}),
     "tensor_best": ("tensor", "rbf_pd", {"s_init": "best"}),
+    "tensor_wide": ("tensor", "rbf_pd", {"sigma_l": 0.5}),
     "ella": ("matrix", "ella", {}),
     "rbf_ella": ("matrix", "rbf_ella", {}),
     "fcnn": ("matrix", "fcnn", {}),
 }
 PAPER_METHODS = ("scratch", "direct", "matrix", "tensor")
+OURS = ("tensor_best", "tensor_wide")
 COMPETITORS = ("ella", "rbf_ella", "fcnn")
 
 

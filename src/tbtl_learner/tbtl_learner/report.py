@@ -15,12 +15,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from tbtl_learner.experiments import COMPETITORS, PAPER_METHODS, pair_rows, seed_targets  # noqa: E402
+from tbtl_learner.experiments import COMPETITORS, OURS, PAPER_METHODS, pair_rows, seed_targets  # noqa: E402
 from tbtl_learner.rollout import InProcessRollout  # noqa: E402
 from tbtl_sim.figures import plot_episode  # noqa: E402
 
 LABELS = {"scratch": "Scratch", "direct": "Direct", "matrix": "Matrix", "tensor": "Tensor",
-          "tensor_best": "Tensor-best (ours)", "ella": "ELLA",
+          "tensor_best": "Tensor-best (ours)", "tensor_wide": "Tensor-wide (ours)", "ella": "ELLA",
           "rbf_ella": "RBF-ELLA", "fcnn": "FCNN"}
 NAMES = {"reach": "Reach", "throw": "Throw", "bic": "BIC", "cast": "Cast"}
 
@@ -81,7 +81,7 @@ def learning_curves(study: dict, methods, path: Path, column: int = 1, ylabel: s
 def matrix_heatmaps(study: dict, path: Path) -> Path:
     """Fig. 4b: success at the end and total cost per pair, one panel per method (rows: source)."""
     families = study["families"]
-    methods = [m for m in (*PAPER_METHODS, "tensor_best") if m in study["methods"]]
+    methods = [m for m in (*PAPER_METHODS, *OURS) if m in study["methods"]]
     fig, axes = plt.subplots(2, len(methods), figsize=(3.3 * len(methods), 6.4), squeeze=False)
     totals = {m: np.array([[_mean(pair_rows(study, s, t, m), "total_cost") for t in families] for s in families])
               for m in methods}
@@ -198,7 +198,8 @@ def write_report(folder: str | Path) -> Path:
     scale = transfer["scale"]
     methods = [m for m in PAPER_METHODS if m in transfer["methods"]]
     pairs = [(s, t) for s in families for t in families]
-    curves = methods + [m for m in ("tensor_best",) if m in transfer["methods"]]
+    ours = [m for m in OURS if m in transfer["methods"]]
+    curves = methods + ours
     pictures = [learning_curves(transfer, curves, folder / "fig4a_learning_curves.png"),
                 learning_curves(transfer, curves, folder / "fig4a_success_curves.png", 2, "success rate"),
                 matrix_heatmaps(transfer, folder / "fig4b_success_and_total_cost.png")]
@@ -240,14 +241,14 @@ def write_report(folder: str | Path) -> Path:
     ]
     for f in families:
         lines.append(f"| {NAMES[f]} | " + " | ".join(f"{v:.0%}" for v in transfer["source_success"][f].values()) + " |")
-    table = methods + (["tensor_best"] if "tensor_best" in transfer["methods"] else [])
+    table = methods + ours
     lines += ["", "## 1. Transfer matrix (Sec. 4.2, Fig. 4)", "",
               "Success at the end (mean over seeds and targets) / total cost during learning (mean over seeds; "
               "lower is better; rewards make costs negative).", "",
               "| source -> target | " + " | ".join(LABELS[m] for m in table) + " | Tensor < Matrix < Direct < Scratch |",
               "|---|" + "---|" * (len(table) + 1)]
-    reached = {m: 0 for m in ("tensor", "tensor_best")}
-    ordered, best_beats_tensor = 0, 0
+    reached = {m: 0 for m in ("tensor", *ours) if m in table}
+    ordered = 0
     for s, t in pairs:
         cells = []
         for m in table:
@@ -257,8 +258,6 @@ def write_report(folder: str | Path) -> Path:
         ordered += holds
         for m in reached:
             reached[m] += _mean(pair_rows(transfer, s, t, m), "success_rate") >= 0.9
-        best_beats_tensor += (_mean(pair_rows(transfer, s, t, "tensor_best"), "total_cost")
-                              < _mean(pair_rows(transfer, s, t, "tensor"), "total_cost"))
         lines.append(f"| {NAMES[s]} -> {NAMES[t]} | " + " | ".join(cells) + f" | {'yes' if holds else 'no'} |")
     scratch = {t: _mean(pair_rows(transfer, families[0], t, "scratch"), "success_rate") for t in families}
 
@@ -273,11 +272,12 @@ def write_report(folder: str | Path) -> Path:
               f"{lower('tensor', 'direct')} / {lower('tensor', 'scratch')} of {len(pairs)} pairs |",
               "| Scratch succeeds on reach and throw, mostly fails BIC and casting | "
               + ", ".join(f"{NAMES[t]} {v:.0%}" for t, v in scratch.items()) + " |"]
-    if "tensor_best" in table:
-        lines += [f"| (ours) Tensor-best reaches >= 90% success | {reached['tensor_best']} of {len(pairs)} pairs |",
-                  f"| (ours) Tensor-best has a lower total cost than Tensor | {best_beats_tensor} of {len(pairs)} pairs |",
-                  f"| (ours) total cost Tensor-best < Direct / < Scratch | {lower('tensor_best', 'direct')} / "
-                  f"{lower('tensor_best', 'scratch')} of {len(pairs)} pairs |"]
+    for m in ours:
+        name = LABELS[m].removesuffix(" (ours)")
+        lines += [f"| (ours) {name} reaches >= 90% success | {reached[m]} of {len(pairs)} pairs |",
+                  f"| (ours) {name} has a lower total cost than Tensor | {lower(m, 'tensor')} of {len(pairs)} pairs |",
+                  f"| (ours) total cost {name} < Matrix / < Direct / < Scratch | {lower(m, 'matrix')} / "
+                  f"{lower(m, 'direct')} / {lower(m, 'scratch')} of {len(pairs)} pairs |"]
     if comparison:
         lines += ["", "## 2. Comparative analysis (Sec. 4.3, Fig. 5a,b)", "",
                   "Each competitor with its matrix transfer from its own (cloned) sources, on the same pairs.", "",
@@ -306,7 +306,7 @@ def write_report(folder: str | Path) -> Path:
     if validation_path.exists():
         v = json.loads(validation_path.read_text())
         lines += ["", "## Validation over ROS", "",
-                  f"{v['count']} learned Tensor / Tensor-best policies, drawn at random, re-run on a sim_node + "
+                  f"{v['count']} learned Tensor / Tensor-best / Tensor-wide policies, drawn at random, re-run on a sim_node + "
                   f"policy_node pair (lockstep): {v['equal']} of {v['count']} have exactly the in-process cost "
                   f"({sum(e['success_ros'] for e in v['episodes'])} succeed over ROS). `python -m "
                   "tbtl_learner.experiments validate`."]
