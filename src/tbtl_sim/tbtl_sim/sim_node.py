@@ -48,6 +48,7 @@ from tbtl_sim.tasks import EPISODE_DURATION, FAMILIES, TaskVariant, source_varia
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 CLOCK_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+RESULT_TIMEOUT = 60  # s: how long a finished episode's result is kept for its client
 STATE_RESEND_PERIOD = 0.05  # s (wall): lockstep re-publishes a tick's state while waiting (sensor QoS may drop)
 
 
@@ -159,6 +160,9 @@ class SimNode(Node):
             self, RunEpisode, "run_episode", execute_callback=self._execute_episode,
             goal_callback=self._on_goal, cancel_callback=lambda _: CancelResponse.ACCEPT,
             callback_group=ReentrantCallbackGroup(),
+            # Finished goals stay on the status topic this long (rclpy's default is 900 s: a learning
+            # run at 2 episodes/s would publish ~1800 of them 3 times per episode).
+            result_timeout=RESULT_TIMEOUT,
         )
         self.get_logger().info(
             f"ready: {self.config.mode}, {self.config.physics.control_rate:g} Hz control, "
