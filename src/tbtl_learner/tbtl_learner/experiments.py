@@ -7,8 +7,9 @@
     python -m tbtl_learner.experiments all        [--quick]  # the four above
 
 Transfer: every family as source and as target (16 pairs). Methods: Scratch, Direct, Matrix and
-Tensor on the RBF+PD network (Sec. 4.2), our Tensor-best (s initialised from each target's best
-source) and Tensor-wide (the L phases explore at sigma_l 0.5 instead of 0.2), and the competitors ELLA, RBF-ELLA and FCNN, each with its matrix transfer (Sec. 4.3).
+Tensor on the RBF+PD network (Sec. 4.2); ours, Tensor-best (s initialised from each target's best
+source) and Tensor-wide (the L phases explore at sigma_l 0.5 instead of 0.2); the competitors
+ELLA, RBF-ELLA and FCNN, each with its matrix transfer (Sec. 4.3).
 Sources: the 16 source variants of the source family; RBF+PD sources are imitation fits of
 computed demonstrations, competitor sources are behavioural clones of those
 (``tbtl_learner.cloning``); all are cached under ``out/sources``. Seed s learns the target

@@ -306,8 +306,8 @@ def write_report(folder: str | Path) -> Path:
     if validation_path.exists():
         v = json.loads(validation_path.read_text())
         lines += ["", "## Validation over ROS", "",
-                  f"{v['count']} learned Tensor / Tensor-best / Tensor-wide policies, drawn at random, re-run on a sim_node + "
-                  f"policy_node pair (lockstep): {v['equal']} of {v['count']} have exactly the in-process cost "
+                  f"{v['count']} learned Tensor / Tensor-best / Tensor-wide policies, drawn at random, re-run on "
+                  f"a sim_node + policy_node pair (lockstep): {v['equal']} of {v['count']} have exactly the in-process cost "
                   f"({sum(e['success_ros'] for e in v['episodes'])} succeed over ROS). `python -m "
                   "tbtl_learner.experiments validate`."]
     lines += ["", "## Pictures", ""] + [f"- [{p.name}]({p.name})" for p in pictures] + [""]

@@ -2,10 +2,10 @@
 
 The transfer study learns with the process pool; this starts a sim_node + policy_node pair as
 processes (lockstep, on the caller's ``ROS_DOMAIN_ID``), runs a sample of the learned Tensor,
-Tensor-best and Tensor-wide policies through the :class:`~tbtl_learner.ros_evaluator.RosEvaluator` and compares
-each cost with the in-process cost of the same weights (they must be equal bit for bit) and with
-the cost the study recorded (the study stores weights rounded to 1e-6, so that one may differ a
-little). Writes ``validation.json`` next to the study.
+Tensor-best and Tensor-wide policies through the :class:`~tbtl_learner.ros_evaluator.RosEvaluator`
+and compares each cost with the in-process cost of the same weights (they must be equal bit for
+bit) and with the cost the study recorded (the study stores weights rounded to 1e-6, so that one
+may differ a little). Writes ``validation.json`` next to the study.
 """
 
 from __future__ import annotations
