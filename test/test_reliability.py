@@ -458,7 +458,7 @@ def test_a_goal_whose_answer_was_lost_is_followed_by_its_status(fake_sim):
         return RunEpisode.Result(result=EpisodeResultMsg(family="reach", ticks=7, cost=1.5))
 
     ActionServer(server, RunEpisode, "run_episode", execute,
-                              callback_group=rclpy.callback_groups.ReentrantCallbackGroup())
+                 callback_group=rclpy.callback_groups.ReentrantCallbackGroup())
     assert commander._run.wait_for_server(timeout_sec=20.0)
     assert commander.run_episode(duration=1.0).ticks == 7  # answered normally
     send = commander._run.client.send_goal_async

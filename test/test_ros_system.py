@@ -59,17 +59,13 @@ def test_episode_over_ros_equals_in_process(system, family):
     assert over_ros.heights_matched == in_process.heights_matched
 
 
-def _call(client, request):
-    return call_service(client, request)
-
-
 def test_bad_weights_and_tasks_get_clear_errors_and_the_nodes_keep_serving(system):
     commander = system["commander"]
     variant = source_variants("reach", 1)[0]
     good = weights_to_message_fields(imitation_weights(variant), commander.control_period)
 
     def set_policy(**changes):
-        return _call(commander._set_policy, SetPolicy.Request(weights=PolicyWeights(**{**good, **changes})))
+        return call_service(commander._set_policy, SetPolicy.Request(weights=PolicyWeights(**{**good, **changes})))
 
     theta = list(good["theta"])
     theta[7] = float("nan")  # row 3, actuator 1
@@ -83,7 +79,7 @@ def test_bad_weights_and_tasks_get_clear_errors_and_the_nodes_keep_serving(syste
     assert not answer.success and "kp" in answer.message
 
     def reset(family, names, values):
-        return _call(commander._reset, ResetTask.Request(task=TaskSpec(family=family, parameter_names=names,
+        return call_service(commander._reset, ResetTask.Request(task=TaskSpec(family=family, parameter_names=names,
                                                                        parameter_values=values)))
 
     answer = reset("juggle", [], [])
