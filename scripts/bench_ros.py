@@ -32,6 +32,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
 from tbtl_learner.commander import EpisodeCommander, init_context
 from tbtl_learner.demonstrations import imitation_policy
+from tbtl_learner.processes import wait_or_kill
 from tbtl_learner.rollout import InProcessRollout
 from tbtl_msgs.msg import ArmState
 from tbtl_sim.physics import ArmWorld
@@ -91,10 +92,7 @@ def stop(procs) -> None:
     for p in procs:
         p.send_signal(2)
     for p in procs:
-        try:
-            p.wait(10)
-        except subprocess.TimeoutExpired:
-            p.kill()
+        wait_or_kill(p)
 
 
 def round_trip_bound(context, steps: int, repeats: int) -> float:

@@ -9,7 +9,7 @@ import subprocess
 import time
 from pathlib import Path
 
-from tbtl_learner.processes import command  # noqa: F401 - the tests' way to name a node's program
+from tbtl_learner.processes import command, wait_or_kill  # noqa: F401 - command: the tests' way to name a node's program
 
 _domains = itertools.count((os.getpid() * 7) % 60)
 
@@ -42,11 +42,7 @@ class NodeProcess:
     def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
         if self.running():
             self.proc.send_signal(sig)
-            try:
-                self.proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(5)
+            wait_or_kill(self.proc, timeout)
         self._log.close()
         return self.proc.returncode
 

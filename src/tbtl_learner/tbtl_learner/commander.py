@@ -52,15 +52,19 @@ def from_result_message(msg) -> EpisodeResult:
     )
 
 
+def _result(future, what: str):
+    if future.exception() is not None:
+        raise EpisodeError(f"{what}: {future.exception()!r}")
+    return future.result()
+
+
 def _wait(future, timeout: float, what: str):
     done = threading.Event()
     future.add_done_callback(lambda _: done.set())
     if not done.wait(timeout):
         future.cancel()
         raise NoAnswer(f"{what}: no answer within {timeout:g} s")
-    if future.exception() is not None:
-        raise EpisodeError(f"{what}: {future.exception()!r}")
-    return future.result()
+    return _result(future, what)
 
 
 def call_service(client, request, timeout: float = 10.0, what: str = "", logger=None, first_attempt: float = 1.0):
@@ -94,8 +98,7 @@ class GoalSender:
         self.node = node
         self.action_type = action_type
         self.client = ActionClient(node, action_type, name)
-        self._waiting: set[bytes] = set()
-        self._listed: set[bytes] = set()
+        self._waiting: dict[bytes, threading.Event] = {}  # goal id -> set on its answer or its status
         self._lock = threading.Lock()
         node.create_subscription(GoalStatusArray, f"{name}/_action/status", self._on_status,
                                  qos_profile_action_status_default)
@@ -103,7 +106,9 @@ class GoalSender:
     def _on_status(self, msg: GoalStatusArray) -> None:
         with self._lock:
             if self._waiting:
-                self._listed.update(self._waiting & {bytes(s.goal_info.goal_id.uuid) for s in msg.status_list})
+                for status in msg.status_list:
+                    if (news := self._waiting.get(bytes(status.goal_info.goal_id.uuid))) is not None:
+                        news.set()
 
     def wait_for_server(self, timeout_sec: float) -> bool:
         return self.client.wait_for_server(timeout_sec=timeout_sec)
@@ -113,28 +118,23 @@ class GoalSender:
         status comes within ``timeout``."""
         goal_id = UUID(uuid=list(uuid.uuid4().bytes))
         key = bytes(goal_id.uuid)
+        news, answered = threading.Event(), threading.Event()  # news: the answer or the goal's status
         with self._lock:
-            self._waiting.add(key)
-        future = self.client.send_goal_async(goal, feedback_callback=feedback_callback, goal_uuid=goal_id)
-        deadline = time.monotonic() + timeout
+            self._waiting[key] = news
         try:
-            while not future.done():
-                if key in self._listed:  # accepted: the server lists it, its answer was lost
-                    future.cancel()
-                    self.node.get_logger().warn(f"{what}: the answer was lost; the server lists the goal as accepted")
-                    return ClientGoalHandle(self.client, goal_id,
-                                            self.action_type.Impl.SendGoalService.Response(accepted=True))
-                if time.monotonic() > deadline:
-                    future.cancel()
-                    raise NoAnswer(f"{what}: no answer within {timeout:g} s")
-                time.sleep(0.002)
-            if future.exception() is not None:
-                raise EpisodeError(f"{what}: {future.exception()!r}")
-            return future.result()
+            future = self.client.send_goal_async(goal, feedback_callback=feedback_callback, goal_uuid=goal_id)
+            future.add_done_callback(lambda _: (answered.set(), news.set()))
+            if not news.wait(timeout):
+                future.cancel()
+                raise NoAnswer(f"{what}: no answer within {timeout:g} s")
+            if answered.wait(0.5):  # a status seen first is normally followed by the answer at once
+                return _result(future, what)
+            future.cancel()  # accepted (the server lists it) but its answer was lost
+            self.node.get_logger().warn(f"{what}: the answer was lost; the server lists the goal as accepted")
+            return ClientGoalHandle(self.client, goal_id, self.action_type.Impl.SendGoalService.Response(accepted=True))
         finally:
             with self._lock:
-                self._waiting.discard(key)
-                self._listed.discard(key)
+                self._waiting.pop(key, None)
 
 
 class EpisodeCommander:

@@ -18,6 +18,15 @@ def command(name: str, module: str) -> list[str]:
     return [found] if found else [sys.executable, "-m", module]
 
 
+def wait_or_kill(proc: subprocess.Popen, timeout: float = 10.0) -> int:
+    """Wait up to ``timeout`` s for a signalled process to end, then SIGKILL it; its return code."""
+    try:
+        return proc.wait(timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        return proc.wait(5)
+
+
 class NodeProcesses:
     """Started programs with a log file each; :meth:`stop` sends SIGINT, then SIGKILL after ``timeout``."""
 
@@ -43,11 +52,7 @@ class NodeProcesses:
             if proc.poll() is None:
                 proc.send_signal(signal.SIGINT)
         for _, proc, out in self.procs:
-            try:
-                proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(5)
+            wait_or_kill(proc, timeout)
             out.close()
 
     @property
