@@ -21,10 +21,11 @@ import time
 
 import numpy as np
 
-from tbtl_learner.demonstrations import imitation_policy
-from tbtl_learner.evaluation import ProcessPoolEvaluator, RolloutJob
-from tbtl_learner.rollout import InProcessRollout
-from tbtl_sim.tasks import FAMILIES, source_variants, target_variants
+from tbtl_learner.core.demonstrations import imitation_policy
+from tbtl_learner.core.evaluation import ProcessPoolEvaluator, RolloutJob
+from tbtl_learner.core.rollout import InProcessRollout
+from tbtl_sim.core.families import FAMILIES
+from tbtl_sim.core.tasks import source_variants, target_variants
 
 
 def rollout_rate(rollout: InProcessRollout, variant, weights, episodes: int) -> float:

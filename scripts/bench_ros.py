@@ -30,13 +30,13 @@ from geometry_msgs.msg import AccelStamped
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
-from tbtl_learner.commander import EpisodeCommander, init_context
-from tbtl_learner.demonstrations import imitation_policy
-from tbtl_learner.processes import wait_or_kill
-from tbtl_learner.rollout import InProcessRollout
+from tbtl_learner.core.demonstrations import imitation_policy
+from tbtl_learner.core.rollout import InProcessRollout
+from tbtl_learner.ros.commander import EpisodeCommander, init_context
+from tbtl_learner.ros.processes import wait_or_kill
 from tbtl_msgs.msg import ArmState
-from tbtl_sim.physics import ArmWorld
-from tbtl_sim.tasks import source_variants
+from tbtl_sim.core.physics import ArmWorld
+from tbtl_sim.core.tasks import source_variants
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 ECHO = """
@@ -132,7 +132,7 @@ def round_trip_bound(context, steps: int, repeats: int) -> float:
 def jitter(env: dict, context, seconds: float, rate: float, weights: np.ndarray) -> dict:
     namespace = f"/jitter{int(rate)}"
     log = tempfile.NamedTemporaryFile("w+", suffix=".log")  # noqa: SIM115 - closed below
-    policy = subprocess.Popen([sys.executable, "-m", "tbtl_policy.policy_node", "--ros-args", "-p",
+    policy = subprocess.Popen([sys.executable, "-m", "tbtl_policy.ros.policy_node", "--ros-args", "-p",
                                f"control_rate:={rate}", "-r", f"__ns:={namespace}"], env=env, stdout=log,
                               stderr=subprocess.STDOUT)
     arm = spawn([sys.executable, "-c", FAKE_ARM, namespace], env)
@@ -170,14 +170,14 @@ def jitter(env: dict, context, seconds: float, rate: float, weights: np.ndarray)
 
 def worker_scaling(env: dict, context, variant, weights: np.ndarray, episodes: int) -> dict:
     """Episodes/s of the RosEvaluator on one pair (/w0) and on two (/w0, /w1), same batch."""
-    from tbtl_learner.evaluation import RolloutJob
-    from tbtl_learner.ros_evaluator import RosEvaluator
+    from tbtl_learner.core.evaluation import RolloutJob
+    from tbtl_learner.ros.ros_evaluator import RosEvaluator
 
     nodes = []
     for ns in ("/w0", "/w1"):
         remap = ["-r", f"__ns:={ns}", "-r", f"/clock:={ns}/clock"]
-        nodes.append(spawn([sys.executable, "-m", "tbtl_sim.sim_node", "--ros-args", *remap], env))
-        nodes.append(spawn([sys.executable, "-m", "tbtl_policy.policy_node", "--ros-args", *remap,
+        nodes.append(spawn([sys.executable, "-m", "tbtl_sim.ros.sim_node", "--ros-args", *remap], env))
+        nodes.append(spawn([sys.executable, "-m", "tbtl_policy.ros.policy_node", "--ros-args", *remap,
                             "-p", "use_sim_time:=true"], env))
     rates = {}
     try:
@@ -217,8 +217,8 @@ def main() -> int:
     in_process = args.episodes / (time.perf_counter() - t)
 
     print(f"[bench] lockstep episodes over ROS: {args.episodes} bic episodes of {steps} ticks", flush=True)
-    nodes = [spawn([sys.executable, "-m", "tbtl_sim.sim_node", "--ros-args", "-p", "family:=bic"], env),
-             spawn([sys.executable, "-m", "tbtl_policy.policy_node", "--ros-args", "-p", "use_sim_time:=true"], env)]
+    nodes = [spawn([sys.executable, "-m", "tbtl_sim.ros.sim_node", "--ros-args", "-p", "family:=bic"], env),
+             spawn([sys.executable, "-m", "tbtl_policy.ros.policy_node", "--ros-args", "-p", "use_sim_time:=true"], env)]
     commander = EpisodeCommander(context=context)
     try:
         commander.wait_for_servers(30.0)

@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # Start sim_node, policy_node and learner_node with one parameter file; Ctrl-C (or SIGTERM) stops all
 # three cleanly. Usage: scripts/bringup.sh [PARAMS_FILE] [--duration S]
-#   PARAMS_FILE  default config/tbtl.yaml
+#   PARAMS_FILE  default src/tbtl_bringup/config/tbtl.yaml
 #   --duration S stop by itself after S seconds (for scripts and tests)
 set -eo pipefail
 . "$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/setup.sh"
-params="$TBTL_ROOT/config/tbtl.yaml"
+params="$TBTL_ROOT/src/tbtl_bringup/config/tbtl.yaml"
 duration=""
 while [ $# -gt 0 ]; do
   case "$1" in

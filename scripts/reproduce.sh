@@ -3,8 +3,8 @@
 # and competitor, the curriculum, then results/study/REPORT.md and the pictures.
 #   bash scripts/reproduce.sh            # full scale (about an hour on 2 cores)
 #   bash scripts/reproduce.sh --quick    # minutes; writes out/study-quick
-# Other arguments go to `python -m tbtl_learner.experiments all` (see its --help).
+# Other arguments go to `python -m tbtl_learner.study all` (see its --help).
 set -eo pipefail
 . "$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/setup.sh"
 cd "$TBTL_ROOT"
-python -m tbtl_learner.experiments all "$@"
+python -m tbtl_learner.study all "$@"

@@ -41,6 +41,9 @@ _tbtl_install() (
   if [ ! -f "$TBTL_ROOT/install/setup.bash" ] || [ "$(cat "$TBTL_ROOT/install/.tbtl-src" 2>/dev/null)" != "$src_hash" ]; then
     log "colcon build"
     cd "$TBTL_ROOT"
+    # A file moved or removed under src/ leaves a dangling symlink in build/ (--symlink-install), on
+    # which setup.py's data_files then fail: drop those first.
+    [ -d build ] && find build -xtype l -delete
     colcon --log-base log build --symlink-install --event-handlers console_cohesion- summary+ \
       --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF >&2
     echo "$src_hash" > "$TBTL_ROOT/install/.tbtl-src"

@@ -14,9 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from tbtl_learner.demonstrations import imitation_policy
-from tbtl_learner.rollout import InProcessRollout
-from tbtl_sim.tasks import FAMILIES, source_variants
+from tbtl_learner.core.demonstrations import imitation_policy
+from tbtl_learner.core.rollout import InProcessRollout
+from tbtl_sim.core.families import FAMILIES
+from tbtl_sim.core.tasks import source_variants
 
 OUT = Path(__file__).parent / "data" / "golden_episodes.json"
 

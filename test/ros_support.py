@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import os
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
-from tbtl_learner.processes import command, wait_or_kill  # noqa: F401 - command: the tests' way to name a node's program
+from tbtl_learner.ros.processes import command, wait_or_kill  # noqa: F401 - command: the tests' way to name a node's program
 
 _domains = itertools.count((os.getpid() * 7) % 60)
 
@@ -52,15 +54,27 @@ class NodeProcess:
 
 
 def start_sim(domain_id: int, log_dir: Path, *params: str, name: str = "sim_node") -> NodeProcess:
-    args = [*command("sim_node", "tbtl_sim.sim_node"), "--ros-args", *(x for p in params for x in ("-p", p))]
+    args = [*command("sim_node", "tbtl_sim.ros.sim_node"), "--ros-args", *(x for p in params for x in ("-p", p))]
     return NodeProcess(args, domain_id, log_dir, name)
 
 
 def start_policy(domain_id: int, log_dir: Path, *params: str, name: str = "policy_node") -> NodeProcess:
     """``name`` names the log file (give two nodes in one folder different names)."""
-    args = [*command("policy_node", "tbtl_policy.policy_node"), "--ros-args", "-p", "use_sim_time:=true",
+    args = [*command("policy_node", "tbtl_policy.ros.policy_node"), "--ros-args", "-p", "use_sim_time:=true",
             *(x for p in params for x in ("-p", p))]
     return NodeProcess(args, domain_id, log_dir, name)
+
+
+@contextlib.contextmanager
+def cpu_load(processes: int | None = None):
+    """Keep every core (or ``processes`` of them) busy with spinning processes while the block runs."""
+    spinners = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(processes or os.cpu_count() or 2)]
+    try:
+        yield
+    finally:
+        for spinner in spinners:
+            spinner.kill()
+            spinner.wait(5)
 
 
 def wait_until(predicate, timeout: float, what: str, period: float = 0.05) -> None:

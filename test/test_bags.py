@@ -6,9 +6,9 @@ import subprocess
 import numpy as np
 import pytest
 
-from tbtl_learner.bags import BagError, BagWriter, bag_info, read_messages, write_episode_bag
-from tbtl_learner.rollout import InProcessRollout
-from tbtl_sim.tasks import source_variants
+from tbtl_learner.core.rollout import InProcessRollout
+from tbtl_learner.ros.bags import BagError, BagWriter, bag_info, read_messages, write_episode_bag
+from tbtl_sim.core.tasks import source_variants
 
 
 def episode():

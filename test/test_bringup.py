@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_bringup_runs_an_episode_over_ros_and_stops_cleanly(tmp_path):
-    params = (ROOT / "config" / "tbtl.yaml").read_text()
+    params = (ROOT / "src" / "tbtl_bringup" / "config" / "tbtl.yaml").read_text()
     params = params.replace("family: bic", "family: reach").replace("episodes_on_start: 3", "episodes_on_start: 1")
     (tmp_path / "params.yaml").write_text(params)
     proc = subprocess.run(["bash", str(ROOT / "scripts" / "bringup.sh"), str(tmp_path / "params.yaml"),

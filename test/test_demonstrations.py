@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from tbtl_learner.demonstrations import (
+from tbtl_learner.core.demonstrations import (
     IMITATION_GAINS,
     Demonstration,
     closed_loop_response,
@@ -12,9 +12,9 @@ from tbtl_learner.demonstrations import (
     fit_theta_open_loop,
     replay,
 )
-from tbtl_learner.rollout import InProcessRollout
-from tbtl_sim.physics import ArmWorld
-from tbtl_sim.tasks import source_variants
+from tbtl_learner.core.rollout import InProcessRollout
+from tbtl_sim.core.physics import ArmWorld
+from tbtl_sim.core.tasks import source_variants
 
 
 @pytest.fixture(scope="module")

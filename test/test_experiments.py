@@ -5,14 +5,15 @@ import json
 
 from ros_support import new_domain_id
 
-from tbtl_learner.experiments import METHODS, QUICK, main, seed_targets
-from tbtl_sim.tasks import FAMILIES
+from tbtl_learner.study.cli import main
+from tbtl_learner.study.schema import METHODS, QUICK, seed_targets
+from tbtl_sim.core.families import FAMILIES
 
 
 def test_quick_study_runs_every_pair_and_method_and_writes_the_report(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("ROS_DOMAIN_ID", str(new_domain_id()))  # the validation sample runs real nodes
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    assert main(["all", "--quick", "--out", str(tmp_path)]) == 0
+    assert main(["all", "--quick", "--out", str(tmp_path), "--cache", str(tmp_path / "sources")]) == 0
     transfer = json.loads((tmp_path / "transfer.json").read_text())
     runs = transfer["runs"]
     # Scratch once per target family; every other method on all 16 pairs.
@@ -41,12 +42,13 @@ def test_seeds_learn_different_targets_of_the_fifty():
 
 
 def test_cached_sources_from_other_task_code_are_rebuilt(tmp_path):
-    from tbtl_learner.experiments import imitation_sources, source_fingerprint
-    from tbtl_learner.latent_skills import load_latent_skills, save_latent_skills
+    from tbtl_learner.core.artifacts import load_latent_skills, save_latent_skills
+    from tbtl_learner.core.sources import imitation_sources, source_fingerprint
 
     first = imitation_sources("reach", 2, cache=tmp_path)
     path = tmp_path / "reach_imitation_2.npz"
-    assert load_latent_skills(path).metadata["fingerprint"] == source_fingerprint("reach")
+    fingerprint = source_fingerprint("reach", count=2, rank=8)
+    assert load_latent_skills(path).metadata["fingerprint"] == fingerprint
     before = path.stat().st_mtime_ns
     imitation_sources("reach", 2, cache=tmp_path)
     assert path.stat().st_mtime_ns == before  # loaded, not rebuilt
@@ -56,5 +58,32 @@ def test_cached_sources_from_other_task_code_are_rebuilt(tmp_path):
     save_latent_skills(stale, path)
     rebuilt = imitation_sources("reach", 2, cache=tmp_path)
     assert path.stat().st_mtime_ns != before
-    assert rebuilt.metadata["fingerprint"] == source_fingerprint("reach")
+    assert rebuilt.metadata["fingerprint"] == fingerprint
     assert (rebuilt.source_weights == first.source_weights).all()
+
+
+def test_the_source_fingerprint_covers_basis_scoring_and_policy_classes(tmp_path, monkeypatch):
+    """A stale cache was reused when the network basis, the episode scoring or the policy classes changed:
+    the fingerprint hashed only the world, the tasks and the demonstrations."""
+    import tbtl_learner.core.sources as sources
+    from tbtl_sim.core.physics import PhysicsConfig, StringModel
+
+    files = sources.core_source_files()
+    names = {p.name for p in files}
+    assert {"network.py", "episode.py", "families.py", "policy_classes.py", "rollout.py", "latent_skills.py"} <= names
+    copies = []
+    for path in files:
+        copy = tmp_path / path.parent.parent.name / path.name
+        copy.parent.mkdir(exist_ok=True)
+        copy.write_bytes(path.read_bytes())
+        copies.append(copy)
+    monkeypatch.setattr(sources, "core_source_files", lambda: copies)
+    before = sources.source_fingerprint("bic", count=16, rank=8)
+    for name in ("network.py", "episode.py", "policy_classes.py"):
+        copy = next(c for c in copies if c.name == name)
+        copy.write_bytes(copy.read_bytes() + b"# changed")
+        assert sources.source_fingerprint("bic", count=16, rank=8) != before, name
+        before = sources.source_fingerprint("bic", count=16, rank=8)
+    stiffer = PhysicsConfig(string=StringModel(stiffness=200.0))
+    assert sources.source_fingerprint("bic", config=stiffer, count=16, rank=8) != before
+    assert sources.source_fingerprint("bic", count=4, rank=8) != before

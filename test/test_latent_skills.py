@@ -3,14 +3,11 @@
 import numpy as np
 import pytest
 
-from tbtl_learner.latent_skills import (
+from tbtl_learner.core.artifacts import load_latent_skills, load_policies, save_latent_skills, save_policies
+from tbtl_learner.core.latent_skills import (
     contract,
     extract_latent_skills,
     factorise,
-    load_latent_skills,
-    load_policies,
-    save_latent_skills,
-    save_policies,
     stack_policies,
 )
 
@@ -80,7 +77,7 @@ def test_artifacts_round_trip_and_bad_files(tmp_path):
 
 
 def test_a_failed_write_leaves_the_previous_file(tmp_path, monkeypatch):
-    import tbtl_learner.latent_skills as module
+    import tbtl_learner.core.artifacts as module
 
     path = save_latent_skills(extract_latent_skills(policies(), rank=4), tmp_path / "s.npz")
     before = path.read_bytes()

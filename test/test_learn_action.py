@@ -1,16 +1,23 @@
 """The learner node's Learn action over ROS: a tiny budget end to end with feedback and artifacts."""
 
+import sys
 import threading
+from pathlib import Path
 
 import rclpy
 from action_msgs.msg import GoalStatus
 from ros_support import NodeProcess, command, new_domain_id, start_policy, start_sim, wait_until
 
-from tbtl_learner.commander import GoalSender, call_service, init_context
-from tbtl_learner.latent_skills import load_latent_skills, load_policies
+from tbtl_learner.core.artifacts import load_latent_skills, load_policies
+from tbtl_learner.core.rollout import InProcessRollout
+from tbtl_learner.ros.commander import GoalSender, call_service, init_context
 from tbtl_msgs.action import Learn
 from tbtl_msgs.msg import LearningProgress
 from tbtl_msgs.srv import DescribeLatentSkills
+from tbtl_sim.core.physics import PhysicsConfig, StringModel
+from tbtl_sim.core.tasks import target_variants
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def send(client: GoalSender, goal: Learn.Goal, timeout: float = 120.0):
@@ -26,7 +33,7 @@ def send(client: GoalSender, goal: Learn.Goal, timeout: float = 120.0):
 def test_learn_action_over_ros_and_in_process(tmp_path):
     domain = new_domain_id()
     sim, policy = start_sim(domain, tmp_path), start_policy(domain, tmp_path)
-    learner = NodeProcess([*command("learner_node", "tbtl_learner.learner_node"), "--ros-args",
+    learner = NodeProcess([*command("learner_node", "tbtl_learner.ros.learner_node"), "--ros-args",
                            "-p", f"runs_dir:={tmp_path / 'runs'}"], domain, tmp_path, "learner_node")
     context = init_context(domain)
     node = rclpy.create_node("learn_test", context=context)
@@ -71,4 +78,93 @@ def test_learn_action_over_ros_and_in_process(tmp_path):
         node.destroy_node()
         rclpy.try_shutdown(context=context)
         for process in (learner, policy, sim):
+            process.stop()
+
+
+class LearnClient:
+    """A node with a Learn goal sender on its own context (for the tests below)."""
+
+    def __init__(self, domain: int, action: str) -> None:
+        self.context = init_context(domain)
+        self.node = rclpy.create_node("learn_client", context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.spinner = threading.Thread(target=self.executor.spin, daemon=True)
+        self.spinner.start()
+        self.client = GoalSender(self.node, Learn, action)
+        assert self.client.wait_for_server(timeout_sec=30.0)
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def test_the_module_form_of_the_learner_reports_progress_and_refuses_what_it_cannot_do(tmp_path):
+    """``python -m tbtl_learner.ros.learner_node`` (the launcher's fallback) raised NameError at its first
+    progress report; a goal re-sent with other sources resumed the old run; a budget below one generation
+    'succeeded' with 0 rollouts; a count of 0 silently meant 4 targets."""
+    domain = new_domain_id()
+    learner = NodeProcess([sys.executable, "-m", "tbtl_learner.ros.learner_node", "--ros-args",
+                           "-p", f"runs_dir:={tmp_path / 'runs'}"], domain, tmp_path, "learner_module")
+    client = LearnClient(domain, "/tbtl/learn")
+    try:
+        goal = Learn.Goal(family="reach", method="direct", source_artifact="imitation:reach", target_task_count=1,
+                          rollout_budget=16, seed=3, evaluator="inprocess")
+        response, feedback = send(client.client, goal)
+        assert response.status == GoalStatus.STATUS_SUCCEEDED, (response.result.message, learner.log())
+        assert feedback and feedback[-1].progress.rollouts_used == 16
+        other = Learn.Goal(family="reach", method="direct", source_artifact="imitation:throw", target_task_count=1,
+                           rollout_budget=16, seed=3, evaluator="inprocess")
+        response, _ = send(client.client, other)
+        assert response.status == GoalStatus.STATUS_ABORTED
+        assert "holds a run of another request (it differs in source_artifact, sources)" in response.result.message
+        tiny = Learn.Goal(family="reach", method="scratch", target_task_count=4, rollout_budget=20, seed=4,
+                          evaluator="inprocess")
+        response, _ = send(client.client, tiny)
+        assert response.status == GoalStatus.STATUS_ABORTED and not response.result.success
+        assert "less than one generation" in response.result.message
+        response, _ = send(client.client, Learn.Goal(family="reach", method="scratch", rollout_budget=100))
+        assert response is None  # target_task_count 0: refused, not replaced by a default
+        assert learner.running(), learner.log()
+    finally:
+        client.close()
+        learner.stop()
+
+
+def test_the_learner_learns_in_the_world_of_the_shared_parameter_file(tmp_path):
+    """A changed control_rate got every set_policy of the learner rejected (it sent 1/120 s policies), and a
+    changed string_stiffness made its pool learn in another world than the sim node's."""
+    shipped = (ROOT / "src" / "tbtl_bringup" / "config" / "tbtl.yaml").read_text()
+    assert "    control_rate: 120.0" in shipped and "    string_stiffness: 100.0" in shipped
+    params = tmp_path / "params.yaml"
+    params.write_text(shipped.replace("    control_rate: 120.0", "    control_rate: 60.0")
+                      .replace("    string_stiffness: 100.0", "    string_stiffness: 200.0")
+                      .replace("episodes_on_start: 3", "episodes_on_start: 0")
+                      .replace("runs_dir: out/runs", f"runs_dir: {tmp_path / 'runs'}"))
+    domain = new_domain_id()
+    nodes = [NodeProcess([*command(name, module), "--ros-args", "--params-file", str(params)], domain, tmp_path, name)
+             for name, module in (("sim_node", "tbtl_sim.ros.sim_node"), ("policy_node", "tbtl_policy.ros.policy_node"),
+                                  ("learner_node", "tbtl_learner.ros.learner_node"))]
+    client = LearnClient(domain, "/tbtl/learn")
+    try:
+        over_ros = Learn.Goal(family="reach", method="scratch", target_task_count=1, rollout_budget=16, seed=0,
+                              evaluator="ros")
+        response, _ = send(client.client, over_ros)
+        assert response.status == GoalStatus.STATUS_SUCCEEDED, response.result.message
+        in_process = Learn.Goal(family="bic", method="scratch", target_task_count=1, rollout_budget=16, seed=0,
+                                evaluator="inprocess")
+        response, _ = send(client.client, in_process)
+        assert response.status == GoalStatus.STATUS_SUCCEEDED, response.result.message
+        weights, meta = load_policies(f"{response.result.artifact_path}/policies.npz")
+        variant = target_variants("bic", 1)[0]
+        world = PhysicsConfig(control_rate=60.0, string=StringModel(stiffness=200.0))
+        for config, equal in ((world, True), (PhysicsConfig(), False)):
+            rollout = InProcessRollout(config)
+            cost = rollout(variant, weights[0]).result.cost
+            rollout.close()
+            assert (cost == meta["costs"][0]) is equal, (config, cost, meta["costs"][0])
+    finally:
+        client.close()
+        for process in reversed(nodes):
             process.stop()

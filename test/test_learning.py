@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from tbtl_learner.evaluation import InProcessEvaluator, ProcessPoolEvaluator, RolloutJob
-from tbtl_learner.experiments import imitation_sources
-from tbtl_learner.learning import LearnConfig, TransferLearner
-from tbtl_learner.policy_classes import KP_RANGE, POLICY_CLASSES
-from tbtl_sim.tasks import target_variants
+from tbtl_learner.core.evaluation import InProcessEvaluator, ProcessPoolEvaluator, RolloutJob
+from tbtl_learner.core.learning import LearnConfig, TransferLearner
+from tbtl_learner.core.policy_classes import KP_RANGE, POLICY_CLASSES
+from tbtl_learner.core.sources import imitation_sources
+from tbtl_sim.core.tasks import target_variants
 
 RBF_PD = POLICY_CLASSES["rbf_pd"]
 
@@ -90,7 +90,7 @@ def test_bad_configuration_is_named():
 def test_constructive_mtl_trains_the_tucker_factors(tmp_path):
     """Sec. 3.3: CMA-ES on G, U1, U2, U3; each candidate multiplied out (Eq. 5) for every source task."""
     sources = imitation_sources("reach", count=4, rank=4, cache=tmp_path)
-    from tbtl_sim.tasks import source_variants
+    from tbtl_sim.core.tasks import source_variants
 
     tasks = source_variants("reach", 4)
     config = LearnConfig(method="mtl", budget=200, seed=0, rank=4)
@@ -111,7 +111,7 @@ class _DistanceEvaluator:
         self.goal = goal
 
     def evaluate(self, jobs):
-        from tbtl_sim.episode import EpisodeResult
+        from tbtl_sim.core.episode import EpisodeResult
 
         return [EpisodeResult(j.variant.family, float(((j.weights - self.goal) ** 2).sum()), 0.0, 0.0, False, False,
                               float("nan"), float("nan"), 600) for j in jobs]

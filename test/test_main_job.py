@@ -6,7 +6,7 @@ import sys
 
 from ros_support import new_domain_id, ros_env
 
-from tbtl_learner.bags import read_messages
+from tbtl_learner.ros.bags import read_messages
 
 
 def test_main_job_learns_over_ros_records_a_bag_and_writes_pictures(tmp_path):

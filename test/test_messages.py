@@ -5,7 +5,7 @@ import numpy as np
 from tbtl_msgs.action import Learn, RunEpisode
 from tbtl_msgs.msg import ArmState, EpisodeResult, LearningProgress, PolicyWeights, TaskSpec
 from tbtl_msgs.srv import DescribeLatentSkills, LoadLatentSkills, ResetTask, SaveLatentSkills, SetPolicy
-from tbtl_policy.network import weights_from_message_fields, weights_to_message_fields
+from tbtl_policy.core.network import weights_from_message_fields, weights_to_message_fields
 
 
 def test_policy_weights_round_trip_through_the_ros_message():

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from tbtl_sim.physics import BALL_RADIUS, GRAVITY, HOME_HEIGHT, ArmLimits, ArmWorld, PhysicsConfig
-from tbtl_sim.tasks import TaskVariant
+from tbtl_sim.core.physics import BALL_RADIUS, GRAVITY, HOME_HEIGHT, ArmLimits, ArmWorld, PhysicsConfig
+from tbtl_sim.core.tasks import TaskVariant
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from tbtl_policy.network import (
+from tbtl_policy.core.network import (
     RbfBasis,
     RbfPdPolicy,
     validate_weights,

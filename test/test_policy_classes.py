@@ -3,17 +3,17 @@
 import numpy as np
 import pytest
 
-from tbtl_learner.cloning import clone_policy
-from tbtl_learner.demonstrations import imitation_policy
-from tbtl_learner.policy_classes import (
+from tbtl_learner.core.cloning import clone_policy
+from tbtl_learner.core.demonstrations import imitation_policy
+from tbtl_learner.core.policy_classes import (
     POLICY_CLASSES,
     FcnnPolicy,
     ella_features,
     policy_class,
     rbf_tiling_features,
 )
-from tbtl_learner.rollout import InProcessRollout
-from tbtl_sim.tasks import source_variants
+from tbtl_learner.core.rollout import InProcessRollout
+from tbtl_sim.core.tasks import source_variants
 
 
 def test_ella_is_linear_in_state_and_time():

@@ -2,8 +2,9 @@
 
 import numpy as np
 
-from tbtl_learner.evaluation import InProcessEvaluator, RolloutJob, make_evaluator
-from tbtl_sim.tasks import target_variants
+from tbtl_learner.core.evaluation import InProcessEvaluator, RolloutJob
+from tbtl_learner.evaluators import make_evaluator
+from tbtl_sim.core.tasks import target_variants
 
 
 def test_ray_actors_give_the_in_process_results_in_job_order():

@@ -19,19 +19,20 @@ from rclpy.action import ActionServer
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from ros_support import NodeProcess, command, new_domain_id, start_policy, start_sim, wait_until
 
-from tbtl_learner.commander import EpisodeCommander, GoalSender, NoAnswer, call_service, init_context
-from tbtl_learner.demonstrations import imitation_policy
-from tbtl_learner.evaluation import InProcessEvaluator, RolloutJob
-from tbtl_learner.learning import LearnConfig, TransferLearner
-from tbtl_learner.rollout import InProcessRollout
-from tbtl_learner.ros_evaluator import RosEvaluator
+from tbtl_learner.core.demonstrations import imitation_policy
+from tbtl_learner.core.evaluation import InProcessEvaluator, RolloutJob
+from tbtl_learner.core.learning import LearnConfig, TransferLearner
+from tbtl_learner.core.rollout import InProcessRollout
+from tbtl_learner.ros.commander import EpisodeCommander, GoalSender, NoAnswer, call_service, init_context
+from tbtl_learner.ros.ros_evaluator import RosEvaluator
 from tbtl_msgs.action import Learn, RunEpisode
 from tbtl_msgs.msg import ArmState, LearningProgress, PolicyWeights, TaskSpec
 from tbtl_msgs.msg import EpisodeResult as EpisodeResultMsg
 from tbtl_msgs.srv import LoadLatentSkills, ResetTask, SetPolicy
-from tbtl_policy.network import weights_to_message_fields
-from tbtl_sim.physics import ArmWorld
-from tbtl_sim.tasks import FAMILY_SPECS, TaskVariant, target_variants
+from tbtl_policy.core.network import weights_to_message_fields
+from tbtl_sim.core.families import FAMILY_REGISTRY
+from tbtl_sim.core.physics import ArmWorld
+from tbtl_sim.core.tasks import TaskVariant, target_variants
 
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 DT = 1.0 / 120.0
@@ -97,7 +98,7 @@ def bad_task_specs(rng: np.random.Generator) -> list[TaskSpec]:
     out = []
     for family in ("", "REACH", "bic ", "juggle", "reach;rm -rf", "x" * 10_000, "ball-in-cup", "Throw", "cst"):
         out.append(TaskSpec(family=family, parameter_names=["target_x", "target_z"], parameter_values=[0.1, 0.1]))
-    for name, spec in FAMILY_SPECS.items():
+    for name, spec in FAMILY_REGISTRY.items():
         names = list(spec.parameter_names)
         mid = [(lo + hi) / 2 for lo, hi in spec.parameter_ranges]
         for i, (lo, hi) in enumerate(spec.parameter_ranges):
@@ -186,14 +187,14 @@ def system(tmp_path_factory):
     logs = tmp_path_factory.mktemp("reliability")
     sim = start_sim(domain, logs, "watchdog_timeout:=0.3")
     policy = start_policy(domain, logs)
-    learner = NodeProcess([*command("learner_node", "tbtl_learner.learner_node"), "--ros-args",
+    learner = NodeProcess([*command("learner_node", "tbtl_learner.ros.learner_node"), "--ros-args",
                            "-p", f"runs_dir:={logs / 'runs'}"], domain, logs, "learner_node")
     # A second sim without a policy, driven by the test with bad commands.
     # (realtime: no second /clock on the domain).
-    bare_sim = NodeProcess([*command("sim_node", "tbtl_sim.sim_node"), "--ros-args", "-r", "__ns:=/bare",
+    bare_sim = NodeProcess([*command("sim_node", "tbtl_sim.ros.sim_node"), "--ros-args", "-r", "__ns:=/bare",
                             "-p", "mode:=realtime", "-p", "watchdog_timeout:=0.5"], domain, logs, "bare_sim")
     # A policy node on the wall clock, fed states by the test.
-    wall_policy = NodeProcess([*command("policy_node", "tbtl_policy.policy_node"), "--ros-args", "-r", "__ns:=/wall"],
+    wall_policy = NodeProcess([*command("policy_node", "tbtl_policy.ros.policy_node"), "--ros-args", "-r", "__ns:=/wall"],
                               domain, logs, "wall_policy")
     client = Client(domain)
     yield {"domain": domain, "client": client, "logs": logs, "nodes": [sim, policy, learner, bare_sim, wall_policy]}
@@ -205,12 +206,12 @@ def system(tmp_path_factory):
 def test_bad_input_campaign(system):
     client, node = system["client"], system["client"].node
     rng = np.random.default_rng(42)
-    counts = {"tried": 0, "errors": 0}
+    refusals: list[str] = []  # the reason each refused input was given (goals: their rejection)
 
-    def expect_error(ok: bool, message: str = "x") -> None:
-        counts["tried"] += 1
-        assert not ok and message, "a bad input was accepted"
-        counts["errors"] += 1
+    def expect_error(ok: bool, message: str) -> None:
+        assert not ok, f"a bad input was accepted: {message}"
+        assert message.strip(), "a bad input was refused without a reason"
+        refusals.append(message)
 
     set_policy = node.create_client(SetPolicy, "/tbtl/set_policy")
     reset = node.create_client(ResetTask, "/tbtl/reset_task")
@@ -231,7 +232,7 @@ def test_bad_input_campaign(system):
         expect_error(answer.success, answer.message)
     for duration in (-1.0, -1e9, math.nan, math.inf, -math.inf, 600.001, 1e6, -1e-9):
         accepted, _ = client.goal(run, RunEpisode.Goal(duration=duration))
-        expect_error(accepted)
+        expect_error(accepted, "goal rejected")
     bad_goals = [Learn.Goal(family=f, method="scratch") for f in ("", "juggle", "BIC", "x" * 1000)]
     bad_goals += [Learn.Goal(family="bic", method=m) for m in ("", "magic", "Tensor", "curriculum")]
     bad_goals += [Learn.Goal(family="bic", method="tensor", evaluator=e) for e in ("gpu", "ROS", "cluster")]
@@ -240,7 +241,7 @@ def test_bad_input_campaign(system):
     bad_goals += [Learn.Goal(family="bic", method="scratch", rollout_budget=n) for n in (10**7 + 1, 2**32 - 1)]
     for goal in bad_goals:
         accepted, _ = client.goal(learn, goal)
-        expect_error(accepted)
+        expect_error(accepted, "goal rejected")
     (system["logs"] / "bad_artifacts").mkdir()
     artifacts = write_bad_artifacts(system["logs"] / "bad_artifacts")
     for path in artifacts:
@@ -255,18 +256,22 @@ def test_bad_input_campaign(system):
         answer = client.call(params[name], SetParameters.Request(parameters=[parameter]))
         expect_error(answer.results[0].successful, answer.results[0].reason)
 
-    # Commands: a sim with no policy, every tick answered with a bad command by the test.
+    # Commands: a sim with no policy, every tick answered with a bad command by the test: a non-finite one
+    # on even ticks (the sim must refuse it: the safe stop, counted), a huge finite one on odd ticks (clamped).
     states: list[ArmState] = []
     publisher = node.create_publisher(AccelStamped, "/bare/ee_accel_cmd", RELIABLE)
-    bad_values = [math.nan, math.inf, -math.inf, 1e308, -1e308, 1e6, -1e6]
+    non_finite, huge = [math.nan, math.inf, -math.inf], [1e308, -1e308, 1e6, -1e6]
+    only_nan = [False]
 
     def answer_badly(state: ArmState) -> None:
         states.append(state)
         if state.in_episode:
             cmd = AccelStamped()
             cmd.header.stamp = state.header.stamp
-            cmd.accel.linear.x = bad_values[state.tick % len(bad_values)]
-            cmd.accel.linear.z = bad_values[(state.tick + 3) % len(bad_values)]
+            k = state.tick
+            bad = only_nan[0] or k % 2 == 0
+            cmd.accel.linear.x = non_finite[k % 3] if bad else huge[k % 4]
+            cmd.accel.linear.z = huge[(k + 1) % 4]
             publisher.publish(cmd)
 
     node.create_subscription(ArmState, "/bare/arm_state", answer_badly, qos_profile_sensor_data)
@@ -274,14 +279,22 @@ def test_bad_input_campaign(system):
     assert bare_run.wait_for_server(timeout_sec=30.0)
     wait_until(lambda: publisher.get_subscription_count() > 0, 20.0, "the bare sim's command subscription")
     accepted, result = client.goal(bare_run, RunEpisode.Goal(duration=2.0), timeout=120.0)
-    assert accepted and result.result.result.ticks == 240
+    episode_result = result.result.result
+    assert accepted and episode_result.ticks == 240 and episode_result.fault == "", episode_result
+    assert episode_result.command_timeouts == 120  # every non-finite command refused by the sim, none used
+    assert episode_result.action_cost > 0.0  # the huge finite ones were executed, clamped
     episode = [s for s in states if s.in_episode]
-    counts["tried"] += len({s.tick for s in episode})
-    counts["errors"] += len({s.tick for s in episode})  # each one clamped or zeroed by the sim
     for s in episode:
         assert all(math.isfinite(v) for v in (*s.position, *s.velocity))
         assert max(abs(v) for v in s.velocity) <= 4.0 + 1e-9
         assert -0.7 <= s.position[0] <= 0.7 and -0.5 <= s.position[1] <= 0.5
+    # Non-finite commands only: the watchdog's rule ends the episode after 3 ticks, braked to rest.
+    only_nan[0] = True
+    accepted, result = client.goal(bare_run, RunEpisode.Goal(duration=2.0), timeout=120.0)
+    episode_result = result.result.result
+    assert accepted and "no valid command for 3 consecutive ticks" in episode_result.fault, episode_result
+    # refused (non-finite: 120) or clamped (huge: the other 240 - 120, bounded states above), then the 3 refused
+    neutralised = 240 + episode_result.command_timeouts
 
     # States with NaN to a policy node on the wall clock: no non-finite command may come out, while
     # the valid states in between are answered (so the node is really running its loop).
@@ -292,22 +305,26 @@ def test_bad_input_campaign(system):
     assert client.call(wall_set_policy, SetPolicy.Request(weights=PolicyWeights(**good_policy_fields()))).success
     fake_state = node.create_publisher(ArmState, "/wall/arm_state", qos_profile_sensor_data)
     wait_until(lambda: fake_state.get_subscription_count() > 0, 20.0, "the wall policy's state subscription")
+    nan_stamps, valid_stamps = set(), set()
     for k in range(240):
         bad = [math.nan, math.inf, -math.inf][k % 3]
         nan_state = k % 2 == 0
         state = ArmState(in_episode=True, tick=k, episode_time=k * DT,
                          position=[bad, 0.0] if nan_state else [0.0, 0.0], velocity=[0.0, bad] if nan_state else [0.0, 0.0])
         state.header.stamp = node.get_clock().now().to_msg()
+        (nan_stamps if nan_state else valid_stamps).add((state.header.stamp.sec, state.header.stamp.nanosec))
         fake_state.publish(state)
-        counts["tried"] += nan_state
         time.sleep(DT)
     time.sleep(0.5)
-    assert commands, "the wall-clock policy answered no valid state"
+    answered = {(c.header.stamp.sec, c.header.stamp.nanosec) for c in commands}
+    assert answered & valid_stamps, "the wall-clock policy answered no valid state"
+    assert not answered & nan_stamps, "a NaN state was answered"
     assert all(math.isfinite(c.accel.linear.x) and math.isfinite(c.accel.linear.z) for c in commands)
-    counts["errors"] += 120  # every NaN state dropped (logged); none reached the command topic
+    neutralised += len(nan_stamps)
 
-    assert counts["tried"] >= 1000, counts
-    assert counts["errors"] == counts["tried"]
+    # Measured, not counted along: refusals come from the servers' answers, neutralised inputs from the
+    # sim's own count of refused commands and from the policy's silence on NaN states.
+    assert len(refusals) + neutralised >= 1000, (len(refusals), neutralised)
     for process in system["nodes"]:
         assert process.running(), process.log()
     # Everything still serves: a normal episode runs and succeeds.
@@ -320,7 +337,7 @@ def test_bad_input_campaign(system):
         assert commander.run(variant, weights).success
     finally:
         commander.close()
-    print(f"bad-input campaign: {counts['tried']} inputs, {counts['errors']} errors returned, 0 crashes")
+    print(f"bad-input campaign: {len(refusals)} inputs refused with a reason, {neutralised} neutralised, 0 crashes")
 
 
 def test_policy_stalled_the_watchdog_brakes_within_three_periods(tmp_path):
@@ -388,7 +405,9 @@ def test_sim_killed_the_ros_evaluator_retries_and_counts_the_failure(tmp_path):
         assert evaluator.failures == 1
         learner = TransferLearner([variant], LearnConfig(method="scratch", budget=16, seed=0))
         learner.step(_OneShotEvaluator(failed))
-        assert learner.rollouts_used == 16 and learner.best_cost[0] == 1e6  # counted with the failure cost
+        # charged to the budget, counted as failed, scored with FAILED_COST in the fitness but not in the total cost
+        assert learner.rollouts_used == 16 and learner.failed_rollouts == 16 and learner.total_cost == 0.0
+        assert learner.best_cost[0] == math.inf
     finally:
         evaluator.close()
         client.close()
@@ -484,7 +503,7 @@ def test_learner_killed_mid_run_resumes_and_ends_as_uninterrupted(tmp_path):
     runs = tmp_path / "runs"
 
     def start_learner() -> NodeProcess:
-        return NodeProcess([*command("learner_node", "tbtl_learner.learner_node"), "--ros-args",
+        return NodeProcess([*command("learner_node", "tbtl_learner.ros.learner_node"), "--ros-args",
                             "-p", f"runs_dir:={runs}"], domain, tmp_path, f"learner_{time.monotonic_ns()}")
 
     goal = Learn.Goal(family="reach", method="scratch", target_task_count=2, rollout_budget=320, seed=5,

@@ -6,8 +6,8 @@ import json
 import numpy as np
 import pytest
 
-from tbtl_learner.rollout import InProcessRollout
-from tbtl_sim.tasks import TaskVariant, source_variants
+from tbtl_learner.core.rollout import InProcessRollout
+from tbtl_sim.core.tasks import TaskVariant, source_variants
 
 
 @pytest.fixture(scope="module")
@@ -76,8 +76,8 @@ def test_trajectory_shapes(rollout):
 
 
 def test_brake_to_rest_stops_the_arm_with_safe_stop_ticks():
-    from tbtl_sim.episode import EpisodeRecorder
-    from tbtl_sim.physics import ArmWorld
+    from tbtl_sim.core.episode import EpisodeRecorder
+    from tbtl_sim.core.physics import ArmWorld
 
     with ArmWorld() as world:
         recorder = EpisodeRecorder(world, source_variants("reach", 1)[0], duration=1.0)

@@ -11,17 +11,17 @@ import numpy as np
 import pytest
 import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from ros_support import NodeProcess, command, new_domain_id, ros_env, start_policy, start_sim, wait_until
+from ros_support import NodeProcess, command, cpu_load, new_domain_id, ros_env, start_policy, start_sim, wait_until
 
-from tbtl_learner.bags import bag_info, read_messages
-from tbtl_learner.commander import EpisodeCommander, call_service, init_context
-from tbtl_learner.demonstrations import imitation_policy
-from tbtl_learner.rollout import InProcessRollout
+from tbtl_learner.core.demonstrations import imitation_policy
+from tbtl_learner.core.rollout import InProcessRollout
+from tbtl_learner.ros.bags import bag_info, read_messages
+from tbtl_learner.ros.commander import EpisodeCommander, call_service, init_context
 from tbtl_msgs.msg import ArmState, PolicyWeights, TaskSpec
 from tbtl_msgs.srv import ResetTask, SetPolicy
-from tbtl_policy.network import weights_to_message_fields
-from tbtl_sim.physics import ArmWorld
-from tbtl_sim.tasks import TaskVariant, source_variants
+from tbtl_policy.core.network import weights_to_message_fields
+from tbtl_sim.core.physics import ArmWorld
+from tbtl_sim.core.tasks import TaskVariant, source_variants
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +94,7 @@ def test_bad_weights_and_tasks_get_clear_errors_and_the_nodes_keep_serving(syste
 
 
 def test_tbtl_echo_once_prints_an_arm_state(system):
-    out = subprocess.run([*command("tbtl", "tbtl_learner.cli"), "echo", "/tbtl/arm_state", "--once", "--timeout", "20"],
+    out = subprocess.run([*command("tbtl", "tbtl_learner.tools.cli"), "echo", "/tbtl/arm_state", "--once", "--timeout", "20"],
                          env=ros_env(system["domain"]), capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert "frame_id: 'tbtl_home'" in out.stdout and "episode_time:" in out.stdout and "position:" in out.stdout
@@ -107,7 +107,7 @@ def test_recorded_bag_holds_every_published_message(system, tmp_path, stop_signa
     node = rclpy.create_node("bag_test_publisher", context=system["context"])
     publisher = node.create_publisher(ArmState, topic, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
     bag = tmp_path / "bag"
-    recorder = subprocess.Popen([*command("tbtl", "tbtl_learner.cli"), "record", topic, "-o", str(bag), "--wait", "20"],
+    recorder = subprocess.Popen([*command("tbtl", "tbtl_learner.tools.cli"), "record", topic, "-o", str(bag), "--wait", "20"],
                                 env=ros_env(system["domain"]), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                 text=True)
     try:
@@ -172,11 +172,13 @@ def test_policy_killed_mid_episode_the_watchdog_brakes_and_reports(tmp_path):
         sim.stop()
 
 
-def test_realtime_mode_runs_on_the_wall_clock(tmp_path):
-    """sim_node in realtime mode and policy_node on wall time: the shape of a real-arm deployment."""
+def test_realtime_mode_runs_on_the_wall_clock_with_the_cpus_loaded(tmp_path):
+    """sim_node in realtime mode and policy_node on wall time: the shape of a real-arm deployment. With
+    every core busy, an episode used to start before the policy answered (3 ticks without a command,
+    a fault); now it starts when the policy is armed."""
     domain = new_domain_id()
     sim = start_sim(domain, tmp_path, "mode:=realtime", "watchdog_timeout:=0.05")
-    policy = NodeProcess([*command("policy_node", "tbtl_policy.policy_node")], domain, tmp_path, "policy_wall")
+    policy = NodeProcess([*command("policy_node", "tbtl_policy.ros.policy_node")], domain, tmp_path, "policy_wall")
     context = init_context(domain)
     commander = EpisodeCommander(context=context)
     try:
@@ -185,9 +187,10 @@ def test_realtime_mode_runs_on_the_wall_clock(tmp_path):
         weights = imitation_weights(variant)
         commander.reset_task(variant)
         commander.set_policy(weights)
-        started = time.monotonic()
-        result = commander.run_episode(duration=2.0)
-        wall = time.monotonic() - started
+        with cpu_load():
+            started = time.monotonic()
+            result = commander.run_episode(duration=2.0)
+            wall = time.monotonic() - started
         assert result.ticks == 240 and result.fault == ""
         assert 1.9 < wall < 4.0  # paced by the wall clock
         assert result.command_timeouts <= 12  # at most 5% of ticks without a fresh command
@@ -199,10 +202,22 @@ def test_realtime_mode_runs_on_the_wall_clock(tmp_path):
         sim.stop()
 
 
+def test_bad_start_up_parameters_stop_the_sim_with_the_reason(tmp_path):
+    """feedback_every: 0 passed start-up (only a later change was checked) and every episode then died of a
+    ZeroDivisionError; a one-value task_parameters silently became the first source variant."""
+    domain = new_domain_id()
+    for params, reason in ((["feedback_every:=0"], "feedback_every"),
+                           (["family:=bic", "task_parameters:=[0.3]"], "bic takes 2 parameters")):
+        sim = start_sim(domain, tmp_path, *params)
+        code = sim.proc.wait(60)
+        assert code == 2 and reason in sim.log(), sim.log()
+        sim.stop()
+
+
 def test_policy_node_runs_a_learned_policies_artifact(tmp_path):
     """A policies artifact (T x 28 x 2) loads into the policy node by index; the episode over ROS
     then equals the in-process one without any set_policy call."""
-    from tbtl_learner.latent_skills import save_policies
+    from tbtl_learner.core.artifacts import save_policies
 
     variants = source_variants("throw", 2)
     weights = np.array([imitation_weights(v) for v in variants])

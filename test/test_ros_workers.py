@@ -6,11 +6,11 @@ import numpy as np
 import rclpy
 from ros_support import NodeProcess, new_domain_id
 
-from tbtl_learner.commander import init_context
-from tbtl_learner.evaluation import InProcessEvaluator
-from tbtl_learner.learning import LearnConfig, TransferLearner
-from tbtl_learner.ros_evaluator import RosEvaluator
-from tbtl_sim.tasks import target_variants
+from tbtl_learner.core.evaluation import InProcessEvaluator
+from tbtl_learner.core.learning import LearnConfig, TransferLearner
+from tbtl_learner.ros.commander import init_context
+from tbtl_learner.ros.ros_evaluator import RosEvaluator
+from tbtl_sim.core.tasks import target_variants
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -5,20 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from tbtl_sim.tasks import (
-    ALPHA,
-    CATCH_GAMMA,
-    COST_STEP,
-    FAMILIES,
-    GAMMA,
-    TaskVariant,
-    catch_cost,
-    family_spec,
-    reach_cost,
-    sample_variants,
-    source_variants,
-    target_variants,
-)
+from tbtl_sim.core.families import ALPHA, CAST_CUP_POSITION, CATCH_GAMMA, COST_STEP, FAMILIES, GAMMA, family
+from tbtl_sim.core.tasks import TaskVariant, sample_variants, source_variants, target_variants
 
 DT = 1.0 / 120.0
 W = DT / COST_STEP  # weight of one tick in the sums over cost steps
@@ -26,14 +14,14 @@ W = DT / COST_STEP  # weight of one tick in the sums over cost steps
 
 def test_reach_cost_is_the_discounted_sum():
     variant = TaskVariant("reach", (0.3, -0.1))
-    b = family_spec("reach").b
+    b = family("reach").b
     positions = np.array([[0.0, 0.0], [0.1, 0.0], [0.2, -0.05], [0.3, -0.1]])
     actions = np.array([[3.0, 4.0], [0.0, -2.0], [1.0, 0.0]])
     expected = 0.0
     for k in range(3):
         d2 = (positions[k, 0] - 0.3) ** 2 + (positions[k, 1] + 0.1) ** 2
         expected += W * (GAMMA ** (k * DT / 0.1) * (d2 - b) + ALPHA * math.hypot(*actions[k]))
-    result = reach_cost(variant, positions, actions, DT)
+    result = variant.spec.cost(variant.named(), positions, np.full_like(positions, np.nan), actions, DT)
     assert result.cost == pytest.approx(expected, rel=1e-12)
     assert result.action_cost == pytest.approx(W * ALPHA * (5.0 + 2.0 + 1.0), rel=1e-12)
     assert result.success and result.miss_distance == 0.0
@@ -42,14 +30,14 @@ def test_reach_cost_is_the_discounted_sum():
 def test_catch_cost_at_the_descending_crossing():
     variant = TaskVariant("cast", (0.4, 0.1))
     spec = variant.spec
-    rim = spec.cup_position[1] + spec.cup.depth
-    cup = np.tile(spec.cup_position, (5, 1))
+    rim = CAST_CUP_POSITION[1] + spec.cup.depth
+    ee = np.zeros((5, 2))  # the casting cup stays where it is, wherever the end-effector goes
     # Ball heights relative to the rim: +0.3, +0.1, -0.1 ... crossing at tick 1.5 (rising at tick 0->1 is
     # not a crossing; the ball must descend).
     ball = np.array([[0.5, rim + 0.3], [0.7, rim + 0.1], [0.9, rim - 0.1], [1.0, rim - 0.3], [1.0, rim - 0.4]])
     actions = np.array([[1.0, 0.0], [0.0, 2.0], [0.0, 0.0], [0.0, 0.0]])
-    result = catch_cost(variant, ball, cup, actions, DT)
-    miss = abs(0.8 - spec.cup_position[0])  # x interpolated halfway between ticks 1 and 2
+    result = spec.cost(variant.named(), ee, ball, actions, DT)
+    miss = abs(0.8 - CAST_CUP_POSITION[0])  # x interpolated halfway between ticks 1 and 2
     expected = CATCH_GAMMA ** (1.5 * DT / 0.1) * min(spec.b1 * miss**2 - spec.b, 0.0) + W * ALPHA * 3.0
     assert result.heights_matched
     assert result.match_time == pytest.approx(1.5 * DT)
@@ -60,10 +48,10 @@ def test_catch_cost_at_the_descending_crossing():
 
 def test_heights_never_match_gives_the_action_cost_alone():
     variant = TaskVariant("bic", (0.3, 0.1))
-    cup = np.zeros((4, 2))
+    cup = np.zeros((4, 2))  # ball-in-cup: the cup's floor is the end-effector
     ball = np.array([[0.0, -0.3], [0.05, -0.2], [0.1, -0.25], [0.0, -0.3]])  # always below the rim
     actions = np.array([[3.0, 4.0], [6.0, 8.0], [0.0, 0.0]])
-    result = catch_cost(variant, ball, cup, actions, DT)
+    result = variant.spec.cost(variant.named(), cup, ball, actions, DT)
     assert not result.heights_matched and not result.success
     assert result.cost == pytest.approx(W * ALPHA * 15.0) and result.task_cost == 0.0
     assert math.isnan(result.match_time)
@@ -73,20 +61,20 @@ def test_rising_through_the_rim_is_not_a_match():
     variant = TaskVariant("bic", (0.3, 0.1))
     cup = np.zeros((3, 2))
     ball = np.array([[0.0, -0.1], [0.0, 0.2], [0.0, 0.3]])  # only rises
-    assert not catch_cost(variant, ball, cup, np.zeros((2, 2)), DT).heights_matched
+    assert not variant.spec.cost(variant.named(), cup, ball, np.zeros((2, 2)), DT).heights_matched
 
 
 def test_sampling_is_seeded_and_in_range():
-    for family in FAMILIES:
-        a, b = sample_variants(family, 5, seed=3), sample_variants(family, 5, seed=3)
+    for name in FAMILIES:
+        a, b = sample_variants(name, 5, seed=3), sample_variants(name, 5, seed=3)
         assert a == b
-        assert a != sample_variants(family, 5, seed=4)
-        spec = family_spec(family)
+        assert a != sample_variants(name, 5, seed=4)
+        spec = family(name)
         for v in a:
             for value, (low, high) in zip(v.parameters, spec.parameter_ranges):
                 assert low <= value <= high
-        assert len(source_variants(family)) == 16 and len(target_variants(family)) == 50
-        assert not set(source_variants(family)) & set(target_variants(family))
+        assert len(source_variants(name)) == 16 and len(target_variants(name)) == 50
+        assert not set(source_variants(name)) & set(target_variants(name))
 
 
 def test_bad_task_input_names_the_problem():

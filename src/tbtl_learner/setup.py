@@ -19,5 +19,5 @@ setup(
     maintainer_email="tbtl@example.org",
     description="CMA-ES policy search, Tucker latent skills, transfer, demonstrations and the learner node.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["learner_node = tbtl_learner.learner_node:main", "tbtl = tbtl_learner.cli:main"]},
+    entry_points={"console_scripts": ["learner_node = tbtl_learner.ros.learner_node:main", "tbtl = tbtl_learner.tools.cli:main"]},
 )

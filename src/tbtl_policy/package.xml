@@ -7,11 +7,14 @@
   <maintainer email="tbtl@example.org">tbtl developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- Run dependencies, by rosdep key. The policy node needs nothing of the simulator or the learner. -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>tbtl_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+
   <test_depend>python3-pytest</test_depend>
 
   <export>

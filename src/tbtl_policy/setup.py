@@ -19,5 +19,5 @@ setup(
     maintainer_email="tbtl@example.org",
     description="RBF+PD policy network of the paper (Eqs. 1-4) and the fixed-rate policy node.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["policy_node = tbtl_policy.policy_node:main"]},
+    entry_points={"console_scripts": ["policy_node = tbtl_policy.ros.policy_node:main"]},
 )

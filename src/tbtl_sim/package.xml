@@ -7,11 +7,19 @@
   <maintainer email="tbtl@example.org">tbtl developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- Run dependencies, by rosdep key (pybullet from pip: python3-pybullet-pip). -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>tbtl_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-pybullet-pip</exec_depend>
+
   <test_depend>python3-pytest</test_depend>
 
   <export>

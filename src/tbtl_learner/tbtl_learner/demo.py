@@ -3,7 +3,7 @@
 1. Sources: the latent skills of the throw family's source policies, loaded from
    ``<out>/sources`` if a previous run left them there, else learned (imitation of computed
    demonstrations) and saved there.
-2. Brings up sim_node, policy_node and learner_node (``config/tbtl.yaml``) as processes.
+2. Brings up sim_node, policy_node and learner_node (tbtl_bringup's ``config/tbtl.yaml``) as processes.
 3. Sends the learner's ``learn`` action (family bic, method tensor, the sources' artifact) and
    prints its feedback every few generations (rollouts, success, ETA). The learner runs the
    rollouts on its ``--evaluator`` (default: the in-process pool; ``ros`` drives every rollout
@@ -29,43 +29,35 @@ import threading
 import time
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import rclpy
+from ament_index_python.packages import get_package_share_directory
+from matplotlib.figure import Figure  # the object API: no pyplot state, no backend to choose
+from rclpy.executors import SingleThreadedExecutor
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import rclpy  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-
-from tbtl_learner.bags import bag_info  # noqa: E402
-from tbtl_learner.commander import EpisodeCommander, EpisodeError, GoalSender, init_context  # noqa: E402
-from tbtl_learner.experiments import imitation_sources  # noqa: E402
-from tbtl_learner.latent_skills import load_policies  # noqa: E402
-from tbtl_learner.processes import NodeProcesses, command  # noqa: E402
-from tbtl_learner.rollout import InProcessRollout  # noqa: E402
-from tbtl_msgs.action import Learn  # noqa: E402
-from tbtl_sim.figures import plot_episode  # noqa: E402
-from tbtl_sim.tasks import target_variants  # noqa: E402
-
-ROOT = Path(__file__).resolve()
+from tbtl_learner.core.artifacts import load_policies
+from tbtl_learner.core.rollout import InProcessRollout
+from tbtl_learner.core.sources import imitation_sources
+from tbtl_learner.ros.bags import bag_info
+from tbtl_learner.ros.commander import EpisodeCommander, EpisodeError, GoalSender, init_context
+from tbtl_learner.ros.processes import NodeProcesses, command
+from tbtl_msgs.action import Learn
+from tbtl_sim.core.tasks import target_variants
+from tbtl_sim.figures import plot_episode
 
 
-def _find_config() -> Path:
-    """config/tbtl.yaml of the checkout this package was built from (or the current folder's)."""
-    for folder in [Path.cwd(), *ROOT.parents]:
-        candidate = folder / "config" / "tbtl.yaml"
-        if candidate.exists():
-            return candidate
-    raise SystemExit("demo: config/tbtl.yaml not found; run from the repository")
+def shipped_parameters() -> Path:
+    """The system's parameter file: tbtl_bringup's config/tbtl.yaml (installed share folder)."""
+    return Path(get_package_share_directory("tbtl_bringup")) / "config" / "tbtl.yaml"
 
 
 def start_nodes(params: Path, runs_dir: Path, logs: Path, evaluator_workers: int) -> NodeProcesses:
     """sim_node, policy_node and learner_node with the parameter file (learner: no start-up episodes)."""
     nodes = NodeProcesses()
     for name, module, extra in [
-        ("sim_node", "tbtl_sim.sim_node", []),
-        ("policy_node", "tbtl_policy.policy_node", []),
-        ("learner_node", "tbtl_learner.learner_node",
+        ("sim_node", "tbtl_sim.ros.sim_node", []),
+        ("policy_node", "tbtl_policy.ros.policy_node", []),
+        ("learner_node", "tbtl_learner.ros.learner_node",
          ["-p", f"runs_dir:={runs_dir}", "-p", "episodes_on_start:=0", "-p", f"pool_workers:={evaluator_workers}"]),
     ]:
         proc = nodes.start(name, module, logs / f"{name}.log", "--params-file", str(params), *extra)
@@ -114,7 +106,7 @@ def record_episode_bag(commander: EpisodeCommander, variant, weights, path: Path
     """Run one episode over ROS while ``tbtl record`` writes the live /tbtl topics to ``path``."""
     if path.exists():
         shutil.rmtree(path)
-    recorder = subprocess.Popen([*command("tbtl", "tbtl_learner.cli"), "record", "-o", str(path)],
+    recorder = subprocess.Popen([*command("tbtl", "tbtl_learner.tools.cli"), "record", "-o", str(path)],
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         line = recorder.stdout.readline()
@@ -133,7 +125,8 @@ def record_episode_bag(commander: EpisodeCommander, variant, weights, path: Path
 
 def learning_curve_png(history: list, path: Path, title: str) -> Path:
     data = np.array(history, dtype=float)
-    fig, ax = plt.subplots(figsize=(6.5, 3.6), dpi=100)
+    fig = Figure(figsize=(6.5, 3.6), dpi=100)
+    ax = fig.subplots()
     ax.plot(data[:, 0], data[:, 1], color="tab:blue", label="mean cost of the generation")
     ax.set_xlabel("rollouts")
     ax.set_ylabel("cost", color="tab:blue")
@@ -145,7 +138,6 @@ def learning_curve_png(history: list, path: Path, title: str) -> Path:
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path)
-    plt.close(fig)
     return path
 
 
@@ -162,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--evaluator", default="pool", choices=["pool", "inprocess", "ros"],
                         help="who runs the learning rollouts (default pool: worker processes)")
     parser.add_argument("--workers", type=int, default=0, help="pool processes (0 = one per core)")
-    parser.add_argument("--params", default=None, help="parameter file (default config/tbtl.yaml)")
+    parser.add_argument("--params", default=None, help="parameter file (default: tbtl_bringup's config/tbtl.yaml)")
     args = parser.parse_args(argv)
     out = Path(args.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
@@ -178,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
     runs_dir = out / "runs"
     if runs_dir.exists():
         shutil.rmtree(runs_dir)  # a fresh run each time (the learner would resume a finished one)
-    nodes = start_nodes(Path(args.params) if args.params else _find_config(), runs_dir, out / "logs", args.workers)
+    nodes = start_nodes(Path(args.params) if args.params else shipped_parameters(), runs_dir, out / "logs", args.workers)
     context, commander = None, None
     try:
         context = init_context()

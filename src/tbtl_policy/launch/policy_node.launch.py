@@ -1,4 +1,4 @@
-"""Launch policy_node alone (namespace /tbtl); params_file:=PATH loads a parameter file such as config/tbtl.yaml."""
+"""Launch policy_node alone (namespace /tbtl); params_file:=PATH loads a parameter file (tbtl_bringup's config/tbtl.yaml)."""
 
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction

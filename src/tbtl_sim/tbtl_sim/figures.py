@@ -1,19 +1,16 @@
-"""Pictures of an episode like the paper's Fig. 3 (matplotlib, no display needed)."""
+"""Pictures of an episode like the paper's Fig. 3 (matplotlib's object API: no pyplot, no backend to choose)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle, Rectangle
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Rectangle  # noqa: E402
-
-from tbtl_sim.episode import Episode  # noqa: E402
-from tbtl_sim.physics import HOME_HEIGHT  # noqa: E402
-from tbtl_sim.tasks import TaskVariant  # noqa: E402
+from tbtl_sim.core.episode import Episode
+from tbtl_sim.core.physics import HOME_HEIGHT
+from tbtl_sim.core.tasks import TaskVariant
 
 TAUT_COLOUR, SLACK_COLOUR = "tab:red", "tab:green"
 
@@ -29,7 +26,8 @@ def plot_episode(episode: Episode, variant: TaskVariant, path: str | Path, title
     string snapshots, and the cup/basket/target; returns the path written."""
     traj, result = episode.trajectory, episode.result
     spec = variant.spec
-    fig, ax = plt.subplots(figsize=(7, 5.5), dpi=110)
+    fig = Figure(figsize=(7, 5.5), dpi=110)  # no pyplot: no global backend, no window, nothing to close
+    ax = fig.subplots()
     ee = traj.ee_position
     ax.plot(ee[:, 0], ee[:, 1], color="tab:blue", linewidth=1.5, label="end-effector")
     ax.plot(ee[0, 0], ee[0, 1], "o", color="tab:blue", markersize=5)
@@ -50,15 +48,16 @@ def plot_episode(episode: Episode, variant: TaskVariant, path: str | Path, title
             ax.plot([], [], color=SLACK_COLOUR, label="ball, string slack")
         else:
             ax.plot([], [], color="tab:orange", label="ball")
-    if variant.family == "reach":
-        ax.plot(*variant.target(), "*", color="tab:purple", markersize=14, label="target")
-        circle = plt.Circle(variant.target(), spec.success_radius, color="tab:purple", fill=False)
-        ax.add_patch(circle)
-    elif variant.family == "bic":
-        k = end if not result.heights_matched else int(round(result.match_time / (traj.times[1] - traj.times[0])))
-        _cup_outline(ax, ee[min(k, len(ee) - 1)], spec.cup, "black", "cup (at t_m)" if result.heights_matched else "cup")
+    k = end
+    if result.heights_matched:
+        k = min(int(round(result.match_time / (traj.times[1] - traj.times[0]))), len(ee) - 1)
+    goal = spec.goal(variant.named(), ee[k])
+    if goal.cup is None:  # a target point and its success radius
+        ax.plot(*goal.position, "*", color="tab:purple", markersize=14, label=goal.label)
+        ax.add_patch(Circle(goal.position, goal.radius, color="tab:purple", fill=False))
     else:
-        _cup_outline(ax, variant.target(), spec.cup, "black", "basket" if variant.family == "throw" else "cup")
+        moved = " (at t_m)" if spec.cup_on_effector and result.heights_matched else ""
+        _cup_outline(ax, goal.position, goal.cup, "black", goal.label + moved)
     ax.axhline(-HOME_HEIGHT, color="0.3", linewidth=1)
     params = ", ".join(f"{n}={v:.3g}" for n, v in variant.named().items())
     outcome = "success" if result.success else "miss"
@@ -72,5 +71,4 @@ def plot_episode(episode: Episode, variant: TaskVariant, path: str | Path, title
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
     fig.savefig(path)
-    plt.close(fig)
     return path

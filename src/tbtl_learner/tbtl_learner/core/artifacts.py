@@ -1,0 +1,98 @@
+"""Artifacts: ``.npz`` files with arrays and a JSON ``metadata`` entry, written atomically.
+
+Two kinds: ``latent_skills`` (L, the sources' task weights U3 and their policies, with families,
+task parameters, D, A, K, ranks, seed and code version) and ``policies`` (learned policies
+T x D x A with their metadata). Loading checks kind, shapes and finiteness and raises
+``ValueError`` saying what is wrong.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from tbtl_learner.core.latent_skills import LatentSkills
+
+FORMAT_VERSION = 1
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` so that a crash never leaves a partial file (temp file + rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def save_npz(path: str | Path, metadata: dict, **arrays: np.ndarray) -> Path:
+    buffer = io.BytesIO()
+    np.savez(buffer, metadata=np.array(json.dumps({**metadata, "format_version": FORMAT_VERSION})), **arrays)
+    atomic_write_bytes(path, buffer.getvalue())
+    return Path(path)
+
+
+def load_npz(path: str | Path, kind: str) -> tuple[dict, dict]:
+    """(metadata, arrays) of a tbtl artifact of ``kind``; ``ValueError`` saying what is wrong."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+    except FileNotFoundError:
+        raise ValueError(f"no artifact at {path}") from None
+    except Exception as error:  # noqa: BLE001 - zip/npz errors of many kinds
+        raise ValueError(f"{path} is not a readable .npz artifact: {error}") from None
+    if "metadata" not in arrays:
+        raise ValueError(f"{path} has no metadata entry; not a tbtl artifact")
+    try:
+        metadata = json.loads(str(arrays.pop("metadata")))
+    except json.JSONDecodeError as error:
+        raise ValueError(f"{path}: metadata is not valid JSON ({error})") from None
+    if metadata.get("kind") != kind:
+        raise ValueError(f"{path} holds a {metadata.get('kind')!r} artifact, expected {kind!r}")
+    return metadata, arrays
+
+
+def save_latent_skills(skills: LatentSkills, path: str | Path) -> Path:
+    return save_npz(path, {**skills.metadata, "kind": "latent_skills"}, latent=skills.latent,
+                    source_task_weights=skills.source_task_weights, source_weights=skills.source_weights)
+
+
+def load_latent_skills(path: str | Path) -> LatentSkills:
+    metadata, arrays = load_npz(path, "latent_skills")
+    try:
+        latent, s, w = arrays["latent"], arrays["source_task_weights"], arrays["source_weights"]
+    except KeyError as error:
+        raise ValueError(f"{path}: missing array {error}") from None
+    if latent.ndim != 3 or s.shape != (w.shape[0], latent.shape[2]) or w.shape[1:] != latent.shape[:2]:
+        raise ValueError(f"{path}: inconsistent shapes latent {latent.shape}, task weights {s.shape}, "
+                         f"source weights {w.shape}")
+    if not (np.isfinite(latent).all() and np.isfinite(s).all() and np.isfinite(w).all()):
+        raise ValueError(f"{path}: non-finite values in the latent skills")
+    return LatentSkills(latent, s, w, metadata)
+
+
+def save_policies(path: str | Path, weights: np.ndarray, metadata: dict) -> Path:
+    """Learned policies (T x D x A) with metadata (families, task parameters, costs, ...)."""
+    return save_npz(path, {**metadata, "kind": "policies"}, weights=np.asarray(weights, dtype=float))
+
+
+def load_policies(path: str | Path) -> tuple[np.ndarray, dict]:
+    metadata, arrays = load_npz(path, "policies")
+    w = arrays.get("weights")
+    if w is None or w.ndim != 3 or not np.isfinite(w).all():
+        raise ValueError(f"{path}: 'weights' must be a finite T x D x A array")
+    return w, metadata

@@ -1,0 +1,446 @@
+"""Policy search with pycma: single-task, multi-task through shared latent skills, and transfer.
+
+One learner, :class:`TransferLearner`, learns T target tasks of a family within a budget of
+rollouts, by one of the methods of paper Sec. 4.2:
+
+* ``scratch``: per task, CMA-ES on W from the default policy (Theta = 0, default PD gains);
+* ``direct``: per task, CMA-ES on W from a randomly chosen learned source policy (warm start);
+* ``matrix``: the source policies as a DA x P matrix, its SVD, ``W_t = B s_t`` with the top-K
+  left singular vectors scaled by their singular values as B; shares knowledge across tasks only;
+* ``tensor``: Algorithm 1: latent skills ``L = G x1 U1 x2 U2`` (D x A x K) of the Tucker-factorised
+  sources, ``W_t = L x3 s_t``, s_t initialised from one random source's row of U3;
+* ``latent``: the same structure from a random L and random s (multi-task RL from scratch,
+  the first stage of a curriculum);
+* ``mtl``: constructive multi-task learning of the *source* tasks (Sec. 3.3): the factors G, U1,
+  U2, U3 of their Tucker factorisation (initialised by HOSVD) are searched together, every
+  candidate multiplied out (Eq. 5) and rolled out on every task, with L1 on U3 and L2 on the
+  others (``mtl_l1``, ``mtl_l2``); here the targets are the sources' own tasks.
+
+For matrix, tensor and latent, the learner alternates (Algorithm 1): a phase of CMA-ES on every
+s_t with the basis fixed (one ES per task), then a phase of CMA-ES on the shared basis with every
+s_t fixed (one ES whose candidates are scored on all tasks: multi-task learning through the shared
+L). Every method is charged the same way: one rollout of one task is one unit of budget.
+With ``s_init="best"`` (ours; the paper starts from a random source) direct, matrix and tensor
+first spend one generation rolling out every source on every target and start each target from
+the source that did best on it.
+
+The policy class (``config.policy``; :mod:`tbtl_learner.core.policy_classes`) is the paper's RBF+PD
+network by default, or one of the Sec. 4.3 competitors (ELLA, RBF-ELLA, FCNN). Search spaces are
+scaled so that one sigma fits all parameters (TASK_NOTES.md, item 3): W is searched as
+``W0 + row_scales * x`` (RBF+PD: Theta in units of 0.1 m, kp of 100, kd of 10); s in units of the
+spread of the sources' task weights; L in units of ``row_scales / rms(s)``. RBF+PD gains are kept
+stable by repair: every rollout uses W with kp and kd clipped into their stable ranges, and the
+fitness adds the squared clipped excess (in scale units). The fitness also adds
+``weight_decay * |(W - W_default) / row_scales|^2`` (the paper's L2 on the output weights), the same
+for every method; reported costs are the paper's J alone: a rollout that fails (a fault, a NaN
+cost) gets ``FAILED_COST`` in the fitness and is counted in ``failed_rollouts``, not in ``total_cost``.
+
+The learner is a state machine whose :meth:`~TransferLearner.step` runs one generation; it pickles
+(pycma's ES objects included) so a run checkpoints every generation and a resumed run ends with
+the same result as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import math
+import pickle
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cma
+import numpy as np
+
+from tbtl_learner.core.artifacts import atomic_write_bytes
+from tbtl_learner.core.evaluation import Evaluator, RolloutJob
+from tbtl_learner.core.latent_skills import LatentSkills, TuckerFactors, contract, factorise, stack_policies
+from tbtl_learner.core.policy_classes import PolicyClass, policy_class
+from tbtl_sim.core.tasks import TaskVariant
+
+METHODS = ("scratch", "direct", "matrix", "tensor", "latent", "mtl")
+FAILED_COST = 1e6  # the fitness of a rollout that could not be run or scored: counted, never silently scored
+
+
+class GaussianSampler:
+    """``randn(*shape)`` for pycma from a seeded ``numpy.random.Generator`` (picklable)."""
+
+    def __init__(self, seed: int) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def __call__(self, *shape: int) -> np.ndarray:
+        return self.rng.standard_normal(shape)
+
+
+@dataclass
+class LearnConfig:
+    """Configuration of one learning run (cleanrl style: one dataclass)."""
+
+    method: str = "tensor"  # scratch | direct | matrix | tensor | latent | mtl
+    policy: str = "rbf_pd"  # the policy class searched (tbtl_learner.core.policy_classes)
+    budget: int = 2000  # rollouts, all tasks together
+    seed: int = 0
+    rank: int = 8  # K, latent skills (matrix: singular vectors)
+    sigma_w: float = 1.0  # CMA-ES sigma0 on W (scratch, direct), in row-scale units
+    sigma_s: float = 0.5  # sigma0 on s, in units of the sources' spread of task weights
+    sigma_l: float = 0.2  # sigma0 on the basis L, in units of row_scales / rms(s)
+    s_generations: int = 6  # generations of a phase on s
+    l_generations: int = 3  # generations of a phase on L
+    s_init: str = "random"  # matrix/tensor/direct: "random" source (Algorithm 1) or the "best" source per target
+    weight_decay: float = 1e-3
+    latent_init_scale: float = 0.3  # latent: std of the random L, in row-scale units
+    sigma_f: float = 0.1  # mtl: sigma0 on the factors, in units of each factor's initial spread
+    mtl_l1: float = 1e-2  # mtl: weight of |U3|_1
+    mtl_l2: float = 1e-3  # mtl: weight of |G|^2 + |U1|^2 + |U2|^2
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"unknown method {self.method!r}; expected one of {', '.join(METHODS)}")
+        if self.budget < 1:
+            raise ValueError(f"budget must be >= 1 rollout, got {self.budget}")
+        if self.rank < 1:
+            raise ValueError(f"rank must be >= 1, got {self.rank}")
+        policy_class(self.policy)  # raises on an unknown class
+        if self.s_init not in ("random", "best"):
+            raise ValueError(f"s_init must be random or best, got {self.s_init!r}")
+        for name in ("sigma_w", "sigma_s", "sigma_l"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0")
+
+
+@dataclass
+class Progress:
+    """One generation's numbers."""
+
+    generation: int
+    phase: str
+    rollouts_used: int
+    mean_cost: float  # J, mean over this generation's rollouts that ran (NaN if none did)
+    best_cost: float  # best J seen so far over all tasks
+    success_rate: float  # of the tasks' incumbents
+    task_costs: list[float] = field(default_factory=list)
+    task_success: list[bool] = field(default_factory=list)
+
+
+@dataclass
+class LearnResult:
+    weights: np.ndarray  # T x D x A, each task's best policy (repaired)
+    costs: np.ndarray  # (T,) J of those policies
+    success: np.ndarray  # (T,) bool
+    total_cost: float  # sum of J over every rollout of the run that ran (failed ones are counted apart)
+    rollouts_used: int  # every rollout charged to the budget, failed ones included
+    history: list[Progress]
+    latent: np.ndarray | None  # the final basis (D x A x K), methods with one
+    failed_rollouts: int = 0  # rollouts that could not be run or scored (a fault, a NaN cost): FAILED_COST in the fitness
+
+    @property
+    def success_rate(self) -> float:
+        return float(np.mean(self.success))
+
+
+class TransferLearner:
+    """Learns ``targets`` by ``config.method``; ``sources`` is needed by direct, matrix and tensor."""
+
+    def __init__(self, targets: list[TaskVariant], config: LearnConfig, sources: LatentSkills | None = None) -> None:
+        if not targets:
+            raise ValueError("at least one target task is needed")
+        if config.method in ("direct", "matrix", "tensor", "mtl") and sources is None:
+            raise ValueError(f"method {config.method} needs source policies / latent skills")
+        self.targets = list(targets)
+        self.config = config
+        pc = self.policy_class
+        if sources is not None and np.asarray(sources.source_weights).shape[1:] != pc.shape:
+            raise ValueError(f"source policies of shape {np.asarray(sources.source_weights).shape[1:]} are not "
+                             f"{config.policy} policies ({pc.shape})")
+        self.rng = np.random.default_rng(config.seed)
+        self._es_count = 0
+        T = len(self.targets)
+        self.best_cost = np.full(T, np.inf)
+        self.best_weights = [pc.default.copy() for _ in range(T)]
+        self.best_success = np.zeros(T, dtype=bool)
+        self.total_cost = 0.0
+        self.failed_rollouts = 0
+        self.rollouts_used = 0
+        self.generation = 0
+        self.history: list[Progress] = []
+        self.latent: np.ndarray | None = None
+        self.task_weights: np.ndarray | None = None
+        coefficients = None
+        if config.method == "mtl":
+            if len(sources.source_weights) != T:
+                raise ValueError(f"mtl learns the sources' own {len(sources.source_weights)} tasks; got {T} targets")
+            factors = factorise(stack_policies(sources.source_weights), tuple(sources.metadata.get(
+                "ranks", (min(pc.rows, 2 * min(config.rank, T)), 2, min(config.rank, T)))), config.seed)
+            self.factor_shapes = [factors.core.shape] + [f.shape for f in factors.factors]
+            self.f_reference = np.concatenate([factors.core.ravel()] + [f.ravel() for f in factors.factors])
+            self.f_scale = np.concatenate([np.full(int(np.prod(shape)), max(float(block.std()), 1e-3))
+                                           for shape, block in zip(self.factor_shapes, [factors.core, *factors.factors])])
+            self.phase = "f"
+        elif config.method in ("scratch", "direct"):
+            if config.method == "scratch":
+                self.reference = [pc.default.copy() for _ in range(T)]
+            else:
+                picks = self.rng.integers(len(sources.source_weights), size=T)
+                self.reference = [pc.repair(sources.source_weights[j])[0] for j in picks]
+            self.phase = "w"
+        else:
+            self.latent, coefficients = self._initial_basis(sources)
+            k = self.latent.shape[2]
+            if config.method == "latent":
+                self.s_scale = np.full(k, 0.3)
+                self.task_weights = self.rng.normal(1.0, 0.3, (T, k))  # around 1: the gain rows of L average in
+            else:
+                self.s_scale = np.maximum(coefficients.std(axis=0), 1e-6)
+                picks = self.rng.integers(len(coefficients), size=T)  # Algorithm 1: s from one random source
+                self.task_weights = coefficients[picks].copy()
+            self.phase = "s"
+        self._phase_generations = 0
+        self._es_s: list[cma.CMAEvolutionStrategy] | None = None
+        self._es_l: list[cma.CMAEvolutionStrategy] | None = None
+        self._next_phase = self.phase
+        if config.s_init == "best" and config.method in ("direct", "matrix", "tensor"):
+            # One generation that tries every source on every target and starts each target from its best.
+            self._choices = (self._source_policies(sources) if config.method == "direct" else coefficients)
+            self.phase = "pick"
+        self._start_phase()
+        if self.finished:
+            raise ValueError(f"a budget of {config.budget} rollouts is less than one generation of {config.method} on "
+                             f"{T} target(s) ({self._generation_size()} rollouts); give at least that many")
+
+    def _source_policies(self, sources: LatentSkills) -> np.ndarray:
+        """direct: the source policies (repaired) a target may start from."""
+        return np.array([self.policy_class.repair(w)[0] for w in sources.source_weights])
+
+    @property
+    def policy_class(self) -> PolicyClass:
+        return policy_class(self.config.policy)
+
+    # ------------------------------------------------------------------ bases
+    def _initial_basis(self, sources: LatentSkills | None) -> tuple[np.ndarray, np.ndarray | None]:
+        cfg = self.config
+        if cfg.method == "tensor":
+            return np.array(sources.latent), np.array(sources.source_task_weights)
+        if cfg.method == "matrix":
+            w = np.asarray(sources.source_weights)  # P x D x A
+            p, d, a = w.shape
+            u, sing, vt = np.linalg.svd(w.reshape(p, d * a).T, full_matrices=False)  # DA x P
+            k = min(cfg.rank, p)
+            basis = (u[:, :k] * sing[:k]).reshape(d, a, k)
+            return basis, vt[:k].T.copy()  # P x K: W_p ~ basis x3 vt[:, p]
+        # latent: random slices around ones that sum to the default policy (s starts around 1)
+        k = cfg.rank
+        pc = self.policy_class
+        basis = self.rng.normal(0.0, cfg.latent_init_scale, (*pc.shape, k)) * pc.row_scales[:, :, None]
+        basis += pc.default[:, :, None] / k
+        return basis, None
+
+    # ------------------------------------------------------------------ phases
+    def _new_es(self, x0: np.ndarray, sigma0: float, diagonal: bool = False) -> cma.CMAEvolutionStrategy:
+        self._es_count += 1
+        seed = int(self.config.seed * 10_007 + self._es_count)
+        # Each ES samples from a generator of its own, which pickles with it: a checkpoint then holds
+        # the whole random state (pycma's default draws from numpy's global generator, which does not).
+        options = {"seed": seed, "verbose": -9, "randn": GaussianSampler(seed)}
+        if diagonal:
+            options["CMA_diagonal"] = True
+        return cma.CMAEvolutionStrategy(np.asarray(x0, dtype=float), sigma0, options)
+
+    def _start_phase(self) -> None:
+        """Make the phase's ES the current one. The ES of s (one per task) and of L each live across
+        phases: a phase resumes its ES where it stopped, in coordinates fixed at its creation."""
+        cfg = self.config
+        T = len(self.targets)
+        if self.phase == "pick":
+            self.es = []
+        elif self.phase == "f":
+            self.es = [self._new_es(np.zeros(self.f_reference.size), cfg.sigma_f, diagonal=True)]
+        elif self.phase == "w":
+            self.es = [self._new_es(np.zeros(self.policy_class.rows * 2), cfg.sigma_w) for _ in range(T)]
+        elif self.phase == "s":
+            if self._es_s is None:
+                self.s_reference = self.task_weights.copy()
+                self._es_s = [self._new_es(np.zeros(len(self.s_scale)), cfg.sigma_s) for _ in range(T)]
+            self.es = self._es_s
+        else:
+            if self._es_l is None:
+                self.l_reference = self.latent.copy()
+                rms = math.sqrt(float(np.mean(self.task_weights**2))) or 1.0
+                self.l_scale = np.broadcast_to(self.policy_class.row_scales[:, :, None] / rms, self.latent.shape).copy()
+                self._es_l = [self._new_es(np.zeros(self.latent.size), cfg.sigma_l, diagonal=True)]
+            self.es = self._es_l
+        self._phase_generations = 0
+
+    def factors_of(self, x: np.ndarray) -> TuckerFactors:
+        """mtl: the factors G, U1, U2, U3 of a search point."""
+        flat = self.f_reference + self.f_scale * x
+        blocks, start = [], 0
+        for shape in self.factor_shapes:
+            size = int(np.prod(shape))
+            blocks.append(flat[start:start + size].reshape(shape))
+            start += size
+        return TuckerFactors(blocks[0], blocks[1:])
+
+    def _factor_penalty(self, x: np.ndarray) -> float:
+        f = self.factors_of(x)
+        cfg = self.config
+        return cfg.mtl_l1 * float(np.abs(f.factors[2]).sum()) + cfg.mtl_l2 * float(
+            (f.core**2).sum() + (f.factors[0] ** 2).sum() + (f.factors[1] ** 2).sum())
+
+    def _candidate_policies(self, x: np.ndarray, es_index: int) -> list[tuple[int, np.ndarray]]:
+        """The (task, W) pairs a search point of ES ``es_index`` stands for in the current phase."""
+        if self.phase == "f":
+            tensor = self.factors_of(x).tensor()  # Eq. (5) once, a slice per task
+            return [(t, tensor[:, :, t]) for t in range(len(self.targets))]
+        if self.phase == "l":
+            latent = self.l_reference + self.l_scale * x.reshape(self.latent.shape)
+            return [(t, contract(latent, self.task_weights[t])) for t in range(len(self.targets))]
+        if self.phase == "s":
+            return [(es_index, contract(self.latent, self.s_reference[es_index] + self.s_scale * x))]
+        pc = self.policy_class
+        return [(es_index, self.reference[es_index] + pc.row_scales * x.reshape(2, pc.rows).T)]
+
+    def _generation_size(self) -> int:
+        if self.phase == "pick":
+            return len(self._choices) * len(self.targets)
+        if self.phase in ("l", "f"):
+            return self.es[0].popsize * len(self.targets)
+        return sum(es.popsize for es in self.es)
+
+    @property
+    def finished(self) -> bool:
+        return self.rollouts_used + self._generation_size() > self.config.budget
+
+    # ------------------------------------------------------------------ one generation
+    def step(self, evaluator: Evaluator) -> Progress | None:
+        """Run one generation (every ES of the phase asks, all rollouts in one batch, every ES tells)."""
+        if self.finished:
+            return None
+        cfg = self.config
+        pc = self.policy_class
+        if self.phase == "pick":
+            return self._pick(evaluator)
+        asked = [es.ask() for es in self.es]
+        jobs, owners = [], []  # owners: (es index, candidate index, task)
+        fitness_offsets: dict[tuple[int, int], float] = {}
+        for e, candidates in enumerate(asked):
+            for c, x in enumerate(candidates):
+                if self.phase == "f":
+                    fitness_offsets[(e, c)] = self._factor_penalty(np.asarray(x))
+                for t, raw in self._candidate_policies(np.asarray(x), e):
+                    w, excess = pc.repair(raw)
+                    jobs.append(RolloutJob(self.targets[t], w, cfg.policy))
+                    owners.append((e, c, t, w, excess))
+        results = evaluator.evaluate(jobs)
+        fitness = [np.zeros(len(c)) for c in asked]
+        for (e, c), offset in fitness_offsets.items():
+            fitness[e][c] += offset
+        costs = []
+        for (e, c, t, w, excess), result in zip(owners, results):
+            j = self._record(t, w, result)
+            costs.append(j)
+            fitness[e][c] += (FAILED_COST if j is None else j) + excess + pc.weight_penalty(w, cfg.weight_decay)
+        for es, candidates, f in zip(self.es, asked, fitness):
+            es.tell(candidates, f.tolist())
+        mean_cost = self._account(costs)
+        self._phase_generations += 1
+        progress = Progress(self.generation, self.phase, self.rollouts_used, mean_cost,
+                            float(self.best_cost.min()), float(self.best_success.mean()),
+                            self.best_cost.tolist(), self.best_success.tolist())
+        self.history.append(progress)
+        self._maybe_switch_phase()
+        return progress
+
+    def _record(self, t: int, w: np.ndarray, result) -> float | None:
+        """J of a rollout (the incumbent of task t updated), or None for a failed one (a fault, a NaN cost)."""
+        j = float(result.cost)
+        if not math.isfinite(j) or result.fault:
+            return None
+        if j < self.best_cost[t]:
+            self.best_cost[t], self.best_weights[t], self.best_success[t] = j, w, bool(result.success)
+        return j
+
+    def _account(self, costs: list[float | None]) -> float:
+        """Charge a generation's rollouts to the budget; the mean J of those that ran."""
+        ran = [j for j in costs if j is not None]
+        self.rollouts_used += len(costs)
+        self.failed_rollouts += len(costs) - len(ran)
+        self.total_cost += float(np.sum(ran))
+        self.generation += 1
+        return float(np.mean(ran)) if ran else float("nan")
+
+    def _pick(self, evaluator: Evaluator) -> Progress:
+        """s_init = best: every source (its task weights, or its policy for direct) on every target; each
+        target starts from the source with the lowest penalised cost."""
+        cfg = self.config
+        pc = self.policy_class
+        T, P = len(self.targets), len(self._choices)
+        jobs, policies = [], []
+        for t in range(T):
+            for choice in self._choices:
+                w = choice if cfg.method == "direct" else contract(self.latent, choice)
+                w, excess = pc.repair(w)
+                policies.append((t, w, excess))
+                jobs.append(RolloutJob(self.targets[t], w, cfg.policy))
+        results = evaluator.evaluate(jobs)
+        fitness = np.zeros((T, P))
+        costs = []
+        for k, ((t, w, excess), result) in enumerate(zip(policies, results)):
+            j = self._record(t, w, result)
+            costs.append(j)
+            fitness[t, k % P] = (FAILED_COST if j is None else j) + excess + pc.weight_penalty(w, cfg.weight_decay)
+        picks = fitness.argmin(axis=1)
+        if cfg.method == "direct":
+            self.reference = [self._choices[j].copy() for j in picks]
+        else:
+            self.task_weights = self._choices[picks].copy()
+        mean_cost = self._account(costs)
+        progress = Progress(self.generation, "pick", self.rollouts_used, mean_cost,
+                            float(self.best_cost.min()), float(self.best_success.mean()),
+                            self.best_cost.tolist(), self.best_success.tolist())
+        self.history.append(progress)
+        self.phase = self._next_phase
+        self._start_phase()
+        return progress
+
+    def _maybe_switch_phase(self) -> None:
+        """Algorithm 1's alternation: the phase's block is handed over at its ES mean."""
+        if self.phase in ("w", "f"):
+            return
+        if self.phase == "s" and self._phase_generations >= self.config.s_generations:
+            self.task_weights = np.array([self.s_reference[t] + self.s_scale * np.asarray(es.mean)
+                                          for t, es in enumerate(self.es)])
+            self.phase = "l"
+            self._start_phase()
+        elif self.phase == "l" and self._phase_generations >= self.config.l_generations:
+            self.latent = self.l_reference + self.l_scale * np.asarray(self.es[0].mean).reshape(self.latent.shape)
+            self.phase = "s"
+            self._start_phase()
+
+    # ------------------------------------------------------------------ results, checkpoints
+    def result(self) -> LearnResult:
+        return LearnResult(np.array(self.best_weights), self.best_cost.copy(), self.best_success.copy(),
+                           self.total_cost, self.rollouts_used, list(self.history),
+                           None if self.latent is None else self.latent.copy(), self.failed_rollouts)
+
+    def run(self, evaluator: Evaluator, checkpoint: str | Path | None = None, on_progress=None,
+            should_stop=None) -> LearnResult:
+        """Generations until the budget is used (or ``should_stop()``), checkpointing after each."""
+        while not self.finished:
+            if should_stop is not None and should_stop():
+                break
+            progress = self.step(evaluator)
+            if checkpoint is not None:
+                self.save(checkpoint)
+            if on_progress is not None and progress is not None:
+                on_progress(progress)
+        return self.result()
+
+    def save(self, path: str | Path) -> None:
+        """Checkpoint the whole state (atomically: a kill mid-write leaves the previous checkpoint)."""
+        atomic_write_bytes(path, pickle.dumps(self, protocol=pickle.HIGHEST_PROTOCOL))
+
+    @staticmethod
+    def load(path: str | Path) -> TransferLearner:
+        with open(path, "rb") as f:
+            learner = pickle.load(f)
+        if not isinstance(learner, TransferLearner):
+            raise ValueError(f"{path} is not a TransferLearner checkpoint")
+        return learner

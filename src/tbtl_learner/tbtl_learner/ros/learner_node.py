@@ -1,0 +1,295 @@
+"""learner_node: learning runs as the ``learn`` action, latent-skill services, start-up episodes.
+
+* Action ``learn`` (tbtl_msgs/Learn): learns ``target_task_count`` target variants of ``family`` by
+  ``method`` (scratch | direct | matrix | tensor | curriculum) within ``rollout_budget`` rollouts,
+  on the ``evaluator`` (inprocess | pool | ray | ros: the sim and policy nodes under this node's
+  namespace, or the pairs named by ``ros_workers``). Sources for direct/matrix/tensor: ``source_artifact`` = a latent-skill file,
+  ``imitation:FAMILY`` (imitation of computed demonstrations), or "" = the tensor loaded with
+  ``load_latent_skills`` / learned last. Feedback and ``learner/progress`` (LearningProgress) every
+  generation; cancel stops after the current generation and saves a checkpoint; sending the same
+  goal again (same family, method, seed) resumes from it. Results go to ``runs_dir/RUN_ID/``:
+  ``checkpoint.pkl``, ``policies.npz``, ``latent_skills.npz``.
+* Services ``save_latent_skills``, ``load_latent_skills``, ``describe_latent_skills``.
+* Start-up episodes: with ``episodes_on_start`` > 0 it imitates computed demonstrations of the
+  first source variants of ``family`` and runs them over ROS through the EpisodeCommander; with
+  ``record_best`` the best one is written as a rosbag2 bag.
+
+Long work runs outside the executor's callbacks' way: start-up episodes in a thread, learning in
+the action's execute callback on a multi-threaded executor (so cancel requests are served).
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+
+from tbtl_learner.core.artifacts import load_latent_skills, save_latent_skills
+from tbtl_learner.core.demonstrations import imitation_policy
+from tbtl_learner.core.latent_skills import LatentSkills
+from tbtl_learner.core.rollout import InProcessRollout
+from tbtl_learner.core.runs import LearnRequest, run_learning
+from tbtl_learner.core.sources import imitation_sources
+from tbtl_learner.evaluators import make_evaluator
+from tbtl_learner.ros.bags import write_episode_bag
+from tbtl_learner.ros.commander import EpisodeCommander, EpisodeError
+from tbtl_msgs.action import Learn
+from tbtl_msgs.msg import LearningProgress
+from tbtl_msgs.srv import DescribeLatentSkills, LoadLatentSkills, SaveLatentSkills
+from tbtl_sim.core.families import FAMILIES
+from tbtl_sim.core.physics import ArmWorld, PhysicsConfig
+from tbtl_sim.core.tasks import source_variants
+from tbtl_sim.ros.parameters import WORLD_PARAMETERS, declare, double, integer, physics_config, text
+
+PARAMETERS = {
+    **WORLD_PARAMETERS,
+    "family": text("skill family of the start-up episodes: reach | throw | bic | cast", "bic"),
+    "episodes_on_start": integer("imitation episodes to run over ROS at start (0 = none)", 0, 0, 1000),
+    "record_best": text("bag folder for the best start-up episode (\"\" = no bag)", ""),
+    "server_timeout": double("s to wait for the sim and policy servers", 30.0, 0.1, 3600.0),
+    "runs_dir": text("folder of learning runs (checkpoints, policies, latent skills)", "out/runs"),
+    "ros_workers": ([""], ParameterDescriptor(
+        description="namespaces of the sim+policy pairs the ros evaluator spreads rollouts over "
+                    "([\"\"] = the pair in this node's namespace), e.g. [/w0, /w1] (scripts/ros_workers.sh)",
+        read_only=True, type=ParameterType.PARAMETER_STRING_ARRAY)),
+    "ray_address": text("Ray cluster of the ray evaluator (\"\" = start Ray locally; e.g. ray://head:10001)", ""),
+    "pool_workers": integer("worker processes of the pool evaluator, actors of the ray evaluator (0 = one per core)",
+                            0, 0, 4096),
+}
+
+
+@dataclass(frozen=True)
+class LearnerNodeConfig:
+    """The learner node's parameters (all read-only), validated by :func:`learner_config`."""
+
+    physics: PhysicsConfig  # the world of the in-process, pool and Ray evaluators (the sim node's too)
+    family: str
+    episodes_on_start: int
+    record_best: str
+    server_timeout: float
+    runs_dir: Path
+    ros_workers: tuple[str, ...]  # () = the pair in this node's namespace
+    ray_address: str | None
+    pool_workers: int | None  # None = one per core
+
+
+def learner_config(values: dict) -> LearnerNodeConfig:
+    """The typed config of the parameter values; ``ValueError`` naming a bad one."""
+    if values["family"] not in FAMILIES:
+        raise ValueError(f"parameter family must be one of {FAMILIES}, got {values['family']!r}")
+    if not 0 <= values["episodes_on_start"] <= 1000:
+        raise ValueError(f"episodes_on_start must be in 0..1000, got {values['episodes_on_start']}")
+    if not values["server_timeout"] > 0:
+        raise ValueError(f"server_timeout must be > 0 s, got {values['server_timeout']}")
+    if values["pool_workers"] < 0:
+        raise ValueError(f"pool_workers must be >= 0, got {values['pool_workers']}")
+    return LearnerNodeConfig(physics_config(values), values["family"], int(values["episodes_on_start"]),
+                             values["record_best"], float(values["server_timeout"]), Path(values["runs_dir"]),
+                             tuple(name for name in values["ros_workers"] if name), values["ray_address"] or None,
+                             int(values["pool_workers"]) or None)
+
+
+def progress_message(request: LearnRequest, progress, stage_family: str) -> LearningProgress:
+    """The LearningProgress of a generation (``progress`` None: the run's header only)."""
+    msg = LearningProgress(run_id=request.run_id, family=stage_family, method=request.method,
+                           rollout_budget=request.rollout_budget)
+    if progress is not None:
+        msg.generation = progress.generation
+        msg.rollouts_used = progress.rollouts_used
+        msg.best_cost = float(progress.best_cost)
+        msg.mean_cost = float(progress.mean_cost)
+        msg.success_rate = float(progress.success_rate)
+        msg.task_costs = [float(c) for c in progress.task_costs]
+        msg.task_success = [bool(x) for x in progress.task_success]
+    return msg
+
+
+class LearnerNode(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__("learner_node", namespace="/tbtl", **kwargs)
+        self.config = learner_config(declare(self, PARAMETERS))
+        self.commander = EpisodeCommander(self.get_namespace(), node_name="learner_commander", context=self.context,
+                                          control_period=self.config.physics.control_period)
+        self.skills: LatentSkills | None = None
+        self._cancel = threading.Event()
+        self._learning = threading.Lock()
+        self.progress_pub = self.create_publisher(LearningProgress, "learner/progress", 10)
+        group = ReentrantCallbackGroup()
+        self._learn_server = ActionServer(self, Learn, "learn", execute_callback=self._execute_learn,
+                                          goal_callback=self._on_learn_goal, cancel_callback=self._on_cancel,
+                                          callback_group=group)
+        self.create_service(SaveLatentSkills, "save_latent_skills", self._on_save, callback_group=group)
+        self.create_service(LoadLatentSkills, "load_latent_skills", self._on_load, callback_group=group)
+        self.create_service(DescribeLatentSkills, "describe_latent_skills", self._on_describe, callback_group=group)
+        self.done = threading.Event()
+        self.worker = threading.Thread(target=self._start_up_episodes, daemon=True)
+        self.worker.start()
+        self.get_logger().info(f"ready: learn action {self.get_namespace()}/learn")
+
+    def _start_up_episodes(self) -> None:
+        try:
+            count = self.config.episodes_on_start
+            if count == 0:
+                return
+            self.commander.wait_for_servers(self.config.server_timeout)
+            world = ArmWorld(self.config.physics)
+            best = None
+            for i, variant in enumerate(source_variants(self.config.family, count)):
+                weights = imitation_policy(variant, world, seed=i)
+                result = self.commander.run(variant, weights)
+                self.get_logger().info(
+                    f"episode {i + 1}/{count} {self.config.family} {variant.named()}: "
+                    f"{'success' if result.success else 'miss'}, cost {result.cost:.3f}"
+                    + (f", fault: {result.fault}" if result.fault else ""))
+                if best is None or result.cost < best[0]:
+                    best = (result.cost, variant, weights)
+            world.close()
+            path = self.config.record_best
+            if path and best is not None:
+                rollout = InProcessRollout(self.config.physics)
+                episode = rollout(best[1], best[2])  # deterministic: the same trajectory as over ROS
+                counts = write_episode_bag(episode, best[1], path, rollout.control_period)
+                self.get_logger().info(f"best episode (cost {best[0]:.3f}) recorded to {path}: {counts}")
+        except EpisodeError as error:
+            self.get_logger().error(f"start-up episodes failed: {error}")
+        finally:
+            self.done.set()
+
+    # ------------------------------------------------------------------ latent-skill services
+    def _on_save(self, request, response):
+        if self.skills is None:
+            response.success, response.message = False, "no latent skills yet (learn or load some first)"
+            return response
+        try:
+            save_latent_skills(self.skills, request.path)
+        except OSError as error:
+            response.success, response.message = False, f"cannot write {request.path}: {error}"
+            return response
+        response.success, response.message = True, f"saved to {request.path}"
+        return response
+
+    def _on_load(self, request, response):
+        try:
+            self.skills = load_latent_skills(request.path)
+        except ValueError as error:
+            response.success, response.message = False, str(error)
+            return response
+        response.success, response.message, response.description = True, "loaded", self.skills.describe()
+        return response
+
+    def _on_describe(self, request, response):
+        response.available = self.skills is not None
+        response.description = self.skills.describe() if self.skills is not None else ""
+        return response
+
+    # ------------------------------------------------------------------ the learn action
+    def _on_learn_goal(self, goal: Learn.Goal) -> GoalResponse:
+        try:
+            LearnRequest.from_goal(goal)
+        except ValueError as error:
+            self.get_logger().warning(f"learn goal rejected: {error}")
+            return GoalResponse.REJECT
+        if self._learning.locked():
+            self.get_logger().warning("learn goal rejected: a learning run is in progress")
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    def _on_cancel(self, _goal_handle) -> CancelResponse:
+        self._cancel.set()
+        return CancelResponse.ACCEPT
+
+    def _execute_learn(self, goal_handle) -> Learn.Result:
+        result = Learn.Result()
+        with self._learning:
+            self._cancel.clear()
+            request = LearnRequest.from_goal(goal_handle.request)
+            evaluator = None
+            try:
+                sources = self._sources(request)
+                evaluator = self._evaluator(request.evaluator)
+                runs_dir = self.config.runs_dir
+
+                def report(progress, stage_family: str) -> None:
+                    msg = progress_message(request, progress, stage_family)
+                    self.progress_pub.publish(msg)
+                    goal_handle.publish_feedback(Learn.Feedback(progress=msg))
+
+                outcome = run_learning(request, sources, evaluator, runs_dir, report, self._cancel.is_set)
+                if outcome.skills is not None:
+                    self.skills = outcome.skills
+                result.final_progress = progress_message(request, outcome.last_progress, request.family)
+                result.artifact_path = str(outcome.run_dir)
+                result.success = not outcome.stopped
+                result.message = (f"canceled after generation {outcome.generations}; send the same goal to resume"
+                                  if outcome.stopped else
+                                  f"success rate {outcome.result.success_rate:.0%} after {outcome.result.rollouts_used} rollouts")
+                self.get_logger().info(f"learn {request.run_id}: {result.message}")
+                if outcome.stopped:
+                    goal_handle.canceled()
+                else:
+                    goal_handle.succeed()
+            except (ValueError, EpisodeError, OSError) as error:
+                result.success, result.message = False, str(error)
+                self.get_logger().error(f"learn failed: {error}")
+                goal_handle.abort()
+            finally:
+                if evaluator is not None:
+                    evaluator.close()
+        return result
+
+    def _sources(self, request: LearnRequest) -> LatentSkills | None:
+        if request.method in ("scratch", "curriculum"):
+            return None
+        if request.source_artifact.startswith("imitation:"):
+            return imitation_sources(request.source_artifact.split(":", 1)[1], config=self.config.physics)
+        if request.source_artifact:
+            return load_latent_skills(request.source_artifact)
+        if self.skills is None:
+            raise ValueError(f"method {request.method} needs sources: give source_artifact (a latent-skill file "
+                             "or imitation:FAMILY) or load latent skills first")
+        return self.skills
+
+    def _evaluator(self, kind: str):
+        """The evaluator of a learn goal, in the world of this node's parameters."""
+        c = self.config
+        if kind == "ros":
+            return make_evaluator("ros", namespace=list(c.ros_workers) or self.get_namespace(), context=self.context,
+                                  config=c.physics, server_timeout=c.server_timeout)
+        options = {"address": c.ray_address} if kind == "ray" else {}
+        return make_evaluator(kind, c.pool_workers, config=c.physics, **options)
+
+    def destroy_node(self) -> None:
+        self.commander.close()
+        super().destroy_node()
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = LearnerNode()
+        executor = MultiThreadedExecutor(num_threads=4)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, ParameterException) as error:
+        print(f"learner_node: invalid parameters: {error}", flush=True)
+        raise SystemExit(2) from None
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
+

@@ -1,0 +1,101 @@
+"""The paper's experiments (Secs. 4.2-4.4) at a full and a ``--quick`` scale, with a command line.
+
+    python -m tbtl_learner.study transfer   [--quick]  # Sec. 4.2 + 4.3: 16 pairs, every method
+    python -m tbtl_learner.study curriculum [--quick]  # Sec. 4.4: Reach -> Throw -> BIC vs none
+    python -m tbtl_learner.study validate   [--out D]  # a sample of the policies over ROS
+    python -m tbtl_learner.study report     [--out D]  # results/REPORT.md and the pictures
+    python -m tbtl_learner.study all        [--quick]  # the four above
+
+Transfer: every family as source and as target (16 pairs). Methods: Scratch, Direct, Matrix and
+Tensor on the RBF+PD network (Sec. 4.2); ours, Tensor-best (s initialised from each target's best
+source) and Tensor-wide (the L phases explore at sigma_l 0.5 instead of 0.2); the competitors
+ELLA, RBF-ELLA and FCNN, each with its matrix transfer (Sec. 4.3).
+Sources: the 16 source variants of the source family; RBF+PD sources are imitation fits of
+computed demonstrations, competitor sources are behavioural clones of those
+(``tbtl_learner.core.cloning``); all are cached under ``out/sources``. Seed s learns the target
+variants ``s*T .. s*T+T-1`` of the family's 50, so seeds also sample different targets. Every
+method gets the same rollout budget on the same targets with the same seeds. Scratch does not
+depend on the source, so it is run once per target family and seed.
+
+Results are JSON (every run, with learning curves) and CSV (one row per pair and method) under
+``--out`` (default ``results/study``; ``out/study-quick`` with ``--quick``).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from tbtl_learner.evaluators import make_evaluator
+from tbtl_learner.study.curriculum import curriculum_study
+from tbtl_learner.study.report import write_report
+from tbtl_learner.study.schema import FULL, METHODS, QUICK, Scale
+from tbtl_learner.study.transfer import transfer_study
+from tbtl_sim.core.families import FAMILIES
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    commands = {
+        "transfer": "Sec. 4.2 + 4.3: the 16 source/target pairs with every method",
+        "curriculum": "Sec. 4.4: Reach -> Throw -> BIC against no curriculum",
+        "validate": "re-run a sample of the learned policies over ROS (starts a sim and a policy node)",
+        "report": "write REPORT.md and the pictures from the JSON results",
+        "all": "transfer, curriculum, validate, report",
+    }
+    for name, text in commands.items():
+        p = sub.add_parser(name, help=text)
+        p.add_argument("--out", default=None, help="results folder (default results/study, or out/study-quick)")
+        if name not in ("report", "validate"):
+            p.add_argument("--quick", action="store_true", help="the minutes-long smoke scale")
+            p.add_argument("--workers", type=int, default=None, help="worker processes or actors (default: one per core)")
+            p.add_argument("--evaluator", choices=["pool", "ray", "inprocess"], default="pool",
+                           help="pool: processes on this machine (default); ray: Ray actors; inprocess: one process")
+            p.add_argument("--ray-address", default=None, help="a running Ray cluster (default: start Ray locally)")
+            p.add_argument("--seeds", type=int, nargs="+", default=None, help="override the scale's seeds")
+            p.add_argument("--budget", type=int, default=None, help="override the rollouts per run")
+            p.add_argument("--families", nargs="+", choices=FAMILIES, default=list(FAMILIES))
+            p.add_argument("--methods", nargs="+", choices=list(METHODS), default=list(METHODS))
+            p.add_argument("--cache", default="out/sources", help="folder of cached source policies (default out/sources)")
+    args = parser.parse_args(argv)
+    quick = getattr(args, "quick", False)
+    out = Path(args.out or ("out/study-quick" if quick else "results/study"))
+    if args.command == "report":
+        print(f"wrote {write_report(out)}")
+        return 0
+    if args.command == "validate":
+        from tbtl_learner.study.validation import validate_over_ros  # the only part that needs rclpy
+
+        validate_over_ros(out)
+        return 0
+    scale = QUICK if quick else FULL
+    if args.seeds:
+        scale = Scale(**{**scale.__dict__, "name": "custom", "seeds": tuple(args.seeds),
+                         "curriculum_seeds": tuple(args.seeds)})
+    if args.budget:
+        scale = Scale(**{**scale.__dict__, "name": "custom", "budget": args.budget})
+    options = {"address": args.ray_address} if args.evaluator == "ray" else {}
+    evaluator = make_evaluator(args.evaluator, args.workers, **options)
+    try:
+        if args.command in ("transfer", "all"):
+            study = transfer_study(scale, evaluator, out, tuple(args.families), tuple(args.methods), args.cache)
+            print(f"transfer study: {len(study['runs'])} runs in {study['wall_s'] / 60:.1f} min; "
+                  f"wrote {out / 'transfer.json'} and {out / 'transfer.csv'}")
+        if args.command in ("curriculum", "all"):
+            study = curriculum_study(scale, evaluator, out)
+            print(f"curriculum study: {len(study['runs'])} seeds in {study['wall_s'] / 60:.1f} min; "
+                  f"wrote {out / 'curriculum.json'}")
+    finally:
+        evaluator.close()
+    if args.command == "all":
+        from tbtl_learner.study.validation import validate_over_ros  # rclpy only when it is run
+
+        validate_over_ros(out, sample=2 if quick else 8)
+        print(f"wrote {write_report(out)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

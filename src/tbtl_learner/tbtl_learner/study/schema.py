@@ -1,0 +1,114 @@
+"""The study's schema: its method labels, scales, target selection and the helpers every part shares.
+
+A method label names a learning method, a policy class and learner options (``METHODS``);
+``Scale`` says how big a study is (``FULL``, ``QUICK``); ``seed_targets`` picks seed s's target
+variants; ``pair_rows`` selects the runs of one method on one pair; ``learn`` runs one learner
+with progress lines; ``StudyProgress`` prints rollouts done, rate and ETA.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+
+from tbtl_learner.core.evaluation import Evaluator
+from tbtl_learner.core.latent_skills import LatentSkills
+from tbtl_learner.core.learning import LearnConfig, LearnResult, TransferLearner
+from tbtl_sim.core.tasks import TARGET_COUNT, target_variants
+
+# label: (learning method, policy class, learner options). The paper's four on RBF+PD; ours:
+# tensor_best (Algorithm 1 with each target's s initialised from its best source instead of a
+# random one: one rollout of every source per target, charged to the budget) and tensor_wide
+# (Algorithm 1 with the L phases exploring at sigma_l 0.5 instead of 0.2: about the W step of
+# Scratch and Direct's sigma_w 1, which catching tasks need; TASK_NOTES.md item 3); the competitors.
+METHODS = {
+    "scratch": ("scratch", "rbf_pd", {}),
+    "direct": ("direct", "rbf_pd", {}),
+    "matrix": ("matrix", "rbf_pd", {}),
+    "tensor": ("tensor", "rbf_pd", {}),
+    "tensor_best": ("tensor", "rbf_pd", {"s_init": "best"}),
+    "tensor_wide": ("tensor", "rbf_pd", {"sigma_l": 0.5}),
+    "ella": ("matrix", "ella", {}),
+    "rbf_ella": ("matrix", "rbf_ella", {}),
+    "fcnn": ("matrix", "fcnn", {}),
+}
+PAPER_METHODS = ("scratch", "direct", "matrix", "tensor")
+OURS = ("tensor_best", "tensor_wide")
+COMPETITORS = ("ella", "rbf_ella", "fcnn")
+
+
+@dataclass(frozen=True)
+class Scale:
+    """How big a study is; ``name`` says which one the report describes (full, quick, or custom)."""
+
+    name: str = "full"
+    targets: int = 4  # target variants per run
+    budget: int = 1500  # rollouts per run (all targets together)
+    seeds: tuple[int, ...] = (0, 1)
+    sources: int = 16  # source variants per family
+    fcnn_evaluations: int = 6000  # pycma evaluations per FCNN clone
+    curriculum_targets: int = 8
+    curriculum_pretrain: int = 6000
+    curriculum_budget: int = 4000
+    curriculum_seeds: tuple[int, ...] = (0, 1)
+
+
+FULL = Scale()
+QUICK = Scale(name="quick", targets=1, budget=40, seeds=(0,), sources=4, fcnn_evaluations=300, curriculum_targets=2,
+              curriculum_pretrain=240, curriculum_budget=160, curriculum_seeds=(0,))
+
+
+LABELS = {"scratch": "Scratch", "direct": "Direct", "matrix": "Matrix", "tensor": "Tensor",
+          "tensor_best": "Tensor-best (ours)", "tensor_wide": "Tensor-wide (ours)", "ella": "ELLA",
+          "rbf_ella": "RBF-ELLA", "fcnn": "FCNN"}
+NAMES = {"reach": "Reach", "throw": "Throw", "bic": "BIC", "cast": "Cast"}
+
+
+class StudyProgress:
+    """Prints what is done, the rate and the ETA of a study measured in rollouts."""
+
+    def __init__(self, total_rollouts: int, log=print) -> None:
+        self.total = total_rollouts
+        self.done = 0
+        self.started = time.perf_counter()
+        self.log = log
+
+    def add(self, rollouts: int, message: str) -> None:
+        self.done += rollouts
+        elapsed = time.perf_counter() - self.started
+        rate = self.done / elapsed if elapsed > 0 else 0.0
+        eta = (self.total - self.done) / rate if rate > 0 else float("inf")
+        if self.log:
+            self.log(f"[{self.done}/{self.total} rollouts, {rate:.0f}/s, {elapsed / 60:.1f} min, "
+                     f"ETA {eta / 60:.1f} min] {message}")
+
+
+def learn(targets, method: str, budget: int, seed: int, evaluator: Evaluator, sources: LatentSkills | None = None,
+          log=None, policy: str = "rbf_pd", label: str = "", **config) -> LearnResult:
+    learner = TransferLearner(targets, LearnConfig(method=method, policy=policy, budget=budget, seed=seed, **config),
+                              sources)
+
+    def report(p) -> None:
+        if log is not None and (p.generation % 10 == 0 or learner.finished):
+            log(f"  [{label or method} seed {seed}] gen {p.generation} rollouts {p.rollouts_used}/{budget} "
+                f"mean {p.mean_cost:.1f} best {p.best_cost:.1f} success {p.success_rate:.0%}")
+
+    return learner.run(evaluator, on_progress=report)
+
+
+def seed_targets(family: str, count: int, seed: int) -> list:
+    """Seed ``seed``'s target variants: ``count`` consecutive ones of the family's 50, by seed."""
+    variants = target_variants(family, TARGET_COUNT)
+    return [variants[(seed * count + i) % TARGET_COUNT] for i in range(count)]
+
+
+def pair_rows(study: dict, source: str, target: str, label: str) -> list[dict]:
+    """The runs of one method on one pair (Scratch: its runs on the target, whatever the source)."""
+    return [r for r in study["runs"] if r["target"] == target and r["method"] == label
+            and (label == "scratch" or r["source"] == source)]
+
+
+def machine_description(evaluator: Evaluator) -> str:
+    """Where a study ran, for its report: the cores of this machine and the evaluator."""
+    return f"{os.cpu_count()} cores, {getattr(evaluator, 'description', type(evaluator).__name__)}"

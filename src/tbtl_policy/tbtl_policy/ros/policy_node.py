@@ -1,0 +1,271 @@
+"""policy_node: runs the RBF+PD policy network (paper Eqs. 1-4) at a fixed rate on the node clock.
+
+Subscribes to ``arm_state`` (tbtl_msgs/ArmState, sensor-data QoS) and publishes ``ee_accel_cmd``
+(geometry_msgs/AccelStamped, linear.x / linear.z in m/s^2, header.stamp = the stamp of the state
+it answers). Service ``set_policy`` (tbtl_msgs/SetPolicy) loads validated weights. Names are
+relative; the default namespace is ``/tbtl``.
+
+Timing: with ``use_sim_time`` (the lockstep simulator) time advances only by the simulator's
+ticks, and each tick's state is answered exactly once, as soon as it arrives (one wake-up per
+tick; an earlier design waited for a timer on ``/clock`` as well, three wake-ups per tick). On
+wall time (a real arm, or the realtime simulator) a rate thread marks a tick as due every
+``1 / control_rate`` s on the monotonic clock (it sleeps until shortly before the tick and spins
+the last ``spin_margin`` s, which keeps the period jitter to tens of microseconds; the node logs
+its period statistics when it stops) and the command for a due tick is computed from the newest
+state no older than half a period. The policy's time
+input is ``ArmState.episode_time``.
+
+Command-path safety: no command is ever published without valid weights or outside an episode;
+a non-finite action is dropped (and logged); the action is clamped to ``max_acceleration``.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import AccelStamped
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+
+from tbtl_msgs.msg import ArmState
+from tbtl_msgs.srv import SetPolicy
+from tbtl_policy.core.network import RbfPdPolicy, validate_weights, weights_from_message_fields
+
+COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+MESSAGE_FIELDS = ("basis_count", "actuator_count", "theta", "psi", "basis_first_centre", "basis_last_centre",
+                  "basis_width", "control_period")
+
+
+def _double(description: str, default: float, low: float, high: float) -> tuple:
+    return default, ParameterDescriptor(
+        description=description, type=ParameterType.PARAMETER_DOUBLE, read_only=True,
+        floating_point_range=[FloatingPointRange(from_value=low, to_value=high)],
+    )
+
+
+@dataclass(frozen=True)
+class PolicyNodeConfig:
+    """The policy node's parameters (see ``PARAMETERS``; all read-only), validated by :func:`policy_config`."""
+
+    control_rate: float  # Hz
+    max_acceleration: float  # m/s^2
+    weights: np.ndarray | None  # W (28 x 2) from weights_file, or None
+    spin_margin: float  # s
+
+    @property
+    def control_period(self) -> float:
+        return 1.0 / self.control_rate
+
+
+def policy_config(values: dict) -> PolicyNodeConfig:
+    """The typed config of the parameter values (the weights file loaded); ``ValueError`` naming a bad one."""
+    rate = float(values["control_rate"])
+    if not (1.0 <= rate <= 2000.0):
+        raise ValueError(f"control_rate must be in [1, 2000] Hz, got {rate}")
+    weights = None
+    if values["weights_file"]:
+        weights = load_weights_file(values["weights_file"], int(values["weights_index"]))
+    return PolicyNodeConfig(rate, float(values["max_acceleration"]), weights, float(values["spin_margin"]))
+
+
+PARAMETERS = {
+    "control_rate": _double("Hz, rate of the control loop on the node clock (= 1 / PolicyWeights.control_period)",
+                            120.0, 1.0, 2000.0),
+    "max_acceleration": _double("m/s^2, per-axis clamp of the published command", 40.0, 0.1, 1000.0),
+    "weights_file": ("", ParameterDescriptor(
+        description="optional .npz to load at start: 'weights' of shape 28 x 2, or T x 28 x 2 (a learned "
+                    "policies artifact; weights_index picks one)", read_only=True,
+        type=ParameterType.PARAMETER_STRING)),
+    "spin_margin": _double("s, wall clock: how long before a tick the rate thread stops sleeping and spins",
+                           0.0005, 0.0, 0.01),
+    "weights_index": (0, ParameterDescriptor(
+        description="which policy of a T x 28 x 2 weights_file to run", read_only=True,
+        type=ParameterType.PARAMETER_INTEGER)),
+}
+
+
+def load_weights_file(path: str, index: int = 0) -> np.ndarray:
+    """W (28 x 2) from an .npz with 'weights' (28 x 2 or T x 28 x 2); ``ValueError`` saying what is wrong."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            weights = np.asarray(data["weights"], dtype=float)
+    except FileNotFoundError:
+        raise ValueError(f"weights_file {path} does not exist") from None
+    except KeyError:
+        raise ValueError(f"weights_file {path} has no 'weights' array") from None
+    except Exception as error:  # noqa: BLE001 - npz/zip errors of many kinds
+        raise ValueError(f"weights_file {path} is not a readable .npz: {error}") from None
+    if weights.ndim == 3:
+        if not 0 <= index < len(weights):
+            raise ValueError(f"weights_index {index} is out of range for {len(weights)} policies in {path}")
+        weights = weights[index]
+    return validate_weights(weights)
+
+
+class PolicyNode(Node):
+    """See the module docstring."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("policy_node", namespace="/tbtl", **kwargs)
+        for name, (default, descriptor) in PARAMETERS.items():
+            self.declare_parameter(name, default, descriptor)
+        # Everything that can fail comes first: no thread is started and no process-wide state is
+        # changed by a node that then refuses its parameters.
+        self.config = policy_config({name: self.get_parameter(name).value for name in PARAMETERS})
+        self.control_rate = self.config.control_rate
+        self.control_period = self.config.control_period
+        self.max_acceleration = self.config.max_acceleration
+        self._period_ns = int(round(1e9 / self.control_rate))
+        self._lock = threading.Lock()
+        self.policy: RbfPdPolicy | None = None
+        if self.config.weights is not None:
+            self.policy = RbfPdPolicy(self.config.weights, self.control_period)
+        self._state: ArmState | None = None
+        self._due_ns: int | None = None
+        self._answered_ns = -1
+        self.commands_published = 0
+        self.commands_dropped = 0
+        self.command_pub = self.create_publisher(AccelStamped, "ee_accel_cmd", COMMAND_QOS)
+        self.create_subscription(ArmState, "arm_state", self._on_state, qos_profile_sensor_data)
+        self.create_service(SetPolicy, "set_policy", self._on_set_policy)
+        self._running = threading.Event()
+        self._rate_thread: threading.Thread | None = None
+        self._previous_switch_interval: float | None = None
+        self.tick_times: deque[float] = deque(maxlen=1_000_000)  # wall clock: when each tick was marked due
+        if not self._uses_sim_time():
+            # The executor thread (state callbacks) and the rate thread share the GIL: hand it over
+            # within 0.1 ms rather than Python's default 5 ms, or a tick can wait for a callback.
+            # Restored when the node is destroyed.
+            self._previous_switch_interval = sys.getswitchinterval()
+            sys.setswitchinterval(1e-4)
+            self._running.set()
+            self._rate_thread = threading.Thread(target=self._rate_loop, name="policy_rate", daemon=True)
+            self._rate_thread.start()
+        self.get_logger().info(
+            f"ready: {self.control_rate:g} Hz on the {'sim' if self._uses_sim_time() else 'wall'} clock, "
+            f"{'weights loaded' if self.policy else 'no weights yet (set_policy)'}"
+        )
+
+    def _uses_sim_time(self) -> bool:
+        return bool(self.get_parameter("use_sim_time").value)
+
+    def _on_set_policy(self, request: SetPolicy.Request, response: SetPolicy.Response):
+        msg = request.weights
+        try:
+            spec = weights_from_message_fields(**{name: getattr(msg, name) for name in MESSAGE_FIELDS})
+            if abs(spec.control_period - self.control_period) > 1e-9:
+                raise ValueError(
+                    f"control_period {spec.control_period:.12g} s does not match this node's control_rate "
+                    f"{self.control_rate:.12g} Hz (period {self.control_period:.12g} s)"
+                )
+            policy = RbfPdPolicy(spec.weights, spec.control_period, spec.basis)
+        except ValueError as error:
+            response.success, response.message = False, str(error)
+            self.get_logger().warning(f"set_policy rejected: {error}")
+            return response
+        with self._lock:
+            self.policy = policy
+        response.success, response.message = True, "weights loaded"
+        return response
+
+    def _on_state(self, msg: ArmState) -> None:
+        with self._lock:
+            self._state = msg
+            if self._rate_thread is None:  # sim time: every new tick's state is due when it arrives
+                self._due_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self._answer()
+
+    def _rate_loop(self) -> None:
+        """Wall clock: mark a tick due every period (sleep, then spin the last ``spin_margin`` s)."""
+        margin = float(self.get_parameter("spin_margin").value)
+        next_tick = time.monotonic() + self.control_period
+        while self._running.is_set():
+            remaining = next_tick - time.monotonic()
+            if remaining > margin:
+                time.sleep(remaining - margin)
+            while time.monotonic() < next_tick:
+                pass
+            self.tick_times.append(time.monotonic())
+            with self._lock:
+                self._due_ns = self.get_clock().now().nanoseconds
+            self._answer()
+            next_tick += self.control_period
+            if time.monotonic() > next_tick:  # fell behind by a whole period: skip, do not burst
+                next_tick = time.monotonic() + self.control_period
+
+    def period_statistics(self) -> str:
+        """The rate thread's own timing: |period - 1/control_rate| over the ticks so far (wall clock)."""
+        if len(self.tick_times) < 3:
+            return "rate loop: fewer than 3 ticks"
+        deviation = np.abs(np.diff(np.array(self.tick_times)) - self.control_period) * 1e3
+        return (f"rate loop: {len(self.tick_times)} ticks, |period - {1e3 * self.control_period:g} ms| "
+                f"p50 {np.percentile(deviation, 50):.3f} ms, p99 {np.percentile(deviation, 99):.3f} ms, "
+                f"max {deviation.max():.3f} ms")
+
+    def destroy_node(self) -> None:
+        self._running.clear()
+        if self._rate_thread is not None:
+            self._rate_thread.join(timeout=1.0)
+            self.get_logger().info(self.period_statistics())
+        if self._previous_switch_interval is not None:
+            sys.setswitchinterval(self._previous_switch_interval)
+            self._previous_switch_interval = None
+        super().destroy_node()
+
+    def _answer(self) -> None:
+        """Publish the command for the due tick once a fresh state for it is here (once per state)."""
+        with self._lock:
+            state, due, policy = self._state, self._due_ns, self.policy
+            if state is None or due is None or policy is None or not state.in_episode:
+                return
+            state_ns = state.header.stamp.sec * 1_000_000_000 + state.header.stamp.nanosec
+            if state_ns == self._answered_ns or state_ns < due - self._period_ns // 2:
+                return
+            self._answered_ns = state_ns
+            self._due_ns = None
+        action = policy.action_at(state.episode_time, np.asarray(state.position), np.asarray(state.velocity))
+        if not np.isfinite(action).all():
+            self.commands_dropped += 1
+            self.get_logger().error(f"non-finite action {action.tolist()} at t = {state.episode_time:.3f} s dropped",
+                                    throttle_duration_sec=1.0)
+            return
+        action = np.clip(action, -self.max_acceleration, self.max_acceleration)
+        cmd = AccelStamped()
+        cmd.header.stamp = state.header.stamp
+        cmd.header.frame_id = state.header.frame_id
+        cmd.accel.linear.x = float(action[0])
+        cmd.accel.linear.z = float(action[1])
+        self.command_pub.publish(cmd)
+        self.commands_published += 1
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = PolicyNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, ParameterException) as error:
+        print(f"policy_node: invalid parameters: {error}", flush=True)
+        raise SystemExit(2) from None
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,395 @@
+"""sim_node: the pybullet world as a ROS 2 node (thin: messages, parameters and time only).
+
+Publishes ``arm_state`` (tbtl_msgs/ArmState, sensor-data QoS) every control tick of an episode and
+at ``idle_rate`` Hz between episodes, ``/clock`` in lockstep mode, and ``markers``
+(visualization_msgs/MarkerArray) for RViz. Subscribes to ``ee_accel_cmd``
+(geometry_msgs/AccelStamped, linear.x and linear.z in m/s^2, stamped with the ArmState stamp it
+answers). Service ``reset_task`` (tbtl_msgs/ResetTask); action ``run_episode``
+(tbtl_msgs/RunEpisode). All names are relative: the default namespace is ``/tbtl``.
+
+Modes:
+* ``lockstep`` (learning): the world advances one tick only when the command stamped with the
+  current tick's time has arrived. Sim time (``/clock``) is the number of ticks published times
+  the control period, so nodes with ``use_sim_time`` follow the ticks. The cost equals the
+  in-process cost for the same task and weights.
+* ``realtime`` (a live demo): ticks on the wall clock; each tick uses the latest command. An
+  episode starts once the policy is armed: the start state is published every control period
+  until a command answers it (at most ``arm_timeout`` s; else the episode ends at once with a fault).
+
+Watchdog: a command that does not arrive within ``watchdog_timeout`` (lockstep: wall time waited
+for the tick's command; realtime: age of the latest command), or one that is not two finite
+numbers, is counted as a timeout, and the end-effector is braked to rest for that tick (at most
+``max_acceleration``). After ``max_consecutive_timeouts`` timeouts in a row the episode ends with
+a fault. The rule is :class:`tbtl_sim.core.episode.EpisodeRecorder`'s, so the in-process runner
+applies it alike.
+
+Parameters: ``PARAMETERS`` (the world's are shared with the learner node:
+:mod:`tbtl_sim.ros.parameters`), validated by :func:`sim_config` at start-up and on every change.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import AccelStamped
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rosgraph_msgs.msg import Clock
+from visualization_msgs.msg import MarkerArray
+
+from tbtl_msgs.action import RunEpisode
+from tbtl_msgs.msg import ArmState
+from tbtl_msgs.srv import ResetTask
+from tbtl_sim.core.episode import MAX_CONSECUTIVE_MISSING, EpisodeRecorder, tick_count
+from tbtl_sim.core.families import FAMILIES
+from tbtl_sim.core.physics import ArmWorld, PhysicsConfig
+from tbtl_sim.core.tasks import EPISODE_DURATION, TaskVariant, source_variants
+from tbtl_sim.ros.messages import FRAME_ID, scene_markers, stamp, stamp_ns, to_result_message
+from tbtl_sim.ros.parameters import WORLD_PARAMETERS, declare, double, integer, physics_config, text
+
+COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+CLOCK_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+RESULT_TIMEOUT = 60  # s: how long a finished episode's result is kept for its client
+STATE_RESEND_PERIOD = 0.05  # s (wall): lockstep re-publishes a tick's state while waiting (sensor QoS may drop)
+
+
+@dataclass(frozen=True)
+class SimNodeConfig:
+    """The sim node's parameters (see ``PARAMETERS``), validated by :func:`sim_config`."""
+
+    family: str
+    task: TaskVariant  # the initial task
+    mode: str
+    physics: PhysicsConfig
+    episode_duration: float
+    watchdog_timeout: float
+    max_consecutive_timeouts: int
+    feedback_every: int
+    marker_every: int
+    idle_rate: float
+    arm_timeout: float
+
+
+PARAMETERS = {
+    **WORLD_PARAMETERS,
+    "family": text("skill family of the initial task: reach | throw | bic | cast", "reach"),
+    "task_parameters": (Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
+        description="initial task's parameter values in the family's order (SI units); not set = the family's "
+                    "first source variant", read_only=True, type=ParameterType.PARAMETER_DOUBLE_ARRAY)),
+    "mode": text("lockstep (advance a tick when its command arrived; publishes /clock) | realtime (wall clock)",
+                 "lockstep"),
+    "episode_duration": double("s, episode length T when a RunEpisode goal gives 0", EPISODE_DURATION, 0.01, 600.0),
+    "watchdog_timeout": double(
+        "s (wall), lockstep: how long to wait for a tick's command; realtime: the oldest command still used",
+        0.5, 0.001, 60.0, read_only=False),
+    "max_consecutive_timeouts": integer("ticks in a row without a valid command after which the episode ends "
+                                        "with a fault", MAX_CONSECUTIVE_MISSING, 1, 1_000_000, read_only=False),
+    "feedback_every": integer("ticks between RunEpisode feedback messages", 12, 1, 1_000_000, read_only=False),
+    "marker_every": integer("ticks between scene markers while someone subscribes (0 = never)", 4, 0, 1_000_000,
+                            read_only=False),
+    "idle_rate": double("Hz (wall), arm_state rate between episodes", 10.0, 0.1, 1000.0),
+    "arm_timeout": double("s (wall), realtime: how long an episode waits for the policy's first command (the "
+                          "policy is armed when it answers the start state)", 5.0, 0.01, 600.0),
+}
+MUTABLE = {name for name, (_, descriptor) in PARAMETERS.items() if not descriptor.read_only}
+
+
+def sim_config(values: dict) -> SimNodeConfig:
+    """The typed config of the parameter values; ``ValueError`` naming a bad one. Called at start-up and
+    on every parameter change, so both refuse the same values."""
+    mode = values["mode"]
+    if mode not in ("lockstep", "realtime"):
+        raise ValueError(f"parameter mode must be lockstep or realtime, got {mode!r}")
+    family = values["family"]
+    if family not in FAMILIES:
+        raise ValueError(f"parameter family must be one of {FAMILIES}, got {family!r}")
+    task = values["task_parameters"]
+    task = source_variants(family, 1)[0] if task is None else TaskVariant(family, tuple(task))
+    checks = {"watchdog_timeout": 0.001 <= values["watchdog_timeout"] <= 60.0,
+              "max_consecutive_timeouts": values["max_consecutive_timeouts"] >= 1,
+              "feedback_every": values["feedback_every"] >= 1, "marker_every": values["marker_every"] >= 0}
+    for name, ok in checks.items():
+        if not ok:
+            raise ValueError(f"{name} = {values[name]} is out of range ({PARAMETERS[name][1].description})")
+    return SimNodeConfig(family, task, mode, physics_config(values), float(values["episode_duration"]),
+                         float(values["watchdog_timeout"]), int(values["max_consecutive_timeouts"]),
+                         int(values["feedback_every"]), int(values["marker_every"]), float(values["idle_rate"]),
+                         float(values["arm_timeout"]))
+
+
+class SimNode(Node):
+    """The simulator node; see the module docstring."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("sim_node", namespace="/tbtl", **kwargs)
+        self._values = declare(self, PARAMETERS)
+        self.config = sim_config(self._values)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.world = ArmWorld(self.config.physics)
+        self.variant = self.config.task
+        self.world.reset(self.variant.scene())
+        self._period_ns = int(round(1e9 / self.config.physics.control_rate))
+        self._clock_ticks = 0
+        self._episode_id = 0
+        self._busy = threading.Lock()  # held while an episode runs
+        self._expected_stamp = -1
+        self._command: np.ndarray | None = None
+        self._latest_command: tuple[np.ndarray, float] | None = None  # (accel, wall time received)
+
+        self.state_pub = self.create_publisher(ArmState, "arm_state", qos_profile_sensor_data)
+        self.marker_pub = self.create_publisher(MarkerArray, "markers", 1)
+        self.clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS) if self.config.mode == "lockstep" else None
+        # The command path bypasses the node's executor: the episode thread spins this private node
+        # itself while it waits for a tick's command (no thread hand-off on the hot path).
+        self._command_node = Node("sim_node_commands", namespace=self.get_namespace(), context=self.context,
+                                  start_parameter_services=False)
+        self._command_node.create_subscription(AccelStamped, "ee_accel_cmd", self._on_command, COMMAND_QOS)
+        self._command_executor = SingleThreadedExecutor(context=self.context)
+        self._command_executor.add_node(self._command_node)
+        services = MutuallyExclusiveCallbackGroup()
+        self.create_service(ResetTask, "reset_task", self._on_reset_task, callback_group=services)
+        self.create_timer(1.0 / self.config.idle_rate, self._on_idle_timer, callback_group=services)
+        self._action = ActionServer(
+            self, RunEpisode, "run_episode", execute_callback=self._execute_episode,
+            goal_callback=self._on_goal, cancel_callback=lambda _: CancelResponse.ACCEPT,
+            callback_group=ReentrantCallbackGroup(),
+            # Finished goals stay on the status topic this long (rclpy's default is 900 s: a learning
+            # run at 2 episodes/s would publish ~1800 of them 3 times per episode).
+            result_timeout=RESULT_TIMEOUT,
+        )
+        self.get_logger().info(
+            f"ready: {self.config.mode}, {self.config.physics.control_rate:g} Hz control, "
+            f"{self.config.physics.physics_rate:g} Hz physics, task {self.variant.family} {self.variant.named()}"
+        )
+
+    # ------------------------------------------------------------------------- parameters
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        changes = {p.name: p.value for p in params if p.name in MUTABLE}  # rclpy refuses read-only ones itself
+        try:
+            config = sim_config({**self._values, **changes})
+        except ValueError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        self._values.update(changes)
+        self.config = config
+        return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------------------- callbacks
+    def _on_reset_task(self, request: ResetTask.Request, response: ResetTask.Response):
+        spec = request.task
+        try:
+            variant = TaskVariant.from_named(spec.family, spec.parameter_names, spec.parameter_values)
+        except ValueError as error:
+            response.success, response.message = False, str(error)
+            self.get_logger().warning(f"reset_task rejected: {error}")
+            return response
+        if not self._busy.acquire(blocking=False):
+            response.success, response.message = False, "an episode is running; reset after it ends or cancel it"
+            return response
+        try:
+            self.variant = variant
+            self.world.reset(variant.scene())
+        finally:
+            self._busy.release()
+        response.success, response.message = True, f"task {variant.family} {variant.named()}"
+        return response
+
+    def _on_command(self, msg: AccelStamped) -> None:
+        accel = np.array([msg.accel.linear.x, msg.accel.linear.z])
+        self._latest_command = (accel, time.monotonic())
+        if stamp_ns(msg.header.stamp) == self._expected_stamp:
+            self._command = accel
+
+    def _on_goal(self, goal: RunEpisode.Goal) -> GoalResponse:
+        try:
+            tick_count(goal.duration or self.config.episode_duration, self.config.physics.control_period)
+        except ValueError as error:
+            self.get_logger().warning(f"run_episode rejected: {error}")
+            return GoalResponse.REJECT
+        if self._busy.locked():
+            self.get_logger().warning("run_episode rejected: an episode is already running")
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    def _on_idle_timer(self) -> None:
+        if self._busy.locked():
+            return
+        self._publish_state(in_episode=False, tick=0, episode_time=0.0)
+        self._publish_markers()
+
+    # ------------------------------------------------------------------------- episodes
+    def _execute_episode(self, goal_handle) -> RunEpisode.Result:
+        result = RunEpisode.Result()
+        if not self._busy.acquire(blocking=False):
+            goal_handle.abort()
+            result.result.fault = "an episode is already running"
+            return result
+        try:
+            return self._run_episode(goal_handle, result)
+        except Exception as error:  # noqa: BLE001 - report, keep serving
+            self.get_logger().error(f"episode failed: {error!r}")
+            goal_handle.abort()
+            result.result.fault = f"simulator error: {error!r}"
+            return result
+        finally:
+            self._busy.release()
+
+    def _run_episode(self, goal_handle, result: RunEpisode.Result) -> RunEpisode.Result:
+        duration = goal_handle.request.duration or self.config.episode_duration  # validated by _on_goal
+        physics = self.config.physics
+        self._episode_id += 1
+        recorder = EpisodeRecorder(self.world, self.variant, duration, self.config.max_consecutive_timeouts)
+        feedback = RunEpisode.Feedback(ticks_total=recorder.ticks)
+        fault = ""
+        lockstep = self.config.mode == "lockstep"
+        if not lockstep and not self._arm_policy():
+            fault = (f"policy not armed: no command answered the start state within {self.config.arm_timeout:g} s; "
+                     "no tick was run")
+            self.get_logger().error(fault)
+        next_wall = time.monotonic()
+        while not recorder.done and not fault:
+            if goal_handle.is_cancel_requested:
+                fault = "canceled"
+                break
+            k = recorder.tick
+            if lockstep:
+                command = self._lockstep_command(k, recorder.times[k])
+            else:
+                self._publish_tick(k, recorder.times[k])
+                next_wall += physics.control_period
+                while (remaining := next_wall - time.monotonic()) > 0.0:
+                    self._command_executor.spin_once(timeout_sec=remaining)
+                command = self._fresh_latest_command()
+            recorder.step(command)
+            if recorder.lost_policy:
+                ended = recorder.end_for_lost_policy(
+                    lambda: self._publish_tick(recorder.tick, recorder.times[recorder.tick]))
+                fault = f"policy not responding (watchdog {self.config.watchdog_timeout:g} s): {ended}"
+                self.get_logger().error(fault)
+                break
+            if recorder.tick % self.config.feedback_every == 0:
+                feedback.tick, feedback.episode_time = recorder.tick, float(recorder.times[recorder.tick])
+                goal_handle.publish_feedback(feedback)
+            if self.config.marker_every and recorder.tick % self.config.marker_every == 0:
+                self._publish_markers()
+        # The state after the last tick, then the score.
+        self._publish_tick(recorder.tick, recorder.times[recorder.tick], in_episode=False)
+        episode = recorder.finish(fault)
+        result.result = to_result_message(episode.result, self.get_clock().now().to_msg())
+        result.accepted_task = True
+        if fault == "canceled":
+            goal_handle.canceled()
+        elif fault:
+            goal_handle.abort()
+        else:
+            goal_handle.succeed()
+        return result
+
+    def _publish_tick(self, k: int, episode_time: float, in_episode: bool = True) -> int:
+        """Publish the state of tick k (lockstep: advance sim time by one tick and publish /clock first);
+        return its stamp (ns): sim time in lockstep, the node's wall clock in realtime mode."""
+        self._clock_ticks += 1
+        now = self._clock_ticks * self._period_ns if self.clock_pub is not None else self.get_clock().now().nanoseconds
+        self._expected_stamp = now
+        self._command = None
+        if self.clock_pub is not None:
+            self.clock_pub.publish(Clock(clock=stamp(now)))
+        self._publish_state(in_episode, k, float(episode_time), now)
+        return now
+
+    def _lockstep_command(self, k: int, episode_time: float) -> np.ndarray | None:
+        """Publish tick k and wait (wall time) for the command stamped with it."""
+        now = self._publish_tick(k, episode_time)
+        start = time.monotonic()
+        deadline = start + self.config.watchdog_timeout
+        resend = start + STATE_RESEND_PERIOD
+        while self._command is None:
+            current = time.monotonic()
+            if current >= deadline:
+                return None
+            if current >= resend:
+                self._publish_state(True, k, float(episode_time), now)  # sensor-data QoS may drop a state
+                resend = current + STATE_RESEND_PERIOD
+            self._command_executor.spin_once(timeout_sec=min(deadline, resend) - current)
+        return self._command
+
+    def _arm_policy(self) -> bool:
+        """Realtime: publish the start state every control period until a command answers it (the policy
+        is armed, as a real controller is activated before motion) or ``arm_timeout`` passes."""
+        self._latest_command = None
+        period = self.config.physics.control_period
+        deadline = time.monotonic() + self.config.arm_timeout
+        while self._latest_command is None:
+            if time.monotonic() >= deadline:
+                return False
+            self._publish_tick(0, 0.0)
+            until = min(time.monotonic() + period, deadline)
+            while self._latest_command is None and (remaining := until - time.monotonic()) > 0.0:
+                self._command_executor.spin_once(timeout_sec=remaining)
+        return True
+
+    def _fresh_latest_command(self) -> np.ndarray | None:
+        latest = self._latest_command
+        if latest is None or time.monotonic() - latest[1] > self.config.watchdog_timeout:
+            return None
+        return latest[0]
+
+    def destroy_node(self) -> None:
+        self._command_executor.shutdown(timeout_sec=1.0)
+        self._command_node.destroy_node()
+        self.world.close()
+        super().destroy_node()
+
+    # ------------------------------------------------------------------------- publishing
+    def _publish_state(self, in_episode: bool, tick: int, episode_time: float, now_ns: int | None = None) -> None:
+        msg = ArmState()
+        if now_ns is None:
+            now_ns = self._clock_ticks * self._period_ns if self.clock_pub is not None else self.get_clock().now().nanoseconds
+        msg.header.stamp = stamp(now_ns)
+        msg.header.frame_id = FRAME_ID
+        msg.episode_time = episode_time
+        msg.tick = tick
+        msg.episode_id = self._episode_id
+        msg.in_episode = in_episode
+        msg.position = self.world.ee_position.tolist()
+        msg.velocity = self.world.ee_velocity.tolist()
+        self.state_pub.publish(msg)
+
+    def _publish_markers(self) -> None:
+        if self.marker_pub.get_subscription_count() == 0:
+            return
+        w = self.world
+        self.marker_pub.publish(scene_markers(self.variant, w.ee_position, w.ball_position, w.string_stretch,
+                                              self.get_clock().now().to_msg()))
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = SimNode()
+        executor = MultiThreadedExecutor(num_threads=4)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, ParameterException) as error:
+        print(f"sim_node: invalid parameters: {error}", flush=True)
+        raise SystemExit(2) from None
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
