@@ -19,10 +19,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import subprocess
+import signal
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import rclpy
@@ -33,7 +34,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from tbtl_learner.core.demonstrations import imitation_policy
 from tbtl_learner.core.rollout import InProcessRollout
 from tbtl_learner.ros.commander import EpisodeCommander, init_context
-from tbtl_learner.ros.processes import wait_or_kill
+from tbtl_learner.ros.processes import NodeProcess
 from tbtl_msgs.msg import ArmState
 from tbtl_sim.core.physics import ArmWorld
 from tbtl_sim.core.tasks import source_variants
@@ -84,15 +85,15 @@ except KeyboardInterrupt:
 """
 
 
-def spawn(argv: list[str], env: dict) -> subprocess.Popen:
-    return subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+def spawn(argv: list[str], env: dict, log: Path | None = None) -> NodeProcess:
+    return NodeProcess(argv, log, env)
 
 
-def stop(procs) -> None:
+def stop(procs: list[NodeProcess]) -> None:
     for p in procs:
-        p.send_signal(2)
+        p.send(signal.SIGINT)
     for p in procs:
-        wait_or_kill(p)
+        p.stop()
 
 
 def round_trip_bound(context, steps: int, repeats: int) -> float:
@@ -131,10 +132,9 @@ def round_trip_bound(context, steps: int, repeats: int) -> float:
 
 def jitter(env: dict, context, seconds: float, rate: float, weights: np.ndarray) -> dict:
     namespace = f"/jitter{int(rate)}"
-    log = tempfile.NamedTemporaryFile("w+", suffix=".log")  # noqa: SIM115 - closed below
-    policy = subprocess.Popen([sys.executable, "-m", "tbtl_policy.ros.policy_node", "--ros-args", "-p",
-                               f"control_rate:={rate}", "-r", f"__ns:={namespace}"], env=env, stdout=log,
-                              stderr=subprocess.STDOUT)
+    log = Path(tempfile.mkdtemp()) / "policy_node.log"
+    policy = spawn([sys.executable, "-m", "tbtl_policy.ros.policy_node", "--ros-args", "-p", f"control_rate:={rate}",
+                    "-r", f"__ns:={namespace}"], env, log)
     arm = spawn([sys.executable, "-c", FAKE_ARM, namespace], env)
     node = rclpy.create_node("bench_receiver", context=context)
     executor = SingleThreadedExecutor(context=context)
@@ -155,9 +155,8 @@ def jitter(env: dict, context, seconds: float, rate: float, weights: np.ndarray)
         commander.close()
         node.destroy_node()
         stop([arm, policy])
-    log.seek(0)
-    own = next((line.split("rate loop: ", 1)[1].strip() for line in log if "rate loop:" in line), "not logged")
-    log.close()
+    own = next((line.split("rate loop: ", 1)[1].strip() for line in policy.log().splitlines() if "rate loop:" in line),
+               "not logged")
     intervals = np.diff(np.array(arrivals[int(rate):]))  # skip the first second
     deviation = np.abs(intervals - 1.0 / rate)
     return {

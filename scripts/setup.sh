@@ -35,8 +35,9 @@ _tbtl_install() (
   fi
   # Workaround 1: the venv is the underlay prefix (like /opt/ros/jazzy).
   export AMENT_PREFIX_PATH="$VENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
-  # Python modules are symlinked (--symlink-install), so only the other files need a rebuild.
-  src_hash="$(cd "$TBTL_ROOT" && find src -type f -not -path '*/__pycache__/*' -not -path 'src/*/tbtl_*/*.py' -print0 \
+  # Python modules are symlinked (--symlink-install), so only the other files need a rebuild (tests are
+  # not installed: src/*/test/ does not count either).
+  src_hash="$(cd "$TBTL_ROOT" && find src -type f -not -path '*/__pycache__/*' -not -path 'src/*/tbtl_*/*.py' -not -path 'src/*/test/*' -print0 \
     | sort -z | xargs -0 sha256sum | sha256sum | cut -c1-16)"
   if [ ! -f "$TBTL_ROOT/install/setup.bash" ] || [ "$(cat "$TBTL_ROOT/install/.tbtl-src" 2>/dev/null)" != "$src_hash" ]; then
     log "colcon build"

@@ -20,6 +20,7 @@ class ImportGraph:
     files: dict[str, Path] = field(default_factory=dict)
     internal: dict[str, set[str]] = field(default_factory=dict)
     external: dict[str, set[str]] = field(default_factory=dict)
+    stdlib: dict[str, set[str]] = field(default_factory=dict)
 
     def cycles(self) -> list[list[str]]:
         """Strongly connected components of more than one module (or a module importing itself)."""
@@ -74,7 +75,7 @@ def build_graph(src: Path, first_party: tuple[str, ...] | None = None) -> Import
         for path in sorted(root.rglob("*.py")):
             graph.files[module_name(root, path)] = path
     for module, path in graph.files.items():
-        internal, external = set(), set()
+        internal, external, stdlib = set(), set(), set()
         is_package = path.name == "__init__.py"
         for node in ast.walk(ast.parse(path.read_text(), str(path))):
             targets: list[str] = []
@@ -95,8 +96,11 @@ def build_graph(src: Path, first_party: tuple[str, ...] | None = None) -> Import
                         target = target.rsplit(".", 1)[0]
                     if target != module:
                         internal.add(target)
-                elif top not in sys.stdlib_module_names and top != "__future__":
+                elif top in sys.stdlib_module_names:
+                    stdlib.add(top)
+                elif top != "__future__":
                     external.add(top)
         graph.internal[module] = internal
         graph.external[module] = external
+        graph.stdlib[module] = stdlib
     return graph

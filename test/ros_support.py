@@ -5,13 +5,12 @@ from __future__ import annotations
 import contextlib
 import itertools
 import os
-import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-from tbtl_learner.ros.processes import command, wait_or_kill  # noqa: F401 - command: the tests' way to name a node's program
+from tbtl_learner.ros.processes import NodeProcess, command  # noqa: F401 - command: the tests' way to name a program
 
 _domains = itertools.count((os.getpid() * 7) % 60)
 
@@ -26,43 +25,21 @@ def ros_env(domain_id: int) -> dict[str, str]:
             "PYTHONUNBUFFERED": "1"}
 
 
-class NodeProcess:
-    """A node (or tool) started as a subprocess; stopped by its PID."""
-
-    def __init__(self, argv: list[str], domain_id: int, log_dir: Path, name: str) -> None:
-        self.log_path = log_dir / f"{name}.log"
-        self._log = open(self.log_path, "w")  # noqa: SIM115 - closed in stop()
-        self.proc = subprocess.Popen(argv, env=ros_env(domain_id), stdout=self._log, stderr=subprocess.STDOUT)
-
-    @property
-    def pid(self) -> int:
-        return self.proc.pid
-
-    def running(self) -> bool:
-        return self.proc.poll() is None
-
-    def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
-        if self.running():
-            self.proc.send_signal(sig)
-            wait_or_kill(self.proc, timeout)
-        self._log.close()
-        return self.proc.returncode
-
-    def log(self) -> str:
-        self._log.flush()
-        return self.log_path.read_text()
+def node_process(argv: list[str], domain_id: int, log_dir: Path, name: str) -> NodeProcess:
+    """A node (or tool) started as a subprocess on its own domain, its log ``log_dir/name.log``; stopped by PID."""
+    return NodeProcess(argv, log_dir / f"{name}.log", ros_env(domain_id))
 
 
 def start_sim(domain_id: int, log_dir: Path, *params: str, name: str = "sim_node") -> NodeProcess:
     args = [*command("sim_node", "tbtl_sim.ros.sim_node"), "--ros-args", *(x for p in params for x in ("-p", p))]
-    return NodeProcess(args, domain_id, log_dir, name)
+    return node_process(args, domain_id, log_dir, name)
 
 
 def start_policy(domain_id: int, log_dir: Path, *params: str, name: str = "policy_node") -> NodeProcess:
     """``name`` names the log file (give two nodes in one folder different names)."""
     args = [*command("policy_node", "tbtl_policy.ros.policy_node"), "--ros-args", "-p", "use_sim_time:=true",
             *(x for p in params for x in ("-p", p))]
-    return NodeProcess(args, domain_id, log_dir, name)
+    return node_process(args, domain_id, log_dir, name)
 
 
 @contextlib.contextmanager

@@ -3,12 +3,15 @@ ROS, and it stops them cleanly; the launch files, where launch_ros exists."""
 
 import importlib.util
 import os
+import re
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 from ros_support import new_domain_id, ros_env
 
+pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -21,7 +24,7 @@ def test_bringup_runs_an_episode_over_ros_and_stops_cleanly(tmp_path):
                           timeout=120)
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out
-    assert "episode 1/1 reach" in out and "success" in out, out
+    assert re.search(r"episode 1/1 reach \{[^}]*\}: success, cost", out), out  # that episode's own line
     assert "[bringup] stopping" in out
     leftover = subprocess.run(["pgrep", "-f", f"--params-file {tmp_path}"], capture_output=True, text=True)
     assert leftover.stdout.strip() == "", f"processes left running: {leftover.stdout}"
@@ -39,8 +42,79 @@ def test_launch_files_describe_the_nodes():
         assert isinstance(module.generate_launch_description(), LaunchDescription)
 
 
-def test_launch_files_are_valid_python():
-    for path in (ROOT / "src").glob("*/launch/*.launch.py"):
-        compile(path.read_text(), str(path), "exec")
-    assert len(list((ROOT / "src").glob("*/launch/*.launch.py"))) == 4
-    assert os.access(ROOT / "scripts" / "bringup.sh", os.R_OK)
+class _Recorded:
+    """Stands in for a launch action or substitution: records what it was given."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        self.args, self.kwargs = args, kwargs
+
+
+def _stub_launch_modules(monkeypatch) -> None:
+    """launch and launch_ros are not on PyPI: replace them by recorders, so the launch files run here."""
+    import sys
+    import types
+
+    names = {"launch": ["LaunchDescription"], "launch.actions": ["DeclareLaunchArgument", "OpaqueFunction"],
+             "launch.substitutions": ["LaunchConfiguration", "PathJoinSubstitution"],
+             "launch_ros": [], "launch_ros.actions": ["Node"], "launch_ros.substitutions": ["FindPackageShare"]}
+    for module, classes in names.items():
+        stub = types.ModuleType(module)
+        for name in classes:
+            setattr(stub, name, type(name, (_Recorded,), {}))
+        monkeypatch.setitem(sys.modules, module, stub)
+
+
+def test_the_launch_files_start_installed_programs_with_the_shipped_parameters(monkeypatch):
+    """What each launch file would start: every Node names a program colcon installed, in /tbtl, and the
+    system launch defaults to tbtl_bringup's installed config/tbtl.yaml (compiling the files proved nothing)."""
+    _stub_launch_modules(monkeypatch)
+    install = ROOT / "install"
+    launched = {}
+    for path in sorted((ROOT / "src").glob("*/launch/*.launch.py")):
+        spec = importlib.util.spec_from_file_location(path.stem.replace(".", "_"), path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        description = module.generate_launch_description()
+        entities = list(description.args[0])
+        nodes = [e for e in entities if type(e).__name__ == "Node"]
+        for e in entities:  # the single-node files build their Node in an OpaqueFunction
+            if type(e).__name__ == "OpaqueFunction":
+                context = type("Context", (), {})()
+                monkeypatch.setattr(sys.modules["launch.substitutions"].LaunchConfiguration, "perform",
+                                    lambda self, _: "", raising=False)
+                nodes += e.kwargs["function"](context)
+        arguments = {e.args[0]: e.kwargs.get("default_value") for e in entities if type(e).__name__ ==
+                     "DeclareLaunchArgument"}
+        launched[path.name] = ([(n.kwargs["package"], n.kwargs["executable"]) for n in nodes], arguments)
+        for node in nodes:
+            program = install / node.kwargs["package"] / "lib" / node.kwargs["package"] / node.kwargs["executable"]
+            assert os.access(program, os.X_OK), f"{path.name} launches {program}, which is not installed"
+            assert node.kwargs["namespace"] == "tbtl"
+    assert launched["tbtl.launch.py"][0] == [("tbtl_sim", "sim_node"), ("tbtl_policy", "policy_node"),
+                                             ("tbtl_learner", "learner_node")]
+    default = launched["tbtl.launch.py"][1]["params_file"]
+    package, *parts = [a.args[0] if isinstance(a, _Recorded) else a for a in default.args[0]]
+    assert package == "tbtl_bringup"
+    assert (install / package / "share" / package / Path(*parts)).resolve() == \
+        (ROOT / "src" / "tbtl_bringup" / "config" / "tbtl.yaml").resolve()
+    assert {name for name in launched} == {"tbtl.launch.py", "sim_node.launch.py", "policy_node.launch.py",
+                                           "learner_node.launch.py"}
+
+
+def test_a_command_line_value_overrides_the_shipped_parameter_file(tmp_path):
+    """With the file's /** section first, rcl let its node sections beat `-p` (the main job's learner then ran
+    the file's three start-up episodes during the demo's own and its reset_task was refused)."""
+    shipped = ROOT / "src" / "tbtl_bringup" / "config" / "tbtl.yaml"
+    code = f"""
+import rclpy
+from rclpy.node import Node
+rclpy.init(args=["x", "--ros-args", "--params-file", "{shipped}", "-p", "episodes_on_start:=0", "-p",
+                 "control_rate:=60.0"])
+node = Node("learner_node", namespace="/tbtl")
+print(node.declare_parameter("episodes_on_start", 7).value, node.declare_parameter("control_rate", 1.0).value,
+      node.declare_parameter("runs_dir", "").value)
+"""
+    out = subprocess.run([sys.executable, "-c", code], env=ros_env(new_domain_id()), capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["0", "60.0", "out/runs"]  # both overridden; the rest from the file

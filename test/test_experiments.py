@@ -2,12 +2,16 @@
 
 import csv
 import json
+import os
 
+import pytest
 from ros_support import new_domain_id
 
 from tbtl_learner.study.cli import main
 from tbtl_learner.study.schema import METHODS, QUICK, seed_targets
 from tbtl_sim.core.families import FAMILIES
+
+pytestmark = [pytest.mark.e2e, pytest.mark.ros]
 
 
 def test_quick_study_runs_every_pair_and_method_and_writes_the_report(tmp_path, capsys, monkeypatch):
@@ -34,6 +38,17 @@ def test_quick_study_runs_every_pair_and_method_and_writes_the_report(tmp_path, 
         assert (tmp_path / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     out = capsys.readouterr().out
     assert "ETA" in out and "rollouts" in out  # progress on the terminal
+    # The report says where it ran and which scale it is from what the study recorded (it hard-coded
+    # "2 cores (process pool)" and guessed --quick from the budget).
+    assert f"on {os.cpu_count()} cores, process pool (" in report
+    assert transfer["scale"]["name"] == "quick"
+    full = tmp_path / "as_full"
+    full.mkdir()
+    transfer["scale"]["name"], transfer["machine"] = "full", "3 cores, Ray (3 actors)"
+    (full / "transfer.json").write_text(json.dumps(transfer))
+    assert main(["report", "--out", str(full)]) == 0
+    report = (full / "REPORT.md").read_text()
+    assert "--quick` smoke scale" not in report and "on 3 cores, Ray (3 actors)." in report
 
 
 def test_seeds_learn_different_targets_of_the_fifty():

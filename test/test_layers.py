@@ -24,6 +24,9 @@ from import_graph import build_graph
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 CORE_LIBRARIES = {"numpy", "pybullet", "cma", "tensorly"}
+# A pure core runs no programs (latent_skills ran git for a version string). The process pool is the
+# one exception: the core's evaluator interface includes it (multiprocessing, not subprocess).
+CORE_FORBIDDEN_STDLIB = {"subprocess"}
 
 
 def layer(module: str) -> str:
@@ -66,6 +69,9 @@ def layer_violations(graph) -> list[str]:
             extra = graph.external[module] - CORE_LIBRARIES
             if extra:
                 problems.append(f"{module} imports {sorted(extra)} (a pure core uses only {sorted(CORE_LIBRARIES)})")
+            spawning = graph.stdlib[module] & CORE_FORBIDDEN_STDLIB
+            if spawning:
+                problems.append(f"{module} imports {sorted(spawning)} (a pure core starts no programs)")
     return problems
 
 
@@ -106,10 +112,12 @@ def test_the_checker_catches_a_hidden_cycle_and_an_impure_core(tmp_path):
     (pkg / "__init__.py").write_text("")
     (pkg / "core" / "__init__.py").write_text("")
     (pkg / "ros" / "__init__.py").write_text("")
-    (pkg / "core" / "a.py").write_text("import numpy\n\n\ndef f():\n    import rclpy\n    from tbtl_demo_pkg.ros import b\n")
+    (pkg / "core" / "a.py").write_text("import numpy\n\n\ndef f():\n    import rclpy, subprocess\n"
+                                       "    from tbtl_demo_pkg.ros import b\n")
     (pkg / "ros" / "b.py").write_text("from tbtl_demo_pkg.core.a import f\n")
     demo = build_graph(tmp_path / "src")
     assert demo.cycles() == [["tbtl_demo_pkg.core.a", "tbtl_demo_pkg.ros.b"]]
     problems = layer_violations(demo)
     assert "tbtl_demo_pkg.core.a -> tbtl_demo_pkg.ros.b (core must not import ros)" in problems
     assert any("imports ['rclpy']" in p for p in problems)
+    assert any("imports ['subprocess']" in p for p in problems)

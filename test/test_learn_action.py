@@ -4,9 +4,10 @@ import sys
 import threading
 from pathlib import Path
 
+import pytest
 import rclpy
 from action_msgs.msg import GoalStatus
-from ros_support import NodeProcess, command, new_domain_id, start_policy, start_sim, wait_until
+from ros_support import command, new_domain_id, node_process, start_policy, start_sim, wait_until
 
 from tbtl_learner.core.artifacts import load_latent_skills, load_policies
 from tbtl_learner.core.rollout import InProcessRollout
@@ -16,6 +17,8 @@ from tbtl_msgs.msg import LearningProgress
 from tbtl_msgs.srv import DescribeLatentSkills
 from tbtl_sim.core.physics import PhysicsConfig, StringModel
 from tbtl_sim.core.tasks import target_variants
+
+pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -33,7 +36,7 @@ def send(client: GoalSender, goal: Learn.Goal, timeout: float = 120.0):
 def test_learn_action_over_ros_and_in_process(tmp_path):
     domain = new_domain_id()
     sim, policy = start_sim(domain, tmp_path), start_policy(domain, tmp_path)
-    learner = NodeProcess([*command("learner_node", "tbtl_learner.ros.learner_node"), "--ros-args",
+    learner = node_process([*command("learner_node", "tbtl_learner.ros.learner_node"), "--ros-args",
                            "-p", f"runs_dir:={tmp_path / 'runs'}"], domain, tmp_path, "learner_node")
     context = init_context(domain)
     node = rclpy.create_node("learn_test", context=context)
@@ -105,7 +108,7 @@ def test_the_module_form_of_the_learner_reports_progress_and_refuses_what_it_can
     progress report; a goal re-sent with other sources resumed the old run; a budget below one generation
     'succeeded' with 0 rollouts; a count of 0 silently meant 4 targets."""
     domain = new_domain_id()
-    learner = NodeProcess([sys.executable, "-m", "tbtl_learner.ros.learner_node", "--ros-args",
+    learner = node_process([sys.executable, "-m", "tbtl_learner.ros.learner_node", "--ros-args",
                            "-p", f"runs_dir:={tmp_path / 'runs'}"], domain, tmp_path, "learner_module")
     client = LearnClient(domain, "/tbtl/learn")
     try:
@@ -143,7 +146,7 @@ def test_the_learner_learns_in_the_world_of_the_shared_parameter_file(tmp_path):
                       .replace("episodes_on_start: 3", "episodes_on_start: 0")
                       .replace("runs_dir: out/runs", f"runs_dir: {tmp_path / 'runs'}"))
     domain = new_domain_id()
-    nodes = [NodeProcess([*command(name, module), "--ros-args", "--params-file", str(params)], domain, tmp_path, name)
+    nodes = [node_process([*command(name, module), "--ros-args", "--params-file", str(params)], domain, tmp_path, name)
              for name, module in (("sim_node", "tbtl_sim.ros.sim_node"), ("policy_node", "tbtl_policy.ros.policy_node"),
                                   ("learner_node", "tbtl_learner.ros.learner_node"))]
     client = LearnClient(domain, "/tbtl/learn")

@@ -4,9 +4,12 @@ import json
 import subprocess
 import sys
 
+import pytest
 from ros_support import new_domain_id, ros_env
 
 from tbtl_learner.ros.bags import read_messages
+
+pytestmark = [pytest.mark.e2e, pytest.mark.ros]
 
 
 def test_main_job_learns_over_ros_records_a_bag_and_writes_pictures(tmp_path):

@@ -17,7 +17,7 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from rclpy.action import ActionServer
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from ros_support import NodeProcess, command, new_domain_id, start_policy, start_sim, wait_until
+from ros_support import command, new_domain_id, node_process, start_policy, start_sim, wait_until
 
 from tbtl_learner.core.demonstrations import imitation_policy
 from tbtl_learner.core.evaluation import InProcessEvaluator, RolloutJob
@@ -33,6 +33,8 @@ from tbtl_policy.core.network import weights_to_message_fields
 from tbtl_sim.core.families import FAMILY_REGISTRY
 from tbtl_sim.core.physics import ArmWorld
 from tbtl_sim.core.tasks import TaskVariant, target_variants
+
+pytestmark = pytest.mark.ros
 
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 DT = 1.0 / 120.0
@@ -187,14 +189,14 @@ def system(tmp_path_factory):
     logs = tmp_path_factory.mktemp("reliability")
     sim = start_sim(domain, logs, "watchdog_timeout:=0.3")
     policy = start_policy(domain, logs)
-    learner = NodeProcess([*command("learner_node", "tbtl_learner.ros.learner_node"), "--ros-args",
+    learner = node_process([*command("learner_node", "tbtl_learner.ros.learner_node"), "--ros-args",
                            "-p", f"runs_dir:={logs / 'runs'}"], domain, logs, "learner_node")
     # A second sim without a policy, driven by the test with bad commands.
     # (realtime: no second /clock on the domain).
-    bare_sim = NodeProcess([*command("sim_node", "tbtl_sim.ros.sim_node"), "--ros-args", "-r", "__ns:=/bare",
+    bare_sim = node_process([*command("sim_node", "tbtl_sim.ros.sim_node"), "--ros-args", "-r", "__ns:=/bare",
                             "-p", "mode:=realtime", "-p", "watchdog_timeout:=0.5"], domain, logs, "bare_sim")
     # A policy node on the wall clock, fed states by the test.
-    wall_policy = NodeProcess([*command("policy_node", "tbtl_policy.ros.policy_node"), "--ros-args", "-r", "__ns:=/wall"],
+    wall_policy = node_process([*command("policy_node", "tbtl_policy.ros.policy_node"), "--ros-args", "-r", "__ns:=/wall"],
                               domain, logs, "wall_policy")
     client = Client(domain)
     yield {"domain": domain, "client": client, "logs": logs, "nodes": [sim, policy, learner, bare_sim, wall_policy]}
@@ -502,8 +504,8 @@ def test_learner_killed_mid_run_resumes_and_ends_as_uninterrupted(tmp_path):
     domain = new_domain_id()
     runs = tmp_path / "runs"
 
-    def start_learner() -> NodeProcess:
-        return NodeProcess([*command("learner_node", "tbtl_learner.ros.learner_node"), "--ros-args",
+    def start_learner():
+        return node_process([*command("learner_node", "tbtl_learner.ros.learner_node"), "--ros-args",
                             "-p", f"runs_dir:={runs}"], domain, tmp_path, f"learner_{time.monotonic_ns()}")
 
     goal = Learn.Goal(family="reach", method="scratch", target_task_count=2, rollout_budget=320, seed=5,

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from ros_support import NodeProcess, command, cpu_load, new_domain_id, ros_env, start_policy, start_sim, wait_until
+from ros_support import command, cpu_load, new_domain_id, node_process, ros_env, start_policy, start_sim, wait_until
 
 from tbtl_learner.core.demonstrations import imitation_policy
 from tbtl_learner.core.rollout import InProcessRollout
@@ -22,6 +22,8 @@ from tbtl_msgs.srv import ResetTask, SetPolicy
 from tbtl_policy.core.network import weights_to_message_fields
 from tbtl_sim.core.physics import ArmWorld
 from tbtl_sim.core.tasks import TaskVariant, source_variants
+
+pytestmark = pytest.mark.ros
 
 
 @pytest.fixture(scope="module")
@@ -178,7 +180,7 @@ def test_realtime_mode_runs_on_the_wall_clock_with_the_cpus_loaded(tmp_path):
     a fault); now it starts when the policy is armed."""
     domain = new_domain_id()
     sim = start_sim(domain, tmp_path, "mode:=realtime", "watchdog_timeout:=0.05")
-    policy = NodeProcess([*command("policy_node", "tbtl_policy.ros.policy_node")], domain, tmp_path, "policy_wall")
+    policy = node_process([*command("policy_node", "tbtl_policy.ros.policy_node")], domain, tmp_path, "policy_wall")
     context = init_context(domain)
     commander = EpisodeCommander(context=context)
     try:

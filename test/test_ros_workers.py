@@ -3,8 +3,9 @@
 from pathlib import Path
 
 import numpy as np
+import pytest
 import rclpy
-from ros_support import NodeProcess, new_domain_id
+from ros_support import new_domain_id, node_process
 
 from tbtl_learner.core.evaluation import InProcessEvaluator
 from tbtl_learner.core.learning import LearnConfig, TransferLearner
@@ -12,12 +13,14 @@ from tbtl_learner.ros.commander import init_context
 from tbtl_learner.ros.ros_evaluator import RosEvaluator
 from tbtl_sim.core.tasks import target_variants
 
+pytestmark = pytest.mark.ros
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_two_worker_pairs_share_a_population_and_give_the_in_process_results(tmp_path):
     domain = new_domain_id()
-    workers = NodeProcess(["bash", str(ROOT / "scripts" / "ros_workers.sh"), "2"], domain, tmp_path, "ros_workers")
+    workers = node_process(["bash", str(ROOT / "scripts" / "ros_workers.sh"), "2"], domain, tmp_path, "ros_workers")
     context = init_context(domain)
     evaluator = None
     try:

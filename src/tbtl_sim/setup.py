@@ -14,6 +14,7 @@ setup(
         ("share/" + package_name + "/launch", glob("launch/*.py")),
     ],
     install_requires=["setuptools"],
+    extras_require={"test": ["pytest"]},  # colcon test runs the package's test/ (its unit tests)
     zip_safe=True,
     maintainer="tbtl developers",
     maintainer_email="tbtl@example.org",

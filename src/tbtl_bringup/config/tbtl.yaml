@@ -2,19 +2,6 @@
 # Every parameter with its unit and range: `ros2 param describe`, or PARAMETERS in each node's module.
 # Values here are the defaults unless a comment says otherwise.
 
-# The world and its control rate, for every node at once: sim_node simulates it, policy_node runs at
-# control_rate and clamps to max_acceleration, learner_node learns in it (its in-process, pool and Ray
-# evaluators) and sends policies for its control period. Change a value here, never per node.
-/**:
-  ros__parameters:
-    physics_rate: 240.0          # Hz, a whole multiple of control_rate
-    control_rate: 120.0          # Hz
-    max_acceleration: 40.0       # m/s^2 per axis
-    max_speed: 4.0               # m/s per axis
-    workspace_x: [-0.7, 0.7]     # m around home
-    workspace_z: [-0.5, 0.5]     # m around home
-    string_stiffness: 100.0      # N/m
-    string_damping: 0.5          # N s/m
 /tbtl/sim_node:
   ros__parameters:
     family: bic                  # initial task: reach | throw | bic | cast
@@ -41,3 +28,18 @@
     pool_workers: 0              # processes of the pool evaluator / actors of the ray evaluator (0 = one per core)
     ray_address: ""              # ray evaluator: "" = start Ray locally, else a cluster (ray://head:10001)
     ros_workers: [""]            # ros evaluator: [""] = the pair in /tbtl; or [/w0, /w1] (scripts/ros_workers.sh)
+# The world and its control rate, for every node at once: sim_node simulates it, policy_node runs at
+# control_rate and clamps to max_acceleration, learner_node learns in it (its in-process, pool and Ray
+# evaluators) and sends policies for its control period. Change a value here, never per node.
+# This section stays LAST: rcl merges `--ros-args -p name:=value` into the `/**` entry, and a later
+# entry wins, so with `/**` first a -p could not override a value of the node sections above.
+/**:
+  ros__parameters:
+    physics_rate: 240.0          # Hz, a whole multiple of control_rate
+    control_rate: 120.0          # Hz
+    max_acceleration: 40.0       # m/s^2 per axis
+    max_speed: 4.0               # m/s per axis
+    workspace_x: [-0.7, 0.7]     # m around home
+    workspace_z: [-0.5, 0.5]     # m around home
+    string_stiffness: 100.0      # N/m
+    string_damping: 0.5          # N s/m

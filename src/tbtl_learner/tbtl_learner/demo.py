@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import queue
 import shutil
 import signal
 import subprocess
@@ -102,24 +103,40 @@ def learn_over_ros(context, goal: Learn.Goal, timeout: float) -> tuple[Learn.Res
         spinner.join(timeout=2.0)
 
 
-def record_episode_bag(commander: EpisodeCommander, variant, weights, path: Path) -> dict:
-    """Run one episode over ROS while ``tbtl record`` writes the live /tbtl topics to ``path``."""
+def record_episode_bag(commander: EpisodeCommander, variant, weights, path: Path, timeout: float = 30.0) -> dict:
+    """Run one episode over ROS while ``tbtl record`` writes the live /tbtl topics to ``path``; the episode
+    starts once the recorder is connected to the publishers of the state and the command."""
     if path.exists():
         shutil.rmtree(path)
     recorder = subprocess.Popen([*command("tbtl", "tbtl_learner.tools.cli"), "record", "-o", str(path)],
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: queue.Queue = queue.Queue()
+    reader = threading.Thread(target=lambda: [lines.put(line) for line in recorder.stdout] + [lines.put(None)],
+                              daemon=True)
+    reader.start()
+    output, needed = [], {"/tbtl/arm_state", "/tbtl/ee_accel_cmd"}
     try:
-        line = recorder.stdout.readline()
-        if not line.startswith("recording"):
-            raise RuntimeError(f"tbtl record did not start: {line.strip()} {recorder.stdout.read()}")
-        time.sleep(1.0)  # subscriptions matched
+        deadline = time.monotonic() + timeout
+        while needed:
+            try:
+                line = lines.get(timeout=max(deadline - time.monotonic(), 0.0))
+            except queue.Empty:
+                raise RuntimeError(f"tbtl record did not connect to {sorted(needed)} within {timeout:g} s: "
+                                   f"{''.join(output)}") from None
+            if line is None:
+                raise RuntimeError(f"tbtl record ended before recording: {''.join(output)}")
+            output.append(line)
+            if line.startswith("matched "):
+                needed.discard(line.split(maxsplit=1)[1].strip())
         result = commander.run(variant, weights)
-        time.sleep(0.5)
     finally:
         recorder.send_signal(signal.SIGINT)
-        output, _ = recorder.communicate(timeout=30)
+        recorder.wait(30)
+        reader.join(5)
+    while (line := lines.get_nowait() if not lines.empty() else None) is not None:
+        output.append(line)
     if recorder.returncode != 0:
-        raise RuntimeError(f"tbtl record failed: {output}")
+        raise RuntimeError(f"tbtl record failed: {''.join(output)}")
     return {"result": result, "bag": bag_info(path)}
 
 

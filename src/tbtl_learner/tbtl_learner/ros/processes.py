@@ -1,6 +1,7 @@
-"""Nodes (and tools) started as processes by the main job, the ROS validation and the tests; stopped by PID.
+"""Programs (nodes, tools) started as processes and stopped by PID: the one launcher of the main job, the
+ROS validation, the tests and the benchmarks.
 
-No rclpy here: the processes are the ROS programs, this only starts and stops them.
+No rclpy here: the processes are the ROS programs; this only starts and stops them.
 """
 
 from __future__ import annotations
@@ -27,34 +28,68 @@ def wait_or_kill(proc: subprocess.Popen, timeout: float = 10.0) -> int:
         return proc.wait(5)
 
 
+class NodeProcess:
+    """One program, its output in ``log`` (None: discarded), in ``env`` (None: this process's environment)."""
+
+    def __init__(self, argv: list[str], log: Path | None = None, env: dict[str, str] | None = None) -> None:
+        self.log_path = log
+        if log is not None:
+            log.parent.mkdir(parents=True, exist_ok=True)
+        self._log = open(log, "w") if log is not None else None  # noqa: SIM115 - closed in stop()
+        self.proc = subprocess.Popen(argv, env=env, stdout=self._log or subprocess.DEVNULL, stderr=subprocess.STDOUT)
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def running(self) -> bool:
+        return self.proc.poll() is None
+
+    def send(self, sig: int) -> None:
+        if self.running():
+            self.proc.send_signal(sig)
+
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
+        """Send ``sig``, wait up to ``timeout`` s, then SIGKILL; the return code."""
+        self.send(sig)
+        code = wait_or_kill(self.proc, timeout)
+        if self._log is not None and not self._log.closed:
+            self._log.close()
+        return code
+
+    def log(self) -> str:
+        """What the program wrote so far."""
+        if self.log_path is None:
+            return ""
+        if self._log is not None and not self._log.closed:
+            self._log.flush()
+        return self.log_path.read_text()
+
+
 class NodeProcesses:
-    """Started programs with a log file each; :meth:`stop` sends SIGINT, then SIGKILL after ``timeout``."""
+    """Named programs started together; :meth:`stop` sends SIGINT to all, then SIGKILL after ``timeout``."""
 
     def __init__(self) -> None:
-        self.procs: list[tuple[str, subprocess.Popen, object]] = []
+        self.procs: list[tuple[str, NodeProcess]] = []
 
-    def start(self, name: str, module: str, log: Path, *ros_args: str) -> subprocess.Popen:
+    def start(self, name: str, module: str, log: Path, *ros_args: str, env: dict[str, str] | None = None) -> NodeProcess:
         """Run ``name`` (or ``python -m module``) with ``--ros-args ros_args``, output to ``log``."""
-        log.parent.mkdir(parents=True, exist_ok=True)
-        out = open(log, "w")  # noqa: SIM115 - closed in stop()
-        proc = subprocess.Popen([*command(name, module), "--ros-args", *ros_args], stdout=out, stderr=subprocess.STDOUT)
-        self.procs.append((name, proc, out))
-        return proc
+        process = NodeProcess([*command(name, module), "--ros-args", *ros_args], log, env)
+        self.procs.append((name, process))
+        return process
 
     def check(self) -> None:
         """``RuntimeError`` naming the first program that has exited."""
-        for name, proc, _ in self.procs:
-            if proc.poll() is not None:
-                raise RuntimeError(f"{name} exited with code {proc.returncode}; see its log")
+        for name, process in self.procs:
+            if not process.running():
+                raise RuntimeError(f"{name} exited with code {process.proc.returncode}; see its log")
 
     def stop(self, timeout: float = 10.0) -> None:
-        for _, proc, _ in self.procs:
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-        for _, proc, out in self.procs:
-            wait_or_kill(proc, timeout)
-            out.close()
+        for _, process in self.procs:
+            process.send(signal.SIGINT)
+        for _, process in self.procs:
+            process.stop(signal.SIGINT, timeout)
 
     @property
     def names(self) -> list[str]:
-        return [name for name, _, _ in self.procs]
+        return [name for name, _ in self.procs]

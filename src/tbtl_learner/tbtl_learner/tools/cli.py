@@ -3,7 +3,8 @@
     tbtl topics                               names and types of the topics on the graph
     tbtl echo TOPIC [--once] [--field F]      messages as YAML, like ``ros2 topic echo``
     tbtl hz TOPIC [--window N]                receive rate, like ``ros2 topic hz``
-    tbtl record [TOPICS...] -o DIR            a rosbag2 bag in MCAP storage (default: all /tbtl topics)
+    tbtl record [TOPICS...] -o DIR            a rosbag2 bag in MCAP storage (default: all /tbtl topics);
+                                              prints "matched TOPIC" once a publisher of TOPIC is connected
     tbtl bag info DIR                         what a bag holds
 
 Uses the environment's ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE like any ROS 2 tool.
@@ -19,6 +20,7 @@ import time
 
 import numpy as np
 import rclpy
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -187,6 +189,7 @@ def cmd_record(node: Node, args) -> int:
     signal.signal(signal.SIGINT, request_stop)
     signal.signal(signal.SIGTERM, request_stop)
     errors: list[str] = []
+    matched: set[str] = set()
     for topic in topics:
         bag.add_topic(topic, graph[topic])
 
@@ -198,16 +201,27 @@ def cmd_record(node: Node, args) -> int:
             except BagError as error:
                 errors.append(str(error))
 
-        node.create_subscription(message_class(graph[topic]), topic, on_message, _qos_for(node, topic, 1000), raw=True)
+        def on_matched(info, topic: str = topic) -> None:
+            if info.current_count > 0 and topic not in matched:
+                matched.add(topic)
+                print(f"matched {topic}", flush=True)  # a publisher is connected: its messages will be recorded
+
+        node.create_subscription(message_class(graph[topic]), topic, on_message, _qos_for(node, topic, 1000), raw=True,
+                                 event_callbacks=SubscriptionEventCallbacks(matched=on_matched))
     print(f"recording {', '.join(topics)} to {args.output} (Ctrl-C to stop)", flush=True)
     started = time.monotonic()
     while not stop["now"] and not errors:
         rclpy.spin_once(node, timeout_sec=0.05)
         if args.duration is not None and time.monotonic() - started >= args.duration:
             break
-    # Drain what has arrived, then finalise the bag (metadata.yaml, MCAP summary).
-    for _ in range(100):
-        rclpy.spin_once(node, timeout_sec=0.0)
+    # Drain what is still in flight (until 0.2 s pass without a message, at most 2 s), then finalise the
+    # bag (metadata.yaml, MCAP summary).
+    quiet_since, drain_end = time.monotonic(), time.monotonic() + 2.0
+    while time.monotonic() - quiet_since < 0.2 and time.monotonic() < drain_end and not errors:
+        before = sum(bag.counts.values())
+        rclpy.spin_once(node, timeout_sec=0.05)
+        if sum(bag.counts.values()) != before:
+            quiet_since = time.monotonic()
     try:
         bag.close()
     except BagError as error:

@@ -94,7 +94,7 @@ def test_brake_to_rest_stops_the_arm_with_safe_stop_ticks():
 
 def test_results_equal_the_golden_episodes(rollout):
     """The hot path's speed-ups change no result: the trajectories recorded by the reference code
-    (test/make_golden_episodes.py: catches, basket throws, touches, random motion) are reproduced
+    (src/tbtl_learner/test/make_golden_episodes.py: catches, basket throws, touches, random motion) are reproduced
     bit for bit, in an order that interleaves scenes."""
     from make_golden_episodes import OUT, trajectory_digest
 

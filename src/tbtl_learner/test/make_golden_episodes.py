@@ -1,4 +1,4 @@
-"""Writes test/data/golden_episodes.json: fixed (variant, W) inputs and the results they gave.
+"""Writes src/tbtl_learner/test/data/golden_episodes.json: fixed (variant, W) inputs and the results they gave.
 
 Run once, before a change to the simulation's hot path, with the code whose results are the
 reference; ``test_rollout.py::test_results_equal_the_golden_episodes`` then checks that the

@@ -40,6 +40,7 @@ def test_gain_repair_keeps_pd_gains_stable():
     assert repair(default_weights())[1] == 0.0
 
 
+@pytest.mark.e2e
 def test_reach_from_scratch_learns(pool):
     targets = target_variants("reach", 3)
     result = TransferLearner(targets, LearnConfig(method="scratch", budget=1500, seed=0)).run(pool)
@@ -49,6 +50,7 @@ def test_reach_from_scratch_learns(pool):
     assert result.rollouts_used <= 1500
 
 
+@pytest.mark.e2e
 def test_tensor_transfer_from_throw_beats_scratch_on_bic(pool, tmp_path):
     sources = imitation_sources("throw", cache=tmp_path)
     targets = target_variants("bic", 2)
@@ -76,6 +78,12 @@ def test_resume_equals_uninterrupted(tmp_path, method):
     assert np.array_equal(rest.weights, whole.weights) and np.array_equal(rest.costs, whole.costs)
     assert rest.total_cost == whole.total_cost and rest.rollouts_used == whole.rollouts_used
     assert [p.mean_cost for p in rest.history] == [p.mean_cost for p in whole.history]
+
+
+def test_a_budget_below_one_generation_is_refused():
+    """It 'succeeded' with 0 rollouts and cost inf."""
+    with pytest.raises(ValueError, match=r"budget of 20 rollouts is less than one generation of scratch on 4 target"):
+        TransferLearner(target_variants("reach", 4), LearnConfig(method="scratch", budget=20))
 
 
 def test_bad_configuration_is_named():
