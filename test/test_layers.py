@@ -6,7 +6,7 @@ Layers, bottom to top (README, "Layout"):
   cma and tensorly only; they import only cores.
 * beside each other above the cores: ``tbtl_sim.figures`` (matplotlib), ``tbtl_learner.engines``
   (Ray), the ROS adapters (``*.ros``: rclpy, messages) and the evaluator factory
-  ``tbtl_learner.evaluators`` (the one place that knows every evaluator).
+  ``tbtl_learner.ros.evaluators`` (the one place that knows every evaluator).
 * ``tbtl_learner.study`` (the paper's experiments; its ROS validation drives the ROS adapters) and
   ``tbtl_learner.tools`` (the ``tbtl`` command, bags).
 * ``tbtl_learner.demo``: the main job, on top; nothing imports it.
@@ -33,22 +33,21 @@ def layer(module: str) -> str:
     parts = module.split(".")
     if len(parts) == 1:
         return "package"
-    if parts[1] in ("core", "ros", "engines", "study", "tools", "demo", "evaluators", "figures"):
+    if parts[1] in ("core", "ros", "engines", "study", "tools", "demo", "figures"):
         return parts[1]
     raise AssertionError(f"{module} is in no layer; put it under core/, ros/, ... (see this test's docstring)")
 
 
 # layer -> layers it must never import
 FORBIDDEN = {
-    "core": {"ros", "engines", "study", "tools", "demo", "evaluators", "figures"},
-    "engines": {"ros", "study", "tools", "demo", "evaluators", "figures"},
-    "figures": {"ros", "engines", "study", "tools", "demo", "evaluators"},
+    "core": {"ros", "engines", "study", "tools", "demo", "figures"},
+    "engines": {"ros", "study", "tools", "demo", "figures"},
+    "figures": {"ros", "engines", "study", "tools", "demo"},
     "ros": {"study", "tools", "demo", "figures"},
-    "evaluators": {"study", "tools", "demo", "figures"},
     "study": {"tools", "demo"},
     "tools": {"study", "demo"},
     "demo": set(),
-    "package": {"ros", "engines", "study", "tools", "demo", "evaluators", "figures"},
+    "package": {"ros", "engines", "study", "tools", "demo", "figures"},
 }
 
 

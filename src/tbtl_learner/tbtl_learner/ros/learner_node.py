@@ -38,9 +38,9 @@ from tbtl_learner.core.latent_skills import LatentSkills
 from tbtl_learner.core.rollout import InProcessRollout
 from tbtl_learner.core.runs import LearnRequest, run_learning
 from tbtl_learner.core.sources import imitation_sources
-from tbtl_learner.evaluators import make_evaluator
 from tbtl_learner.ros.bags import write_episode_bag
 from tbtl_learner.ros.commander import EpisodeCommander, EpisodeError
+from tbtl_learner.ros.evaluators import make_evaluator
 from tbtl_msgs.action import Learn
 from tbtl_msgs.msg import LearningProgress
 from tbtl_msgs.srv import DescribeLatentSkills, LoadLatentSkills, SaveLatentSkills

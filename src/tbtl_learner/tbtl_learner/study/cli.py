@@ -26,7 +26,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from tbtl_learner.evaluators import make_evaluator
+from tbtl_learner.ros.evaluators import make_evaluator
 from tbtl_learner.study.curriculum import curriculum_study
 from tbtl_learner.study.report import write_report
 from tbtl_learner.study.schema import FULL, METHODS, QUICK, Scale

@@ -1,5 +1,8 @@
 """The evaluator factory: the one place that knows every evaluator (STYLE 13: not the interface module).
 
+It sits with the ROS adapters, above the core and beside the engines, because the learner node needs it;
+it imports no rclpy (nor ray) unless that evaluator is asked for.
+
 ``make_evaluator(kind)`` builds ``inprocess`` and ``pool`` (tbtl_learner.core.evaluation), ``ray``
 (tbtl_learner.engines.ray_evaluator: Ray actors, local or ``address=`` a cluster) or ``ros``
 (tbtl_learner.ros.ros_evaluator: sim+policy pairs over DDS, ``namespace=`` one or a list). Ray and
