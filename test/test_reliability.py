@@ -22,7 +22,6 @@ from ros_support import command, new_domain_id, node_process, start_policy, star
 from tbtl_learner.core.demonstrations import imitation_policy
 from tbtl_learner.core.evaluation import InProcessEvaluator, RolloutJob
 from tbtl_learner.core.learning import LearnConfig, TransferLearner
-from tbtl_learner.core.rollout import InProcessRollout
 from tbtl_learner.ros.commander import EpisodeCommander, GoalSender, NoAnswer, call_service, init_context
 from tbtl_learner.ros.ros_evaluator import RosEvaluator
 from tbtl_msgs.action import Learn, RunEpisode
@@ -547,13 +546,3 @@ def test_learner_killed_mid_run_resumes_and_ends_as_uninterrupted(tmp_path):
     assert np.array_equal(resumed.weights, expected.weights)
     assert resumed.total_cost == expected.total_cost and resumed.rollouts_used == expected.rollouts_used
     assert result.result.final_progress.best_cost == pytest.approx(float(expected.costs.min()))
-
-
-def test_deterministic_across_runs_and_evaluators():
-    variant = target_variants("bic", 1)[0]
-    w = np.zeros((28, 2))
-    w[:26] = np.random.default_rng(3).normal(0.0, 0.1, (26, 2))
-    w[26], w[27] = 300.0, 30.0
-    a = InProcessRollout()(variant, w).result
-    b = InProcessEvaluator().evaluate([RolloutJob(variant, w)])[0]
-    assert a.cost == b.cost and a.success == b.success

@@ -204,6 +204,25 @@ def test_realtime_mode_runs_on_the_wall_clock_with_the_cpus_loaded(tmp_path):
         sim.stop()
 
 
+def test_a_policy_with_non_finite_actions_ends_alike_in_process_and_over_ros(system):
+    """A NaN command was zeroed in-process but dropped (and watchdog-faulted) over ROS: the two paths gave
+    different episodes for one policy. Now both apply the recorder's rule: no valid command, the safe stop,
+    three in a row end the episode."""
+    variant = TaskVariant("reach", (0.2, 0.1))
+    weights = np.zeros((28, 2))
+    weights[:26] = 1e308  # finite weights whose desired path overflows: every action is non-finite
+    weights[26], weights[27] = 400.0, 40.0
+    rollout = InProcessRollout()
+    with np.errstate(over="ignore", invalid="ignore"):  # the overflow is the point
+        in_process = rollout(variant, weights).result
+    rollout.close()
+    over_ros = system["commander"].run(variant, weights)
+    assert in_process.ticks == over_ros.ticks == 3 and in_process.command_timeouts == over_ros.command_timeouts == 3
+    assert in_process.cost == over_ros.cost
+    assert "no valid command for 3 consecutive ticks" in in_process.fault
+    assert "no valid command for 3 consecutive ticks" in over_ros.fault
+
+
 def test_bad_start_up_parameters_stop_the_sim_with_the_reason(tmp_path):
     """feedback_every: 0 passed start-up (only a later change was checked) and every episode then died of a
     ZeroDivisionError; a one-value task_parameters silently became the first source variant."""
