@@ -6,26 +6,36 @@
    world reset the same way and stepped as often with no Python work per step (only
    ``stepSimulation``), and the step+read bound: the same plus the two calls per step that read
    the ball's state back (what any string model driven from Python needs). Ratio = rate / bound.
-2. Scaling of the process-pool evaluator with 1 and 2 workers on the same batch of ball-in-cup
-   jobs (distinct variants, so scene caching is exercised as in learning).
+2. The batched engine (``tbtl_sim.core.batch``): episodes/s per family and batch size B, next to the
+   sequential rate of the same episodes (each family's imitation policy on B distinct source variants).
+3. Scaling of the process-pool evaluator with 1 and 2 workers on the same batch of ball-in-cup
+   jobs (distinct variants, so scene caching is exercised as in learning), sequential and batched.
+4. With ``--equivalence N``: batched vs sequential on N random RBF+PD policies per family and on the
+   golden episodes: success agreement, the share of equal costs, and the cost differences.
 
-Run: ``. scripts/setup.sh && python scripts/bench_inprocess.py [--episodes N] [--batch M]``.
+Run: ``. scripts/setup.sh && python scripts/bench_inprocess.py [--episodes N] [--batch M] [--sizes B ...]
+[--equivalence N]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import resource
 import time
+from pathlib import Path
 
 import numpy as np
 
 from tbtl_learner.core.demonstrations import imitation_policy
 from tbtl_learner.core.evaluation import ProcessPoolEvaluator, RolloutJob
-from tbtl_learner.core.rollout import InProcessRollout
+from tbtl_learner.core.policy_classes import policy_class
+from tbtl_learner.core.rollout import BatchedRollout, InProcessRollout
 from tbtl_sim.core.families import FAMILIES
-from tbtl_sim.core.tasks import source_variants, target_variants
+from tbtl_sim.core.tasks import sample_variants, source_variants, target_variants
+
+GOLDEN = Path(__file__).resolve().parents[1] / "src" / "tbtl_learner" / "test" / "data" / "golden_episodes.json"
 
 
 def rollout_rate(rollout: InProcessRollout, variant, weights, episodes: int) -> float:
@@ -56,8 +66,58 @@ def raw_physics_rate(rollout: InProcessRollout, variant, episodes: int, read_bal
     return episodes / (time.perf_counter() - start)
 
 
-def pool_rate(workers: int, jobs: list[RolloutJob]) -> float:
-    evaluator = ProcessPoolEvaluator(workers)
+def batched_rate(family: str, weights: np.ndarray, size: int, episodes: int) -> tuple[float, float]:
+    """(batched, sequential) episodes/s on ``episodes`` episodes of ``size`` distinct source variants."""
+    variants = [source_variants(family)[i % 16] for i in range(episodes)]
+    batched, sequential = BatchedRollout(batch_size=size), InProcessRollout()
+    try:
+        batched(variants[:size], [weights] * size)  # worlds built
+        start = time.perf_counter()
+        batched(variants, [weights] * episodes)
+        fast = episodes / (time.perf_counter() - start)
+        for v in set(variants):
+            sequential(v, weights)  # scenes built
+        start = time.perf_counter()
+        for v in variants:
+            sequential(v, weights)
+        return fast, episodes / (time.perf_counter() - start)
+    finally:
+        batched.close()
+        sequential.close()
+
+
+def equivalence(count: int) -> None:
+    """Batched vs sequential on ``count`` random RBF+PD policies per family, and on the golden episodes."""
+    pc = policy_class("rbf_pd")
+    sequential, batched = InProcessRollout(), BatchedRollout()
+    print(f"equivalence, {count} random RBF+PD policies per family (W0 + row_scales N(0, 1), repaired):")
+    print(f"{'family':8s} {'success agree':>14s} {'successes seq/bat':>18s} {'cost equal (1e-9)':>18s} "
+          f"{'|dJ| p50':>9s} {'p99':>9s} {'max':>9s}")
+    for k, family in enumerate(FAMILIES):
+        rng = np.random.default_rng(1000 + k)
+        variants = sample_variants(family, count, seed=2000 + k)
+        weights = [pc.repair(pc.default + pc.row_scales * rng.normal(0.0, 1.0, pc.shape))[0] for _ in range(count)]
+        a = [sequential(v, w).result for v, w in zip(variants, weights)]
+        b = [e.result for e in batched(variants, weights)]
+        d = np.array([abs(x.cost - y.cost) for x, y in zip(a, b)])
+        equal = np.mean(d <= 1e-9 * np.maximum(1.0, np.abs([x.cost for x in a])))
+        print(f"{family:8s} {np.mean([x.success == y.success for x, y in zip(a, b)]):14.3f} "
+              f"{sum(x.success for x in a):>8d}/{sum(y.success for y in b):<9d} {equal:18.3f} "
+              f"{np.percentile(d, 50):9.2e} {np.percentile(d, 99):9.2e} {d.max():9.2e}", flush=True)
+    golden = json.loads(GOLDEN.read_text())
+    pairs = [(source_variants(g["family"])[g["source_index"]], np.array(g["weights"])) for g in golden]
+    a = [sequential(v, w).result for v, w in pairs]
+    b = [e.result for e in batched([v for v, _ in pairs], [w for _, w in pairs])]
+    agree = [x.success == y.success for x, y in zip(a, b)]
+    print(f"golden episodes: {sum(agree)}/{len(pairs)} agree on success "
+          f"({sum(x.success for x in a)} successes sequential, {sum(y.success for y in b)} batched); "
+          f"{sum(abs(x.cost - y.cost) <= 1e-9 * max(1.0, abs(x.cost)) for x, y in zip(a, b))} equal costs")
+    sequential.close()
+    batched.close()
+
+
+def pool_rate(workers: int, jobs: list[RolloutJob], engine: str = "sequential") -> float:
+    evaluator = ProcessPoolEvaluator(workers, engine=engine)
     try:
         evaluator.evaluate(jobs)  # workers started, every scene built
         start = time.perf_counter()
@@ -71,6 +131,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--episodes", type=int, default=40, help="episodes per family and measurement")
     parser.add_argument("--batch", type=int, default=400, help="ball-in-cup jobs for the scaling measurement")
+    parser.add_argument("--sizes", type=int, nargs="+", default=[8, 16, 30], help="batch sizes B to measure (at most 30)")
+    parser.add_argument("--equivalence", type=int, default=0, help="random policies per family for the "
+                        "batched-vs-sequential agreement (0 = skip)")
     args = parser.parse_args()
     rollout = InProcessRollout()
     print(f"machine: {os.cpu_count()} cores; 5 s episodes, 240 Hz physics, 120 Hz control")
@@ -87,6 +150,14 @@ def main() -> None:
               flush=True)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"peak memory of this process: {rss:.0f} MiB")
+    print(f"batched engine, {args.batch // 4} episodes per family and batch size (same run, distinct variants):")
+    print(f"{'family':8s} {'B':>4s} {'batched/s':>10s} {'sequential/s':>13s} {'speed-up':>9s}")
+    for family in FAMILIES:
+        for size in args.sizes:
+            fast, slow = batched_rate(family, weights_by_family[family], size, max(size, args.batch // 4))
+            print(f"{family:8s} {size:4d} {fast:10.1f} {slow:13.1f} {fast / slow:8.2f}x", flush=True)
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"peak memory of this process after the batch worlds: {rss:.0f} MiB")
     rng = np.random.default_rng(0)
     variants = target_variants("bic")
     base = weights_by_family["bic"]
@@ -94,11 +165,14 @@ def main() -> None:
         RolloutJob(variants[i % len(variants)], base + np.vstack([rng.normal(0, 0.01, (26, 2)), np.zeros((2, 2))]))
         for i in range(args.batch)
     ]
-    one = pool_rate(1, jobs)
-    two = pool_rate(2, jobs)
-    print(f"process pool, ball-in-cup, {args.batch} jobs: 1 worker {one:.1f} episodes/s, "
-          f"2 workers {two:.1f} episodes/s, scaling {two / one:.2f}x")
+    for engine in ("sequential", "batched"):
+        one = pool_rate(1, jobs, engine)
+        two = pool_rate(2, jobs, engine)
+        print(f"process pool, {engine} engine, ball-in-cup, {args.batch} jobs: 1 worker {one:.1f} episodes/s, "
+              f"2 workers {two:.1f} episodes/s, scaling {two / one:.2f}x", flush=True)
     rollout.close()
+    if args.equivalence:
+        equivalence(args.equivalence)
 
 
 if __name__ == "__main__":

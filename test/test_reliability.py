@@ -190,10 +190,11 @@ def system(tmp_path_factory):
     policy = start_policy(domain, logs)
     learner = node_process([*command("learner_node", "tbtl_learner.ros.learner_node"), "--ros-args",
                            "-p", f"runs_dir:={logs / 'runs'}"], domain, logs, "learner_node")
-    # A second sim without a policy, driven by the test with bad commands.
-    # (realtime: no second /clock on the domain).
+    # A second sim without a policy, driven by the test with bad commands: lockstep (each tick waits for the
+    # command stamped with it, so the counts are exact) on a clock of its own.
     bare_sim = node_process([*command("sim_node", "tbtl_sim.ros.sim_node"), "--ros-args", "-r", "__ns:=/bare",
-                            "-p", "mode:=realtime", "-p", "watchdog_timeout:=0.5"], domain, logs, "bare_sim")
+                            "-r", "/clock:=/bare/clock", "-p", "watchdog_timeout:=2.0",
+                            "-p", "max_consecutive_timeouts:=10"], domain, logs, "bare_sim")
     # A policy node on the wall clock, fed states by the test.
     wall_policy = node_process([*command("policy_node", "tbtl_policy.ros.policy_node"), "--ros-args", "-r", "__ns:=/wall"],
                               domain, logs, "wall_policy")
@@ -289,12 +290,13 @@ def test_bad_input_campaign(system):
         assert all(math.isfinite(v) for v in (*s.position, *s.velocity))
         assert max(abs(v) for v in s.velocity) <= 4.0 + 1e-9
         assert -0.7 <= s.position[0] <= 0.7 and -0.5 <= s.position[1] <= 0.5
-    # Non-finite commands only: the watchdog's rule ends the episode after 3 ticks, braked to rest.
+    # Non-finite commands only: the watchdog's rule ends the episode after 10 ticks (this sim's
+    # max_consecutive_timeouts), braked to rest.
     only_nan[0] = True
     accepted, result = client.goal(bare_run, RunEpisode.Goal(duration=2.0), timeout=120.0)
     episode_result = result.result.result
-    assert accepted and "no valid command for 3 consecutive ticks" in episode_result.fault, episode_result
-    # refused (non-finite: 120) or clamped (huge: the other 240 - 120, bounded states above), then the 3 refused
+    assert accepted and "no valid command for 10 consecutive ticks" in episode_result.fault, episode_result
+    # refused (non-finite: 120) or clamped (huge: the other 240 - 120, bounded states above), then the 10 refused
     neutralised = 240 + episode_result.command_timeouts
 
     # States with NaN to a policy node on the wall clock: no non-finite command may come out, while

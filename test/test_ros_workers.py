@@ -28,7 +28,7 @@ def test_two_worker_pairs_share_a_population_and_give_the_in_process_results(tmp
         variants = target_variants("bic", 2)
         config = LearnConfig(method="scratch", budget=40, seed=3)
         over_ros, in_process = TransferLearner(variants, config), TransferLearner(variants, config)
-        local = InProcessEvaluator()
+        local = InProcessEvaluator(engine="sequential")  # the engine the sim nodes run
         progress_ros, progress_local = over_ros.step(evaluator), in_process.step(local)  # one generation, 32 rollouts
         local.close()
         assert progress_ros.rollouts_used == progress_local.rollouts_used == 32

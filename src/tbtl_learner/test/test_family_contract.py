@@ -18,10 +18,10 @@ CASES = [(f, p) for f in FAMILY_REGISTRY for p in POLICY_CLASSES]
 
 @pytest.fixture(scope="module")
 def evaluators():
-    local, pool = InProcessEvaluator(), ProcessPoolEvaluator(2)
-    yield local, pool
-    local.close()
-    pool.close()
+    sequential, local, pool = InProcessEvaluator(engine="sequential"), InProcessEvaluator(), ProcessPoolEvaluator(2)
+    yield sequential, local, pool
+    for evaluator in (sequential, local, pool):
+        evaluator.close()
 
 
 def random_policy(policy: str, seed: int) -> np.ndarray:
@@ -35,16 +35,19 @@ def same(a, b) -> bool:
 
 
 def test_every_family_and_policy_class_is_deterministic_finite_and_the_same_on_every_evaluator(evaluators):
-    local, pool = evaluators
+    sequential, local, pool = evaluators
     jobs = []
     for k, (family, policy) in enumerate(CASES):
         variant = sample_variants(family, 1, seed=100 + k)[0]
         jobs += [RolloutJob(variant, random_policy(policy, k), policy)] * 2
     first, again, pooled = local.evaluate(jobs), local.evaluate(jobs[::-1])[::-1], pool.evaluate(jobs)
+    reference = sequential.evaluate(jobs)
     ticks = tick_count(EPISODE_DURATION, PhysicsConfig().control_period)
-    for job, a, b, c in zip(jobs, first, again, pooled):
+    for job, a, b, c, r in zip(jobs, first, again, pooled, reference):
         what = f"{job.variant.family} x {job.policy}"
         assert same(a, b) and same(a, c), what
+        # the default (batched) engine against the sequential reference (casting: to 1e-9, see test_batched)
+        assert a.success == r.success and abs(a.cost - r.cost) <= 1e-9 * max(1.0, abs(r.cost)), what
         assert np.isfinite([a.cost, a.action_cost, a.task_cost]).all(), what
         assert a.family == job.variant.family and a.ticks == ticks and a.fault == "", what
 

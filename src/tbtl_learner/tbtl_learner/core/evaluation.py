@@ -20,7 +20,7 @@ from typing import Protocol
 
 import numpy as np
 
-from tbtl_learner.core.rollout import InProcessRollout
+from tbtl_learner.core.rollout import BATCH_SIZE, BatchedRollout, InProcessRollout
 from tbtl_sim.core.episode import EpisodeResult
 from tbtl_sim.core.physics import PhysicsConfig
 from tbtl_sim.core.tasks import EPISODE_DURATION, TaskVariant
@@ -46,37 +46,73 @@ class Evaluator(Protocol):
         """Release worlds, processes or connections."""
 
 
-class InProcessEvaluator:
-    """Runs jobs one after another in a pybullet world of this process."""
+ENGINES = ("sequential", "batched")  # one episode at a time (the reference) | many of a family in one world
+DEFAULT_ENGINE = "batched"  # its results equal the sequential engine's (tbtl_learner/test/test_batched.py)
 
-    def __init__(self, config: PhysicsConfig | None = None, duration: float = EPISODE_DURATION) -> None:
+
+class JobRunner:
+    """Runs jobs in this process with ``engine``: ``sequential`` (one pybullet world, one episode at a time)
+    or ``batched`` (``tbtl_learner.core.rollout.BatchedRollout`` for the policy classes that have a batch
+    controller, the others sequentially)."""
+
+    def __init__(self, config: PhysicsConfig | None = None, duration: float = EPISODE_DURATION,
+                 engine: str = DEFAULT_ENGINE, batch_size: int = BATCH_SIZE) -> None:
+        if engine not in ENGINES:
+            raise ValueError(f"unknown engine {engine!r}; expected one of {', '.join(ENGINES)}")
+        self.engine, self.duration = engine, duration
         self.rollout = InProcessRollout(config)
+        self.batched = BatchedRollout(config, batch_size) if engine == "batched" else None
+
+    def run(self, jobs: Sequence[RolloutJob]) -> list[EpisodeResult]:
+        results: list[EpisodeResult | None] = [None] * len(jobs)
+        batches: dict[str, list[int]] = {}
+        for i, job in enumerate(jobs):
+            if self.batched is not None and self.batched.supports(job.policy):
+                batches.setdefault(job.policy, []).append(i)
+            else:
+                results[i] = self.rollout(job.variant, job.weights, duration=self.duration, policy=job.policy).result
+        for policy, indices in batches.items():
+            episodes = self.batched([jobs[i].variant for i in indices], [jobs[i].weights for i in indices],
+                                    self.duration, policy)
+            for i, episode in zip(indices, episodes):
+                results[i] = episode.result
+        return results
+
+    def close(self) -> None:
+        self.rollout.close()
+        if self.batched is not None:
+            self.batched.close()
+
+
+class InProcessEvaluator:
+    """Runs jobs in this process (``engine``: see :class:`JobRunner`)."""
+
+    def __init__(self, config: PhysicsConfig | None = None, duration: float = EPISODE_DURATION,
+                 engine: str = DEFAULT_ENGINE, batch_size: int = BATCH_SIZE) -> None:
+        self.runner = JobRunner(config, duration, engine, batch_size)
         self.duration = duration
 
     @property
     def description(self) -> str:
-        return "in-process evaluator (1 process)"
+        return f"in-process evaluator (1 process, {self.runner.engine} engine)"
 
     def evaluate(self, jobs: Sequence[RolloutJob]) -> list[EpisodeResult]:
-        return [self.rollout(job.variant, job.weights, duration=self.duration, policy=job.policy).result
-                for job in jobs]
+        return self.runner.run(jobs)
 
     def close(self) -> None:
-        self.rollout.close()
+        self.runner.close()
 
 
-def _init_worker(config: PhysicsConfig | None, duration: float) -> None:
-    global _WORKER_ROLLOUT, _WORKER_DURATION
-    _WORKER_ROLLOUT = InProcessRollout(config)
-    _WORKER_DURATION = duration
+def _init_worker(config: PhysicsConfig | None, duration: float, engine: str, batch_size: int) -> None:
+    global _WORKER_RUNNER
+    _WORKER_RUNNER = JobRunner(config, duration, engine, batch_size)
 
 
-def _run_job(job: RolloutJob) -> EpisodeResult:
-    return _WORKER_ROLLOUT(job.variant, job.weights, duration=_WORKER_DURATION, policy=job.policy).result
+def _run_jobs(jobs: list[RolloutJob]) -> list[EpisodeResult]:
+    return _WORKER_RUNNER.run(jobs)
 
 
-_WORKER_ROLLOUT: InProcessRollout | None = None
-_WORKER_DURATION = EPISODE_DURATION
+_WORKER_RUNNER: JobRunner | None = None
 
 
 WORKER_THREAD_LIMITS = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
@@ -99,21 +135,29 @@ class ProcessPoolEvaluator:
     to 1). Results equal the in-process evaluator's: same code, deterministic episodes."""
 
     def __init__(self, workers: int | None = None, config: PhysicsConfig | None = None,
-                 duration: float = EPISODE_DURATION) -> None:
+                 duration: float = EPISODE_DURATION, engine: str = DEFAULT_ENGINE, batch_size: int = BATCH_SIZE) -> None:
+        if engine not in ENGINES:
+            raise ValueError(f"unknown engine {engine!r}; expected one of {', '.join(ENGINES)}")
         self.workers = workers or os.cpu_count() or 1
+        self.engine = engine
         context = multiprocessing.get_context("spawn")
         # The workers must see the thread limits before they import numpy, i.e. in the environment
         # they are spawned with; the parent's environment is restored at once.
         with _environment(WORKER_THREAD_LIMITS):
-            self.pool = context.Pool(self.workers, initializer=_init_worker, initargs=(config, duration))
+            self.pool = context.Pool(self.workers, initializer=_init_worker, initargs=(config, duration, engine,
+                                                                                      batch_size))
 
     @property
     def description(self) -> str:
-        return f"process pool ({self.workers} workers)"
+        return f"process pool ({self.workers} workers, {self.engine} engine)"
 
     def evaluate(self, jobs: Sequence[RolloutJob]) -> list[EpisodeResult]:
-        chunk = max(1, len(jobs) // (self.workers * 4))
-        return self.pool.map(_run_job, list(jobs), chunksize=chunk)
+        """Contiguous chunks of the jobs, 4 per worker (sequential) or 2 (batched: chunks hold whole batches)."""
+        jobs = list(jobs)
+        pieces = self.workers * (2 if self.engine == "batched" else 4)
+        size = max(1, -(-len(jobs) // pieces))
+        chunks = [jobs[i:i + size] for i in range(0, len(jobs), size)]
+        return [result for chunk in self.pool.map(_run_jobs, chunks, chunksize=1) for result in chunk]
 
     def close(self) -> None:
         self.pool.close()

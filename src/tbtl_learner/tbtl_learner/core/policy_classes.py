@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tbtl_policy.core.network import BASIS_COUNT, WEIGHT_ROWS, RbfPdPolicy
+from tbtl_policy.core.network import BASIS_COUNT, WEIGHT_ROWS, BatchRbfPdPolicy, RbfPdPolicy
 from tbtl_sim.core.physics import ArmLimits
 from tbtl_sim.core.tasks import EPISODE_DURATION
 
@@ -116,6 +116,7 @@ class PolicyClass:
     default: np.ndarray  # D x A: the policy a scratch learner starts from
     controller: Callable[[np.ndarray, float], object]  # (W, control_period) -> Controller
     gain_rows: bool = False  # rows D-2, D-1 are PD gains, repaired into stable ranges
+    batch_controller: Callable[[list[np.ndarray], float], object] | None = None  # (Ws, dt) -> lanes' controller
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -188,7 +189,8 @@ def _fcnn_scales() -> np.ndarray:
 POLICY_CLASSES: dict[str, PolicyClass] = {
     "rbf_pd": PolicyClass(
         "rbf_pd", WEIGHT_ROWS, np.concatenate([np.full(BASIS_COUNT, THETA_SCALE), GAIN_SCALES])[:, None],
-        _rbf_pd_default(), lambda w, dt: RbfPdPolicy(w, dt), gain_rows=True),
+        _rbf_pd_default(), lambda w, dt: RbfPdPolicy(w, dt), gain_rows=True,
+        batch_controller=lambda ws, dt: BatchRbfPdPolicy(ws, dt)),
     "ella": PolicyClass(
         "ella", 6, np.array([[20.0], [20.0], [5.0], [5.0], [2.0], [10.0]]), _ella_default(),
         lambda w, dt: FeaturePolicy(w, ella_features)),

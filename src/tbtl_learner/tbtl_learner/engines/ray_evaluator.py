@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from tbtl_learner.core.evaluation import WORKER_THREAD_LIMITS, InProcessEvaluator, RolloutJob
+from tbtl_learner.core.evaluation import DEFAULT_ENGINE, WORKER_THREAD_LIMITS, InProcessEvaluator, RolloutJob
 from tbtl_sim.core.episode import EpisodeResult
 from tbtl_sim.core.physics import PhysicsConfig
 from tbtl_sim.core.tasks import EPISODE_DURATION
@@ -21,8 +21,8 @@ from tbtl_sim.core.tasks import EPISODE_DURATION
 class _RolloutActor:
     """One in-process evaluator (a pybullet world) in a Ray worker process."""
 
-    def __init__(self, config: PhysicsConfig | None, duration: float) -> None:
-        self.evaluator = InProcessEvaluator(config, duration)
+    def __init__(self, config: PhysicsConfig | None, duration: float, engine: str) -> None:
+        self.evaluator = InProcessEvaluator(config, duration, engine)
 
     def run(self, jobs: list[RolloutJob]) -> list[EpisodeResult]:
         return self.evaluator.evaluate(jobs)
@@ -33,7 +33,7 @@ class RayEvaluator:
     actor call, so each actor keeps the scenes of its chunk cached."""
 
     def __init__(self, workers: int | None = None, address: str | None = None, config: PhysicsConfig | None = None,
-                 duration: float = EPISODE_DURATION, chunks_per_worker: int = 4) -> None:
+                 duration: float = EPISODE_DURATION, chunks_per_worker: int = 4, engine: str = DEFAULT_ENGINE) -> None:
         import ray
 
         self._ray = ray
@@ -44,12 +44,13 @@ class RayEvaluator:
         # The thread limits reach the worker's environment before it imports numpy (Ray sets
         # runtime_env env_vars when it starts the worker process).
         actor = ray.remote(num_cpus=1, runtime_env={"env_vars": dict(WORKER_THREAD_LIMITS)})(_RolloutActor)
-        self.actors = [actor.remote(config, duration) for _ in range(self.workers)]
+        self.actors = [actor.remote(config, duration, engine) for _ in range(self.workers)]
+        self.engine = engine
         self.chunks_per_worker = chunks_per_worker
 
     @property
     def description(self) -> str:
-        return f"Ray ({self.workers} actors)"
+        return f"Ray ({self.workers} actors, {self.engine} engine)"
 
     def evaluate(self, jobs: Sequence[RolloutJob]) -> list[EpisodeResult]:
         jobs = list(jobs)

@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from tbtl_learner.core.evaluation import DEFAULT_ENGINE, ENGINES
 from tbtl_learner.ros.evaluators import make_evaluator
 from tbtl_learner.study.curriculum import curriculum_study
 from tbtl_learner.study.report import write_report
@@ -54,6 +55,8 @@ def main(argv: list[str] | None = None) -> int:
             p.add_argument("--evaluator", choices=["pool", "ray", "inprocess"], default="pool",
                            help="pool: processes on this machine (default); ray: Ray actors; inprocess: one process")
             p.add_argument("--ray-address", default=None, help="a running Ray cluster (default: start Ray locally)")
+            p.add_argument("--engine", choices=list(ENGINES), default=DEFAULT_ENGINE,
+                           help="rollout engine: batched (many episodes per pybullet world; default) or sequential")
             p.add_argument("--seeds", type=int, nargs="+", default=None, help="override the scale's seeds")
             p.add_argument("--budget", type=int, default=None, help="override the rollouts per run")
             p.add_argument("--families", nargs="+", choices=FAMILIES, default=list(FAMILIES))
@@ -76,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
                          "curriculum_seeds": tuple(args.seeds)})
     if args.budget:
         scale = Scale(**{**scale.__dict__, "name": "custom", "budget": args.budget})
-    options = {"address": args.ray_address} if args.evaluator == "ray" else {}
+    options = {"address": args.ray_address, "engine": args.engine} if args.evaluator == "ray" else {"engine": args.engine}
     evaluator = make_evaluator(args.evaluator, args.workers, **options)
     try:
         if args.command in ("transfer", "all"):

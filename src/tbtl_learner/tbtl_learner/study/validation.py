@@ -53,7 +53,7 @@ def validate_over_ros(folder: str | Path, sample: int = 8, logs: str | Path = "o
     finally:
         rclpy.try_shutdown(context=context)
         nodes.stop()
-    local = InProcessEvaluator()
+    local = InProcessEvaluator(engine="sequential")  # the engine the sim node runs
     in_process = local.evaluate([RolloutJob(variant, w) for _, variant, w, _ in chosen])
     local.close()
     episodes = []

@@ -199,3 +199,33 @@ class RbfPdPolicy:
         """Eqs. (1)-(4) at one time ``time`` (s), without a precomputed plan."""
         x_d, v_d = self.desired(np.array([time]))
         return self.kp * (x_d[0] - position) + self.kd * (v_d[0] - velocity)
+
+
+class BatchRbfPdPolicy:
+    """B policy networks at once, for the batched episode runner (``tbtl_sim.core.batch``): ``act`` takes and
+    returns one row per lane. Each lane's desired path comes from its own :class:`RbfPdPolicy` and Eq. (4) is
+    the same element-wise arithmetic, so each lane's command equals the single network's bit for bit. Rows
+    past the B policies (idle lanes of a larger batch world) get zero acceleration."""
+
+    def __init__(self, weights: list[np.ndarray], control_period: float, basis: RbfBasis = DEFAULT_BASIS) -> None:
+        self.policies = [RbfPdPolicy(w, control_period, basis) for w in weights]
+        if not self.policies:
+            raise ValueError("a batch needs at least one policy")
+        self.kp = np.array([p.kp for p in self.policies])  # (B, A)
+        self.kd = np.array([p.kd for p in self.policies])
+        self._desired_position = np.zeros((0, len(self.policies), ACTUATOR_COUNT))
+        self._desired_velocity = np.zeros((0, len(self.policies), ACTUATOR_COUNT))
+
+    def start(self, times: np.ndarray) -> None:
+        """Every lane's feed-forward plan (Eqs. 2-3) for ticks at ``times``: (S, B, A)."""
+        plans = [p.desired(times) for p in self.policies]
+        self._desired_position = np.stack([x for x, _ in plans], axis=1)
+        self._desired_velocity = np.stack([v for _, v in plans], axis=1)
+
+    def act(self, tick: int, positions: np.ndarray, velocities: np.ndarray) -> np.ndarray:
+        """Eq. (4) for every lane at tick ``tick``: (rows, A) commands for (rows, A) observed states."""
+        b = len(self.policies)
+        out = np.zeros((len(positions), ACTUATOR_COUNT))
+        out[:b] = self.kp * (self._desired_position[tick] - positions[:b]) + self.kd * (
+            self._desired_velocity[tick] - velocities[:b])
+        return out
