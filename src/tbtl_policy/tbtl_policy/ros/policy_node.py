@@ -21,6 +21,7 @@ a non-finite action is dropped (and logged); the action is clamped to ``max_acce
 
 from __future__ import annotations
 
+import signal
 import sys
 import threading
 import time
@@ -32,9 +33,10 @@ import rclpy
 from geometry_msgs.msg import AccelStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.signals import SignalHandlerOptions
 
 from tbtl_msgs.msg import ArmState
 from tbtl_msgs.srv import SetPolicy
@@ -211,11 +213,15 @@ class PolicyNode(Node):
                 f"p50 {np.percentile(deviation, 50):.3f} ms, p99 {np.percentile(deviation, 99):.3f} ms, "
                 f"max {deviation.max():.3f} ms")
 
-    def destroy_node(self) -> None:
+    def stop_rate_loop(self) -> None:
+        """Stop the wall-clock rate thread (no command is published after this) and log its statistics."""
         self._running.clear()
-        if self._rate_thread is not None:
+        if self._rate_thread is not None and self._rate_thread.is_alive():
             self._rate_thread.join(timeout=1.0)
             self.get_logger().info(self.period_statistics())
+
+    def destroy_node(self) -> None:
+        self.stop_rate_loop()
         if self._previous_switch_interval is not None:
             sys.setswitchinterval(self._previous_switch_interval)
             self._previous_switch_interval = None
@@ -249,19 +255,30 @@ class PolicyNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
+    """Run the node until SIGINT or SIGTERM, then stop in order: the rate thread, the executor, the node,
+    then rclpy (rclpy's own signal handler would invalidate the context under a publishing thread)."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    node = executor = spinner = None
     try:
         node = PolicyNode()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        spinner = threading.Thread(target=executor.spin, name="policy_executor", daemon=True)
+        spinner.start()
+        while not stop.wait(0.2) and spinner.is_alive():
+            pass
+        node.stop_rate_loop()
     except (ValueError, ParameterException) as error:
         print(f"policy_node: invalid parameters: {error}", flush=True)
         raise SystemExit(2) from None
     finally:
+        if executor is not None:
+            executor.shutdown(timeout_sec=5.0)
+        if spinner is not None:
+            spinner.join(timeout=5.0)  # out of the executor's wait before the node and rclpy go
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

@@ -29,6 +29,7 @@ Parameters: ``PARAMETERS`` (the world's are shared with the learner node:
 
 from __future__ import annotations
 
+import signal
 import threading
 import time
 from dataclasses import dataclass
@@ -40,10 +41,11 @@ from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParameters
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from visualization_msgs.msg import MarkerArray
 
@@ -60,6 +62,7 @@ from tbtl_sim.ros.parameters import WORLD_PARAMETERS, declare, double, integer, 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 CLOCK_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 RESULT_TIMEOUT = 60  # s: how long a finished episode's result is kept for its client
+RESULT_GRACE = 0.5  # s (wall): on stop, how long the executor keeps spinning after an interrupted episode
 STATE_RESEND_PERIOD = 0.05  # s (wall): lockstep re-publishes a tick's state while waiting (sensor QoS may drop)
 
 
@@ -142,6 +145,7 @@ class SimNode(Node):
         self._clock_ticks = 0
         self._episode_id = 0
         self._busy = threading.Lock()  # held while an episode runs
+        self._stopping = threading.Event()  # set when the node stops: no episode starts, a running one ends
         self._expected_stamp = -1
         self._command: np.ndarray | None = None
         self._latest_command: tuple[np.ndarray, float] | None = None  # (accel, wall time received)
@@ -218,6 +222,8 @@ class SimNode(Node):
         if self._busy.locked():
             self.get_logger().warning("run_episode rejected: an episode is already running")
             return GoalResponse.REJECT
+        if self._stopping.is_set():
+            return GoalResponse.REJECT
         return GoalResponse.ACCEPT
 
     def _on_idle_timer(self) -> None:
@@ -252,13 +258,17 @@ class SimNode(Node):
         fault = ""
         lockstep = self.config.mode == "lockstep"
         if not lockstep and not self._arm_policy():
-            fault = (f"policy not armed: no command answered the start state within {self.config.arm_timeout:g} s; "
-                     "no tick was run")
+            fault = "sim node stopping" if self._stopping.is_set() else (
+                f"policy not armed: no command answered the start state within {self.config.arm_timeout:g} s; "
+                "no tick was run")
             self.get_logger().error(fault)
         next_wall = time.monotonic()
         while not recorder.done and not fault:
             if goal_handle.is_cancel_requested:
                 fault = "canceled"
+                break
+            if self._stopping.is_set():
+                fault = "sim node stopping"
                 break
             k = recorder.tick
             if lockstep:
@@ -314,7 +324,7 @@ class SimNode(Node):
         resend = start + STATE_RESEND_PERIOD
         while self._command is None:
             current = time.monotonic()
-            if current >= deadline:
+            if current >= deadline or self._stopping.is_set():
                 return None
             if current >= resend:
                 self._publish_state(True, k, float(episode_time), now)  # sensor-data QoS may drop a state
@@ -329,7 +339,7 @@ class SimNode(Node):
         period = self.config.physics.control_period
         deadline = time.monotonic() + self.config.arm_timeout
         while self._latest_command is None:
-            if time.monotonic() >= deadline:
+            if time.monotonic() >= deadline or self._stopping.is_set():
                 return False
             self._publish_tick(0, 0.0)
             until = min(time.monotonic() + period, deadline)
@@ -343,7 +353,17 @@ class SimNode(Node):
             return None
         return latest[0]
 
+    def stop_episodes(self, timeout: float = 5.0) -> bool:
+        """End a running episode at its next tick (its goal is aborted: "sim node stopping") and wait for it;
+        whether one was running."""
+        self._stopping.set()
+        was_running = self._busy.locked()
+        if self._busy.acquire(timeout=timeout):
+            self._busy.release()
+        return was_running
+
     def destroy_node(self) -> None:
+        self.stop_episodes()
         self._command_executor.shutdown(timeout_sec=1.0)
         self._command_node.destroy_node()
         self.world.close()
@@ -373,19 +393,33 @@ class SimNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
+    """Run the node until SIGINT or SIGTERM, then stop in order: the running episode ends (its goal
+    aborted with the reason), the executor's threads finish, the node and its pybullet world go, then
+    rclpy. rclpy's own signal handler would shut the context down first, under a running episode
+    (errors from every publisher; sometimes a segfault when the world was closed under a step)."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    node = executor = spinner = None
     try:
         node = SimNode()
         executor = MultiThreadedExecutor(num_threads=4)
         executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        spinner = threading.Thread(target=executor.spin, name="sim_executor", daemon=True)
+        spinner.start()
+        while not stop.wait(0.2) and spinner.is_alive():
+            pass
+        if node.stop_episodes():
+            time.sleep(RESULT_GRACE)  # the executor still spins: the interrupted goal's result reaches its client
     except (ValueError, ParameterException) as error:
         print(f"sim_node: invalid parameters: {error}", flush=True)
         raise SystemExit(2) from None
     finally:
+        if executor is not None:
+            executor.shutdown(timeout_sec=5.0)
+        if spinner is not None:
+            spinner.join(timeout=5.0)  # out of the executor's wait before the node and rclpy go
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
