@@ -72,6 +72,9 @@ def test_learn_action_over_ros_and_in_process(tmp_path):
         assert describe.wait_for_service(timeout_sec=10.0)
         description = call_service(describe, DescribeLatentSkills.Request())
         assert description.available and "latent_shape: [28, 2, 2]" in description.description
+        # Every node of the learner lives in /tbtl (its commander sat in the root namespace).
+        names = node.get_node_names_and_namespaces()
+        assert ("learner_commander", "/tbtl") in names and not [n for n in names if n[1] == "/" and "learner" in n[0]]
         # A bad goal is rejected and the node keeps serving.
         response, _ = send(client, Learn.Goal(family="juggle", method="tensor"))
         assert response is None

@@ -77,6 +77,10 @@ def test_bad_weights_and_tasks_get_clear_errors_and_the_nodes_keep_serving(syste
     assert not answer.success and "= 52 values, got 10" in answer.message
     answer = set_policy(control_period=0.01)
     assert not answer.success and "does not match this node's control_rate" in answer.message
+    # A period off by a microsecond used to print as the same rounded value as the expected one.
+    answer = set_policy(control_period=1.0 / 120.0 + 1e-6)
+    assert not answer.success and "0.00833433333333 s does not match" in answer.message
+    assert "(period 0.00833333333333 s)" in answer.message
     answer = set_policy(psi=[float("inf")] * 4)
     assert not answer.success and "kp" in answer.message
 

@@ -145,7 +145,8 @@ class EpisodeCommander:
         self.context = context
         self.namespace = namespace.rstrip("/")
         self.control_period = control_period
-        self.node = Node(node_name, context=context)
+        # In the pair's namespace (the learner's commander was /learner_commander, outside /tbtl).
+        self.node = Node(node_name, namespace=self.namespace or "/", context=context)
         prefix = self.namespace
         self._reset = self.node.create_client(ResetTask, f"{prefix}/reset_task")
         self._set_policy = self.node.create_client(SetPolicy, f"{prefix}/set_policy")
