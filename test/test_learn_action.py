@@ -58,6 +58,7 @@ def test_learn_action_over_ros_and_in_process(tmp_path):
         assert result.success and result.final_progress.rollouts_used == 16
         assert feedback and feedback[-1].progress.run_id == "reach__scratch__0"
         wait_until(lambda: progress, 5.0, "a progress message")
+        assert progress[0].header.stamp.sec > 0  # stamped (it was 0)
         weights, meta = load_policies(f"{result.artifact_path}/policies.npz")
         assert weights.shape == (1, 28, 2) and meta["method"] == "scratch"
         # In-process: tensor transfer from imitation throw sources to two BIC targets.

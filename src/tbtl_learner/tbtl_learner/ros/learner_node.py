@@ -97,10 +97,11 @@ def learner_config(values: dict) -> LearnerNodeConfig:
                              int(values["pool_workers"]) or None)
 
 
-def progress_message(request: LearnRequest, progress, stage_family: str) -> LearningProgress:
-    """The LearningProgress of a generation (``progress`` None: the run's header only)."""
+def progress_message(request: LearnRequest, progress, stage_family: str, now) -> LearningProgress:
+    """The LearningProgress of a generation (``progress`` None: the run's header only), stamped ``now``."""
     msg = LearningProgress(run_id=request.run_id, family=stage_family, method=request.method,
                            rollout_budget=request.rollout_budget)
+    msg.header.stamp = now
     if progress is not None:
         msg.generation = progress.generation
         msg.rollouts_used = progress.rollouts_used
@@ -218,14 +219,15 @@ class LearnerNode(Node):
                 runs_dir = self.config.runs_dir
 
                 def report(progress, stage_family: str) -> None:
-                    msg = progress_message(request, progress, stage_family)
+                    msg = progress_message(request, progress, stage_family, self.get_clock().now().to_msg())
                     self.progress_pub.publish(msg)
                     goal_handle.publish_feedback(Learn.Feedback(progress=msg))
 
                 outcome = run_learning(request, sources, evaluator, runs_dir, report, self._cancel.is_set)
                 if outcome.skills is not None:
                     self.skills = outcome.skills
-                result.final_progress = progress_message(request, outcome.last_progress, request.family)
+                result.final_progress = progress_message(request, outcome.last_progress, request.family,
+                                                         self.get_clock().now().to_msg())
                 result.artifact_path = str(outcome.run_dir)
                 result.success = not outcome.stopped
                 result.message = (f"canceled after generation {outcome.generations}; send the same goal to resume"
