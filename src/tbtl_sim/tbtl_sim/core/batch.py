@@ -33,22 +33,11 @@ import numpy as np
 
 from tbtl_sim.core.episode import MAX_CONSECUTIVE_MISSING, Episode, EpisodeResult, Trajectory, score, tick_count
 from tbtl_sim.core.families import family
-from tbtl_sim.core.physics import BALL_RADIUS, GRAVITY, HOME_HEIGHT, CupGeometry, PhysicsConfig
+from tbtl_sim.core.physics import BALL_RADIUS, GRAVITY, HOME_HEIGHT, PhysicsConfig, cup_shape
 from tbtl_sim.core.tasks import EPISODE_DURATION, TaskVariant
 
 MAX_LANES = 30  # lanes per world: each lane has a collision-filter group bit of its own (bit 30 is the ground)
 _GROUND_GROUP = 1 << 30
-
-
-def cup_shape(p, client: int, cup: CupGeometry) -> int:
-    """An open box (floor plate and four walls) whose floor's top face centre is the shape's origin."""
-    r, d, w = cup.inner_radius, cup.depth, cup.wall
-    half_extents = [[r + w, r + w, w / 2], [w / 2, r + w, d / 2], [w / 2, r + w, d / 2],
-                    [r + w, w / 2, d / 2], [r + w, w / 2, d / 2]]
-    offsets = [[0, 0, -w / 2], [-(r + w / 2), 0, d / 2], [r + w / 2, 0, d / 2],
-               [0, -(r + w / 2), d / 2], [0, r + w / 2, d / 2]]
-    return p.createCollisionShapeArray([p.GEOM_BOX] * 5, halfExtents=half_extents, collisionFramePositions=offsets,
-                                       physicsClientId=client)
 
 
 @dataclass(frozen=True)

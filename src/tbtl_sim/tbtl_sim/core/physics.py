@@ -104,6 +104,24 @@ class CupGeometry:
     wall: float = 0.004  # m, wall thickness
 
 
+def cup_shape(p, client: int, cup: CupGeometry) -> int:
+    """The pybullet collision shape of an open box (floor plate and four walls) whose origin is the centre
+    of the floor's top face (``p`` the pybullet module)."""
+    r, d, w = cup.inner_radius, cup.depth, cup.wall
+    half_extents = [
+        [r + w, r + w, w / 2],  # floor
+        [w / 2, r + w, d / 2], [w / 2, r + w, d / 2],  # walls at -x, +x
+        [r + w, w / 2, d / 2], [r + w, w / 2, d / 2],  # walls at -y, +y
+    ]
+    offsets = [
+        [0, 0, -w / 2],
+        [-(r + w / 2), 0, d / 2], [r + w / 2, 0, d / 2],
+        [0, -(r + w / 2), d / 2], [0, r + w / 2, d / 2],
+    ]
+    return p.createCollisionShapeArray([p.GEOM_BOX] * 5, halfExtents=half_extents, collisionFramePositions=offsets,
+                                       physicsClientId=client)
+
+
 @dataclass(frozen=True)
 class SceneSpec:
     """What one episode's world holds (built by a task family's reset)."""
@@ -258,20 +276,7 @@ class ArmWorld:
 
     def _make_cup(self, c: int, cup: CupGeometry, floor_centre: np.ndarray) -> int:
         p = self._p
-        r, d, w = cup.inner_radius, cup.depth, cup.wall
-        half_extents = [
-            [r + w, r + w, w / 2],  # floor
-            [w / 2, r + w, d / 2], [w / 2, r + w, d / 2],  # walls at -x, +x
-            [r + w, w / 2, d / 2], [r + w, w / 2, d / 2],  # walls at -y, +y
-        ]
-        offsets = [
-            [0, 0, -w / 2],
-            [-(r + w / 2), 0, d / 2], [r + w / 2, 0, d / 2],
-            [0, -(r + w / 2), d / 2], [0, r + w / 2, d / 2],
-        ]
-        shape = p.createCollisionShapeArray(
-            [p.GEOM_BOX] * 5, halfExtents=half_extents, collisionFramePositions=offsets, physicsClientId=c
-        )
+        shape = cup_shape(p, c, cup)
         body = p.createMultiBody(0.0, shape, basePosition=self._world(floor_centre), physicsClientId=c)
         p.changeDynamics(body, -1, restitution=0.2, lateralFriction=0.5, physicsClientId=c)
         return body
