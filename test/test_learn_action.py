@@ -1,5 +1,6 @@
 """The learner node's Learn action over ROS: a tiny budget end to end with feedback and artifacts."""
 
+import re
 import sys
 import threading
 from pathlib import Path
@@ -56,6 +57,9 @@ def test_learn_action_over_ros_and_in_process(tmp_path):
         assert response.status == GoalStatus.STATUS_SUCCEEDED, response.result.message
         result = response.result
         assert result.success and result.final_progress.rollouts_used == 16
+        # "success: true" is the run's; the message says how many targets it solved (it read "success rate 0%")
+        assert re.fullmatch(r"run completed: [01] of 1 targets solved \(success rate (0|100)%\) after 16 rollouts",
+                            result.message), result.message
         assert feedback and feedback[-1].progress.run_id == "reach__scratch__0"
         wait_until(lambda: progress, 5.0, "a progress message")
         assert progress[0].header.stamp.sec > 0  # stamped (it was 0)

@@ -232,7 +232,9 @@ class LearnerNode(Node):
                 result.success = not outcome.stopped
                 result.message = (f"canceled after generation {outcome.generations}; send the same goal to resume"
                                   if outcome.stopped else
-                                  f"success rate {outcome.result.success_rate:.0%} after {outcome.result.rollouts_used} rollouts")
+                                  f"run completed: {int(outcome.result.success.sum())} of {len(outcome.result.success)} "
+                                  f"targets solved (success rate {outcome.result.success_rate:.0%}) after "
+                                  f"{outcome.result.rollouts_used} rollouts")
                 self.get_logger().info(f"learn {request.run_id}: {result.message}")
                 if outcome.stopped:
                     goal_handle.canceled()
