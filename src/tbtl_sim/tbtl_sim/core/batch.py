@@ -277,6 +277,7 @@ class BatchRecorder:
         self.lane_ticks = np.full(b, self.ticks)  # where each lane's episode ends
         self.faults = [""] * b
         self.ended = np.zeros(b, dtype=bool)  # lost its policy: braking to rest, then over
+        self._lost_at: dict[int, tuple[int, int]] = {}  # lane -> (ticks without a command, tick it was lost)
         self.tick = 0
         self._record(0)
 
@@ -309,7 +310,6 @@ class BatchRecorder:
         lost = running & ~self.ended & (self.consecutive_missing >= self.max_consecutive_missing)
         for i in np.flatnonzero(lost):
             self.ended[i] = True
-            self._lost_at = getattr(self, "_lost_at", {})
             self._lost_at[i] = (int(self.consecutive_missing[i]), self.tick)
         for i in np.flatnonzero(self.ended & running):
             at_rest = not np.any(self.world.ee_velocity[i] != 0.0)
