@@ -1,6 +1,6 @@
 """Contract tests over the registries (dm_control suite_test style): every skill family x every policy
-class x the in-process and the pool evaluators. A family or a policy class is tested the moment it is
-registered."""
+class x the sequential and batched engines, in process and in a pool. A family or a policy class is
+tested the moment it is registered."""
 
 import numpy as np
 import pytest
@@ -18,7 +18,8 @@ CASES = [(f, p) for f in FAMILY_REGISTRY for p in POLICY_CLASSES]
 
 @pytest.fixture(scope="module")
 def evaluators():
-    sequential, local, pool = InProcessEvaluator(engine="sequential"), InProcessEvaluator(), ProcessPoolEvaluator(2)
+    sequential = InProcessEvaluator(engine="sequential")
+    local, pool = InProcessEvaluator(engine="batched"), ProcessPoolEvaluator(2, engine="batched")
     yield sequential, local, pool
     for evaluator in (sequential, local, pool):
         evaluator.close()
@@ -46,7 +47,7 @@ def test_every_family_and_policy_class_is_deterministic_finite_and_the_same_on_e
     for job, a, b, c, r in zip(jobs, first, again, pooled, reference):
         what = f"{job.variant.family} x {job.policy}"
         assert same(a, b) and same(a, c), what
-        # the default (batched) engine against the sequential reference (casting: to 1e-9, see test_batched)
+        # the batched engine against the sequential reference (casting: to 1e-9, see test_batched)
         assert a.success == r.success and abs(a.cost - r.cost) <= 1e-9 * max(1.0, abs(r.cost)), what
         assert np.isfinite([a.cost, a.action_cost, a.task_cost]).all(), what
         assert a.family == job.variant.family and a.ticks == ticks and a.fault == "", what

@@ -47,7 +47,9 @@ class Evaluator(Protocol):
 
 
 ENGINES = ("sequential", "batched")  # one episode at a time (the reference) | many of a family in one world
-DEFAULT_ENGINE = "batched"  # its results equal the sequential engine's (tbtl_learner/test/test_batched.py)
+# The reference stays the default: the batched engine gave the study no speed-up at full scale and its
+# contact-heavy episodes (ball-in-cup, casting) are not always the sequential engine's to the bit (README).
+DEFAULT_ENGINE = "sequential"
 
 
 class JobRunner:

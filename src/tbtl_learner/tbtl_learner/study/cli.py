@@ -56,7 +56,8 @@ def main(argv: list[str] | None = None) -> int:
                            help="pool: processes on this machine (default); ray: Ray actors; inprocess: one process")
             p.add_argument("--ray-address", default=None, help="a running Ray cluster (default: start Ray locally)")
             p.add_argument("--engine", choices=list(ENGINES), default=DEFAULT_ENGINE,
-                           help="rollout engine: batched (many episodes per pybullet world; default) or sequential")
+                           help="rollout engine: sequential (the reference; default) or batched (many episodes per "
+                                "pybullet world)")
             p.add_argument("--seeds", type=int, nargs="+", default=None, help="override the scale's seeds")
             p.add_argument("--budget", type=int, default=None, help="override the rollouts per run")
             p.add_argument("--families", nargs="+", choices=FAMILIES, default=list(FAMILIES))

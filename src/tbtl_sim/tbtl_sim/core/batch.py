@@ -12,11 +12,12 @@ calls that only exist per body: moving the cup (2), pulling the ball (1, when th
 and reading the ball back (2). The families score each lane's trajectory with their own code.
 
 Results: reach (no ball) is the same arithmetic, bit for bit; with a ball, each lane is its own
-contact island against the static ground, so its physics is the sequential world's; measured on
-random policies, the results are identical for reach, throw and ball-in-cup and for most casting
-episodes (``tbtl_learner/test/test_batched.py``; the 1000-policy measurement is
-``scripts/bench_inprocess.py --equivalence``). A lane's result does not depend on the batch size
-or its batch mates (tested).
+contact island against the static ground, so its physics is the sequential world's up to the
+order in which the solver meets the bodies: on 1000 random policies per family the results are
+identical for reach, throw and ball-in-cup and equal to 1e-9 for casting
+(``scripts/bench_inprocess.py --equivalence``), but episodes that keep the ball in its cup (learned
+catches) can differ in their last bits (README, "Benchmarks"). A lane's result does not depend on
+the batch size or its batch mates (tested).
 
 Measured alternative, not kept: the balls as links of one multibody on prismatic joints (a whole
 batch read and pulled in two calls). Free flight agreed to 1e-15 m, but Featherstone contacts cost
