@@ -110,9 +110,14 @@ def record_episode_bag(commander: EpisodeCommander, variant, weights, path: Path
         shutil.rmtree(path)
     recorder = subprocess.Popen([*command("tbtl", "tbtl_learner.tools.cli"), "record", "-o", str(path)],
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    lines: queue.Queue = queue.Queue()
-    reader = threading.Thread(target=lambda: [lines.put(line) for line in recorder.stdout] + [lines.put(None)],
-                              daemon=True)
+    lines: queue.Queue = queue.Queue()  # the recorder's output, None at its end
+
+    def read() -> None:
+        for line in recorder.stdout:
+            lines.put(line)
+        lines.put(None)
+
+    reader = threading.Thread(target=read, daemon=True)
     reader.start()
     output, needed = [], {"/tbtl/arm_state", "/tbtl/ee_accel_cmd"}
     try:
@@ -133,8 +138,8 @@ def record_episode_bag(commander: EpisodeCommander, variant, weights, path: Path
         recorder.send_signal(signal.SIGINT)
         recorder.wait(30)
         reader.join(5)
-    while (line := lines.get_nowait() if not lines.empty() else None) is not None:
-        output.append(line)
+    while not lines.empty():
+        output.append(lines.get_nowait() or "")
     if recorder.returncode != 0:
         raise RuntimeError(f"tbtl record failed: {''.join(output)}")
     return {"result": result, "bag": bag_info(path)}

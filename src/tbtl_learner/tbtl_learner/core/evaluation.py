@@ -52,6 +52,12 @@ ENGINES = ("sequential", "batched")  # one episode at a time (the reference) | m
 DEFAULT_ENGINE = "sequential"
 
 
+def check_engine(engine: str) -> str:
+    if engine not in ENGINES:
+        raise ValueError(f"unknown engine {engine!r}; expected one of {', '.join(ENGINES)}")
+    return engine
+
+
 class JobRunner:
     """Runs jobs in this process with ``engine``: ``sequential`` (one pybullet world, one episode at a time)
     or ``batched`` (``tbtl_learner.core.rollout.BatchedRollout`` for the policy classes that have a batch
@@ -59,9 +65,7 @@ class JobRunner:
 
     def __init__(self, config: PhysicsConfig | None = None, duration: float = EPISODE_DURATION,
                  engine: str = DEFAULT_ENGINE, batch_size: int = BATCH_SIZE) -> None:
-        if engine not in ENGINES:
-            raise ValueError(f"unknown engine {engine!r}; expected one of {', '.join(ENGINES)}")
-        self.engine, self.duration = engine, duration
+        self.engine, self.duration = check_engine(engine), duration
         self.rollout = InProcessRollout(config)
         self.batched = BatchedRollout(config, batch_size) if engine == "batched" else None
 
@@ -92,7 +96,6 @@ class InProcessEvaluator:
     def __init__(self, config: PhysicsConfig | None = None, duration: float = EPISODE_DURATION,
                  engine: str = DEFAULT_ENGINE, batch_size: int = BATCH_SIZE) -> None:
         self.runner = JobRunner(config, duration, engine, batch_size)
-        self.duration = duration
 
     @property
     def description(self) -> str:
@@ -138,10 +141,8 @@ class ProcessPoolEvaluator:
 
     def __init__(self, workers: int | None = None, config: PhysicsConfig | None = None,
                  duration: float = EPISODE_DURATION, engine: str = DEFAULT_ENGINE, batch_size: int = BATCH_SIZE) -> None:
-        if engine not in ENGINES:
-            raise ValueError(f"unknown engine {engine!r}; expected one of {', '.join(ENGINES)}")
         self.workers = workers or os.cpu_count() or 1
-        self.engine = engine
+        self.engine = check_engine(engine)
         context = multiprocessing.get_context("spawn")
         # The workers must see the thread limits before they import numpy, i.e. in the environment
         # they are spawned with; the parent's environment is restored at once.

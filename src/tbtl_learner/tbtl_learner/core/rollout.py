@@ -78,7 +78,7 @@ class BatchedRollout:
             world = self.worlds.get(name) or self.worlds.setdefault(name, BatchWorld(name, self.batch_size, self.config))
             for start in range(0, len(indices), self.batch_size):
                 chunk = indices[start:start + self.batch_size]
-                controller = pc.batch_controller([pc.make_controller(weights[i], dt).weights for i in chunk], dt)
+                controller = pc.batch_controller([weights[i] for i in chunk], dt)  # validates each W
                 for i, episode in zip(chunk, run_batch(world, [variants[i] for i in chunk], controller, duration)):
                     episodes[i] = episode
         return episodes

@@ -47,7 +47,7 @@ from tbtl_msgs.srv import DescribeLatentSkills, LoadLatentSkills, SaveLatentSkil
 from tbtl_sim.core.families import FAMILIES
 from tbtl_sim.core.physics import ArmWorld, PhysicsConfig
 from tbtl_sim.core.tasks import source_variants
-from tbtl_sim.ros.parameters import WORLD_PARAMETERS, declare, double, integer, physics_config, text
+from tbtl_sim.ros.parameters import WORLD_PARAMETERS, check_ranges, declare, double, integer, physics_config, text
 
 PARAMETERS = {
     **WORLD_PARAMETERS,
@@ -85,12 +85,7 @@ def learner_config(values: dict) -> LearnerNodeConfig:
     """The typed config of the parameter values; ``ValueError`` naming a bad one."""
     if values["family"] not in FAMILIES:
         raise ValueError(f"parameter family must be one of {FAMILIES}, got {values['family']!r}")
-    if not 0 <= values["episodes_on_start"] <= 1000:
-        raise ValueError(f"episodes_on_start must be in 0..1000, got {values['episodes_on_start']}")
-    if not values["server_timeout"] > 0:
-        raise ValueError(f"server_timeout must be > 0 s, got {values['server_timeout']}")
-    if values["pool_workers"] < 0:
-        raise ValueError(f"pool_workers must be >= 0, got {values['pool_workers']}")
+    check_ranges(values, PARAMETERS)
     return LearnerNodeConfig(physics_config(values), values["family"], int(values["episodes_on_start"]),
                              values["record_best"], float(values["server_timeout"]), Path(values["runs_dir"]),
                              tuple(name for name in values["ros_workers"] if name), values["ray_address"] or None,

@@ -28,7 +28,6 @@ in its cup for most of an episode) ran slower than the sequential engine.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -39,15 +38,6 @@ from tbtl_sim.core.tasks import EPISODE_DURATION, TaskVariant
 
 MAX_LANES = 30  # lanes per world: each lane has a collision-filter group bit of its own (bit 30 is the ground)
 _GROUND_GROUP = 1 << 30
-
-
-@dataclass(frozen=True)
-class _Lanes:
-    """Per-lane constants of a batch (length B arrays)."""
-
-    variants: tuple[TaskVariant, ...]
-    string_length: np.ndarray | None  # m
-    rest: np.ndarray  # (B, 2) m, the ball's start (home frame)
 
 
 class BatchWorld:
@@ -70,7 +60,7 @@ class BatchWorld:
         self.has_ball = self.scene.ball_mass is not None
         if self.has_ball:
             self._build()
-        self.lanes: _Lanes | None = None
+        self.string_length: np.ndarray | None = None  # (B,) m per lane, families with a string
         self.count = 0  # lanes in play
         self.ee_position = np.zeros((size, 2))
         self.ee_velocity = np.zeros((size, 2))
@@ -166,15 +156,15 @@ class BatchWorld:
                                                       physicsClientId=c)
             self.ball_position = rest.copy()
             self.ball_velocity = np.zeros((self.size, 2))
-        self.lanes = _Lanes(tuple(lanes), string, rest)
+        self.string_length = string
         self._update_stretch()
 
     def _update_stretch(self) -> None:
-        if self.lanes is None or self.lanes.string_length is None:
+        if self.string_length is None:
             self.string_stretch = np.full(self.size, np.nan)
             return
         d = self.ee_position - self.ball_position
-        self.string_stretch = np.hypot(d[:, 0], d[:, 1]) - self.lanes.string_length
+        self.string_stretch = np.hypot(d[:, 0], d[:, 1]) - self.string_length
 
     def clamp_commands(self, accelerations: np.ndarray) -> np.ndarray:
         """Per-axis clamp to the acceleration limit (every row two finite numbers)."""
@@ -201,7 +191,7 @@ class BatchWorld:
         scene = self.scene
         held_until = scene.ball_held_until if scene.ball_held_until is not None else -math.inf
         k, damping = cfg.string.stiffness, cfg.string.damping
-        string = self.lanes.string_length
+        string = self.string_length
         ball, ball_velocity = self.ball_position.copy(), self.ball_velocity.copy()
         time = self.time
         p, c = self._p, self._client
@@ -218,11 +208,13 @@ class BatchWorld:
                 v = np.where(outside, 0.0, v)
             if not self.has_ball:
                 continue
-            xs, vs = x.tolist(), v.tolist()
+            held = time < held_until - 1e-12
+            if self._cups or held:  # Python floats for the per-body calls
+                xs, vs = x.tolist(), v.tolist()
             for lane, cup in enumerate(self._cups[:active]):
                 reset_pose(cup, (xs[lane][0], 0.0, xs[lane][1] + HOME_HEIGHT), identity, physicsClientId=c)
                 reset_velocity(cup, (vs[lane][0], 0.0, vs[lane][1]), zero, physicsClientId=c)
-            if time < held_until - 1e-12:
+            if held:
                 for lane, ball_body in enumerate(self._balls[:active]):
                     reset_pose(ball_body, (xs[lane][0], 0.0, xs[lane][1] + HOME_HEIGHT), identity, physicsClientId=c)
                     reset_velocity(ball_body, (vs[lane][0], 0.0, vs[lane][1]), zero, physicsClientId=c)

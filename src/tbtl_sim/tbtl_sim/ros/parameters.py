@@ -49,6 +49,17 @@ def declare(node: Node, parameters: Mapping[str, tuple]) -> dict:
             for name, (default, descriptor) in parameters.items()}
 
 
+def check_ranges(values: Mapping, parameters: Mapping[str, tuple]) -> None:
+    """``ValueError`` naming the first value outside its descriptor's range: the declared ranges are the one
+    statement of what a parameter accepts, at start-up and on every change alike."""
+    for name, (_, descriptor) in parameters.items():
+        value = values.get(name)
+        for allowed in (*descriptor.floating_point_range, *descriptor.integer_range):
+            if value is not None and not allowed.from_value <= value <= allowed.to_value:
+                raise ValueError(f"{name} = {value} is outside [{allowed.from_value:g}, {allowed.to_value:g}] "
+                                 f"({descriptor.description})")
+
+
 WORLD_PARAMETERS = {
     "physics_rate": double("Hz, pybullet steps per second (a whole multiple of control_rate)", 240.0, 1.0, 20000.0),
     "control_rate": double("Hz, control ticks per second (the policies' control period is its inverse)",

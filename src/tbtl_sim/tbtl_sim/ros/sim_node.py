@@ -57,7 +57,7 @@ from tbtl_sim.core.families import FAMILIES
 from tbtl_sim.core.physics import ArmWorld, PhysicsConfig
 from tbtl_sim.core.tasks import EPISODE_DURATION, TaskVariant, source_variants
 from tbtl_sim.ros.messages import FRAME_ID, scene_markers, stamp, stamp_ns, to_result_message
-from tbtl_sim.ros.parameters import WORLD_PARAMETERS, declare, double, integer, physics_config, text
+from tbtl_sim.ros.parameters import WORLD_PARAMETERS, check_ranges, declare, double, integer, physics_config, text
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 CLOCK_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -118,12 +118,7 @@ def sim_config(values: dict) -> SimNodeConfig:
         raise ValueError(f"parameter family must be one of {FAMILIES}, got {family!r}")
     task = values["task_parameters"]
     task = source_variants(family, 1)[0] if task is None else TaskVariant(family, tuple(task))
-    checks = {"watchdog_timeout": 0.001 <= values["watchdog_timeout"] <= 60.0,
-              "max_consecutive_timeouts": values["max_consecutive_timeouts"] >= 1,
-              "feedback_every": values["feedback_every"] >= 1, "marker_every": values["marker_every"] >= 0}
-    for name, ok in checks.items():
-        if not ok:
-            raise ValueError(f"{name} = {values[name]} is out of range ({PARAMETERS[name][1].description})")
+    check_ranges(values, PARAMETERS)
     return SimNodeConfig(family, task, mode, physics_config(values), float(values["episode_duration"]),
                          float(values["watchdog_timeout"]), int(values["max_consecutive_timeouts"]),
                          int(values["feedback_every"]), int(values["marker_every"]), float(values["idle_rate"]),
