@@ -90,3 +90,46 @@ def test_a_failed_write_leaves_the_previous_file(tmp_path, monkeypatch):
         save_latent_skills(extract_latent_skills(policies(seed=1), rank=4), path)
     assert path.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["s.npz"]  # no temp file left behind
+
+
+def _span_angle_degrees(a: np.ndarray, b: np.ndarray) -> float:
+    """Largest principal angle between the column spans of a and b."""
+    qa, qb = np.linalg.qr(a)[0], np.linalg.qr(b)[0]
+    cosines = np.linalg.svd(qa.T @ qb, compute_uv=False)
+    return float(np.degrees(np.arccos(np.clip(cosines.min(), -1.0, 1.0))))
+
+
+def test_full_rank_tensor_spans_the_matrix_basis_and_truncated_ranks_do_not():
+    """At K1 = min(D, A K), K2 = A the latent skills span the top-K left singular vectors of the
+    sources' DA x P matrix (Matrix's basis): Tensor is Matrix. Truncating mode 1 moves the span."""
+    from tbtl_learner.core.learning import LearnConfig, TransferLearner
+    from tbtl_learner.core.policy_classes import policy_class
+    from tbtl_sim.core.tasks import target_variants
+
+    scales = policy_class("rbf_pd").row_scales
+    src = policies(12, seed=3) * scales  # rows in their own units, as real policies
+    full = extract_latent_skills(src, rank=4, row_scales=scales)
+    assert full.metadata["ranks"] == [8, 2, 4] and full.metadata["row_scaled"]  # K1 = min(D, A K)
+    matrix = TransferLearner(target_variants("reach", 1), LearnConfig(method="matrix", rank=4),
+                             full).latent  # Matrix's basis from the same sources
+    in_units = lambda basis: (basis / scales[:, :, None]).reshape(-1, basis.shape[2])  # noqa: E731
+    assert _span_angle_degrees(in_units(full.latent), in_units(matrix)) < 1e-6
+    truncated = extract_latent_skills(src, rank=4, ranks=(3, 2), row_scales=scales)
+    assert _span_angle_degrees(in_units(truncated.latent), in_units(matrix)) > 1.0
+
+
+def test_the_rank_rule_finds_the_structure_the_sources_share():
+    """Sources whose two actuator columns are (x, 2x) with x in a 4-dim subspace of R^28: K1 = 4 and K2 = 1
+    hold every left-out source exactly (K = 4 skills), and they are the cheapest such ranks."""
+    from tbtl_learner.core.latent_skills import choose_ranks, held_out_error
+
+    rng = np.random.default_rng(0)
+    basis = rng.normal(size=(28, 4))
+    x = rng.normal(size=(10, 4)) @ basis.T  # P x D
+    src = np.stack([x, 2 * x], axis=2)  # P x D x A
+    assert held_out_error(src, (4, 1, 4)) < 1e-9
+    assert held_out_error(src, (2, 2, 4)) > 0.1
+    rule = choose_ranks(src, rank=4)
+    assert rule["ranks"] == [4, 1, 4]
+    assert rule["held_out_error"]["8,2"] < 1e-9 and rule["held_out_error"]["2,2"] > 0.1
+    assert "2,1" not in rule["held_out_error"]  # 2 x 1 < K: fewer than 4 independent skills

@@ -47,7 +47,7 @@ def test_reach_from_scratch_learns(pool):
     first, last = result.history[0], result.history[-1]
     assert last.mean_cost < 0.5 * first.mean_cost
     assert result.success.sum() >= 2  # most of the few variants
-    assert result.rollouts_used <= 1500
+    assert result.rollouts_used == 1500
 
 
 @pytest.mark.e2e
@@ -57,7 +57,7 @@ def test_tensor_transfer_from_throw_beats_scratch_on_bic(pool, tmp_path):
     budget = 800
     scratch = TransferLearner(targets, LearnConfig(method="scratch", budget=budget, seed=0)).run(pool)
     tensor = TransferLearner(targets, LearnConfig(method="tensor", budget=budget, seed=0), sources).run(pool)
-    assert abs(scratch.rollouts_used - tensor.rollouts_used) <= 0.1 * budget  # equal budget, same seeds
+    assert scratch.rollouts_used == tensor.rollouts_used == budget  # equal budget, same seeds
     assert tensor.total_cost < scratch.total_cost
     assert tensor.success_rate > scratch.success_rate
 
@@ -80,10 +80,30 @@ def test_resume_equals_uninterrupted(tmp_path, method):
     assert [p.mean_cost for p in rest.history] == [p.mean_cost for p in whole.history]
 
 
-def test_a_budget_below_one_generation_is_refused():
-    """It 'succeeded' with 0 rollouts and cost inf."""
-    with pytest.raises(ValueError, match=r"budget of 20 rollouts is less than one generation of scratch on 4 target"):
-        TransferLearner(target_variants("reach", 4), LearnConfig(method="scratch", budget=20))
+def test_a_budget_below_the_best_source_pick_is_refused():
+    """s_init=best first rolls out every source on every target; a budget below that cannot start."""
+    with pytest.raises(ValueError, match=r"budget of 7 rollouts is less than the 8 rollouts of s_init=best"):
+        TransferLearner(target_variants("reach", 2), LearnConfig(method="direct", budget=7, s_init="best"),
+                        imitation_sources("reach", 4))
+
+
+@pytest.mark.parametrize("method,s_init", [("scratch", "random"), ("direct", "random"), ("matrix", "random"),
+                                           ("tensor", "random"), ("tensor", "best"), ("latent", "random")])
+def test_every_method_spends_exactly_its_budget(method, s_init):
+    """Equal budgets to the rollout: 157 is no multiple of any generation size, so the last one is cut."""
+    sources = imitation_sources("reach", 4)
+    goal = repair(sources.source_weights[1])[0]
+    learner = TransferLearner(target_variants("reach", 3), LearnConfig(method=method, budget=157, seed=0,
+                                                                       s_init=s_init), sources)
+    sizes = []
+    while not learner.finished:
+        before = learner.rollouts_used
+        learner.step(_DistanceEvaluator(goal))
+        sizes.append(learner.rollouts_used - before)
+    result = learner.result()
+    assert result.rollouts_used == 157 and sum(sizes) == 157
+    assert sizes[-1] < max(sizes)  # the cut generation
+    assert learner.step(_DistanceEvaluator(goal)) is None  # nothing more is spent
 
 
 def test_bad_configuration_is_named():
@@ -104,11 +124,12 @@ def test_constructive_mtl_trains_the_tucker_factors(tmp_path):
     config = LearnConfig(method="mtl", budget=200, seed=0, rank=4)
     learner = TransferLearner(tasks, config, sources)
     x0 = np.zeros(learner.f_reference.size)
-    start = learner.factors_of(x0).tensor()
-    assert np.allclose(np.moveaxis(start, -1, 0), sources.source_weights, atol=1e-6)  # full rank: the sources
+    start = learner.factors_of(x0).tensor() * RBF_PD.row_scales[:, :, None]  # factors are in search units
+    assert np.allclose(np.moveaxis(start, -1, 0), sources.source_weights, atol=1e-6)  # these ranks fit them exactly
     result = learner.run(InProcessEvaluator())
-    assert learner.phase == "f" and result.rollouts_used % 4 == 0 and result.rollouts_used <= 200
-    assert learner.es[0].popsize * 4 * len(result.history) == result.rollouts_used  # every candidate on every task
+    assert learner.phase == "f" and result.rollouts_used == 200
+    full = learner.es[0].popsize * 4  # every candidate on every task, the last generation cut to the budget
+    assert [p.rollouts_used for p in result.history] == [min(full * (g + 1), 200) for g in range(len(result.history))]
     assert learner._factor_penalty(x0) > 0
 
 

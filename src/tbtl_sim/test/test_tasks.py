@@ -57,6 +57,24 @@ def test_heights_never_match_gives_the_action_cost_alone():
     assert math.isnan(result.match_time)
 
 
+def test_in_cup_at_end_is_the_ball_inside_the_cup_box_at_the_last_tick():
+    """bic: the cup rides on the end-effector; the ball's centre must be within its inner half-width
+    (0.05 m) and between its floor and rim (0.08 m) at the last tick, whatever happened at t_m."""
+    variant = TaskVariant("bic", (0.3, 0.1))
+    spec = variant.spec
+    ee = np.array([[0.0, 0.0], [0.0, 0.0], [0.1, 0.2], [0.1, 0.2]])
+    actions = np.zeros((3, 2))
+    inside = np.array([[0.0, 0.3], [0.0, 0.1], [0.1, 0.26], [0.14, 0.24]])  # ends 0.04 m off-centre, 0.04 m up
+    assert spec.cost(variant.named(), ee, inside, actions, DT).in_cup_at_end
+    for last in ([0.16, 0.24], [0.1, 0.29], [0.1, 0.19]):  # 0.06 m off-centre; above the rim; below the floor
+        ball = np.vstack([inside[:-1], last])
+        assert not spec.cost(variant.named(), ee, ball, actions, DT).in_cup_at_end, last
+    cast = TaskVariant("cast", (0.4, 0.1))
+    floor = np.array(CAST_CUP_POSITION)
+    ball = np.array([floor + (0.3, 0.5), floor + (0.02, 0.05)])  # the fixed cup, whatever the end-effector does
+    assert cast.spec.cost(cast.named(), np.ones((2, 2)), ball, np.zeros((1, 2)), DT).in_cup_at_end
+
+
 def test_rising_through_the_rim_is_not_a_match():
     variant = TaskVariant("bic", (0.3, 0.1))
     cup = np.zeros((3, 2))

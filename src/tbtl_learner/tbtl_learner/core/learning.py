@@ -19,7 +19,8 @@ rollouts, by one of the methods of paper Sec. 4.2:
 For matrix, tensor and latent, the learner alternates (Algorithm 1): a phase of CMA-ES on every
 s_t with the basis fixed (one ES per task), then a phase of CMA-ES on the shared basis with every
 s_t fixed (one ES whose candidates are scored on all tasks: multi-task learning through the shared
-L). Every method is charged the same way: one rollout of one task is one unit of budget.
+L). Every method is charged the same way: one rollout of one task is one unit of budget, and every
+run spends its budget exactly: the last generation is cut to the rollouts that are left.
 With ``s_init="best"`` (ours; the paper starts from a random source) direct, matrix and tensor
 first spend one generation rolling out every source on every target and start each target from
 the source that did best on it.
@@ -130,6 +131,9 @@ class LearnResult:
     history: list[Progress]
     latent: np.ndarray | None  # the final basis (D x A x K), methods with one
     failed_rollouts: int = 0  # rollouts that could not be run or scored (a fault, a NaN cost): FAILED_COST in the fitness
+    in_cup_at_end: np.ndarray | None = None  # (T,) bool: the catch families' ball inside the cup when each best episode ended
+    task_total_cost: np.ndarray | None = None  # (T,) the part of total_cost spent on each task's rollouts
+    task_rollouts: np.ndarray | None = None  # (T,) the rollouts of each task (they sum to rollouts_used)
 
     @property
     def success_rate(self) -> float:
@@ -156,7 +160,10 @@ class TransferLearner:
         self.best_cost = np.full(T, np.inf)
         self.best_weights = [pc.default.copy() for _ in range(T)]
         self.best_success = np.zeros(T, dtype=bool)
+        self.best_in_cup = np.zeros(T, dtype=bool)
         self.total_cost = 0.0
+        self.task_total_cost = np.zeros(T)  # the part of total_cost spent on each task's rollouts
+        self.task_rollouts = np.zeros(T, dtype=int)
         self.failed_rollouts = 0
         self.rollouts_used = 0
         self.generation = 0
@@ -167,8 +174,9 @@ class TransferLearner:
         if config.method == "mtl":
             if len(sources.source_weights) != T:
                 raise ValueError(f"mtl learns the sources' own {len(sources.source_weights)} tasks; got {T} targets")
-            factors = factorise(stack_policies(sources.source_weights), tuple(sources.metadata.get(
-                "ranks", (min(pc.rows, 2 * min(config.rank, T)), 2, min(config.rank, T)))), config.seed)
+            factors = factorise(stack_policies(np.asarray(sources.source_weights) / pc.row_scales), tuple(
+                sources.metadata.get("ranks", (min(pc.rows, 2 * min(config.rank, T)), 2, min(config.rank, T)))),
+                config.seed)  # in search units, as the sources' latent skills (latent_skills.extract_latent_skills)
             self.factor_shapes = [factors.core.shape] + [f.shape for f in factors.factors]
             self.f_reference = np.concatenate([factors.core.ravel()] + [f.ravel() for f in factors.factors])
             self.f_scale = np.concatenate([np.full(int(np.prod(shape)), max(float(block.std()), 1e-3))
@@ -201,9 +209,10 @@ class TransferLearner:
             self._choices = (self._source_policies(sources) if config.method == "direct" else coefficients)
             self.phase = "pick"
         self._start_phase()
-        if self.finished:
-            raise ValueError(f"a budget of {config.budget} rollouts is less than one generation of {config.method} on "
-                             f"{T} target(s) ({self._generation_size()} rollouts); give at least that many")
+        if self.phase == "pick" and self._generation_size() > config.budget:
+            raise ValueError(f"a budget of {config.budget} rollouts is less than the {self._generation_size()} "
+                             f"rollouts of s_init=best's first generation ({len(self._choices)} sources x {T} "
+                             f"target(s)); give at least that many")
 
     def _source_policies(self, sources: LatentSkills) -> np.ndarray:
         """direct: the source policies (repaired) a target may start from."""
@@ -219,11 +228,12 @@ class TransferLearner:
         if cfg.method == "tensor":
             return np.array(sources.latent), np.array(sources.source_task_weights)
         if cfg.method == "matrix":
-            w = np.asarray(sources.source_weights)  # P x D x A
+            scales = self.policy_class.row_scales
+            w = np.asarray(sources.source_weights) / scales  # P x D x A, in search units like the tensor's
             p, d, a = w.shape
             u, sing, vt = np.linalg.svd(w.reshape(p, d * a).T, full_matrices=False)  # DA x P
             k = min(cfg.rank, p)
-            basis = (u[:, :k] * sing[:k]).reshape(d, a, k)
+            basis = (u[:, :k] * sing[:k]).reshape(d, a, k) * scales[:, :, None]
             return basis, vt[:k].T.copy()  # P x K: W_p ~ basis x3 vt[:, p]
         # latent: random slices around ones that sum to the default policy (s starts around 1)
         k = cfg.rank
@@ -287,7 +297,7 @@ class TransferLearner:
     def _candidate_policies(self, x: np.ndarray, es_index: int) -> list[tuple[int, np.ndarray]]:
         """The (task, W) pairs a search point of ES ``es_index`` stands for in the current phase."""
         if self.phase == "f":
-            tensor = self.factors_of(x).tensor()  # Eq. (5) once, a slice per task
+            tensor = self.factors_of(x).tensor() * self.policy_class.row_scales[:, :, None]  # Eq. (5), a slice per task
             return [(t, tensor[:, :, t]) for t in range(len(self.targets))]
         if self.phase == "l":
             latent = self.l_reference + self.l_scale * x.reshape(self.latent.shape)
@@ -306,7 +316,7 @@ class TransferLearner:
 
     @property
     def finished(self) -> bool:
-        return self.rollouts_used + self._generation_size() > self.config.budget
+        return self.rollouts_used >= self.config.budget
 
     # ------------------------------------------------------------------ one generation
     def step(self, evaluator: Evaluator) -> Progress | None:
@@ -328,6 +338,14 @@ class TransferLearner:
                     w, excess = pc.repair(raw)
                     jobs.append(RolloutJob(self.targets[t], w, cfg.policy))
                     owners.append((e, c, t, w, excess))
+        remaining = cfg.budget - self.rollouts_used
+        last = len(jobs) > remaining
+        if last:
+            # Equal budgets to the rollout: the last generation is cut to what is left, its candidates
+            # taken in turn from every ES (so every task gets some); it only updates the incumbents.
+            keep = sorted(range(len(jobs)), key=lambda i: (owners[i][1], owners[i][0]))[:remaining]
+            keep.sort()
+            jobs, owners = [jobs[i] for i in keep], [owners[i] for i in keep]
         results = evaluator.evaluate(jobs)
         fitness = [np.zeros(len(c)) for c in asked]
         for (e, c), offset in fitness_offsets.items():
@@ -337,8 +355,9 @@ class TransferLearner:
             j = self._record(t, w, result)
             costs.append(j)
             fitness[e][c] += (FAILED_COST if j is None else j) + excess + pc.weight_penalty(w, cfg.weight_decay)
-        for es, candidates, f in zip(self.es, asked, fitness):
-            es.tell(candidates, f.tolist())
+        if not last:
+            for es, candidates, f in zip(self.es, asked, fitness):
+                es.tell(candidates, f.tolist())
         mean_cost = self._account(costs)
         self._phase_generations += 1
         progress = Progress(self.generation, self.phase, self.rollouts_used, mean_cost,
@@ -351,10 +370,13 @@ class TransferLearner:
     def _record(self, t: int, w: np.ndarray, result) -> float | None:
         """J of a rollout (the incumbent of task t updated), or None for a failed one (a fault, a NaN cost)."""
         j = float(result.cost)
+        self.task_rollouts[t] += 1
         if not math.isfinite(j) or result.fault:
             return None
+        self.task_total_cost[t] += j
         if j < self.best_cost[t]:
             self.best_cost[t], self.best_weights[t], self.best_success[t] = j, w, bool(result.success)
+            self.best_in_cup[t] = bool(getattr(result, "in_cup_at_end", False))
         return j
 
     def _account(self, costs: list[float | None]) -> float:
@@ -418,7 +440,8 @@ class TransferLearner:
     def result(self) -> LearnResult:
         return LearnResult(np.array(self.best_weights), self.best_cost.copy(), self.best_success.copy(),
                            self.total_cost, self.rollouts_used, list(self.history),
-                           None if self.latent is None else self.latent.copy(), self.failed_rollouts)
+                           None if self.latent is None else self.latent.copy(), self.failed_rollouts,
+                           self.best_in_cup.copy(), self.task_total_cost.copy(), self.task_rollouts.copy())
 
     def run(self, evaluator: Evaluator, checkpoint: str | Path | None = None, on_progress=None,
             should_stop=None) -> LearnResult:

@@ -20,7 +20,7 @@ import numpy as np
 
 from tbtl_learner.core.artifacts import atomic_write_bytes, load_latent_skills, save_latent_skills, save_policies
 from tbtl_learner.core.evaluation import EVALUATOR_KINDS, Evaluator
-from tbtl_learner.core.latent_skills import LatentSkills, extract_latent_skills
+from tbtl_learner.core.latent_skills import LatentSkills, latent_skills_by_rule
 from tbtl_learner.core.learning import LearnConfig, LearnResult, Progress, TransferLearner
 from tbtl_sim.core.families import FAMILIES
 from tbtl_sim.core.tasks import TARGET_COUNT, target_variants
@@ -133,7 +133,7 @@ def finish_stage(learner: TransferLearner, run_dir: Path, family: str, method: s
             "costs": result.costs.tolist(), "success": result.success.tolist(),
             "rollouts": result.rollouts_used, "regularisers": {"weight_decay": learner.config.weight_decay}}
     save_policies(run_dir / "policies.npz", result.weights, meta)
-    skills = extract_latent_skills(result.weights, learner.config.rank, seed=seed,
+    skills = latent_skills_by_rule(result.weights, learner.config.rank, learner.policy_class.row_scales, seed,
                                    metadata={**meta, "source_parameters": params})
     save_latent_skills(skills, run_dir / "latent_skills.npz")
     return skills

@@ -48,7 +48,7 @@ def task_spec(variant: TaskVariant) -> TaskSpec:
 def from_result_message(msg) -> EpisodeResult:
     return EpisodeResult(
         msg.family, msg.cost, msg.action_cost, msg.task_cost, msg.success, msg.heights_matched,
-        msg.match_time, msg.miss_distance, msg.ticks, msg.command_timeouts, msg.fault,
+        msg.match_time, msg.miss_distance, msg.ticks, msg.command_timeouts, msg.fault, msg.in_cup_at_end,
     )
 
 

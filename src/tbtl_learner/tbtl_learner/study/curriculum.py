@@ -9,7 +9,9 @@ from pathlib import Path
 import numpy as np
 
 from tbtl_learner.core.evaluation import Evaluator
-from tbtl_learner.core.latent_skills import extract_latent_skills
+from tbtl_learner.core.latent_skills import latent_skills_by_rule
+from tbtl_learner.core.policy_classes import policy_class
+from tbtl_learner.core.sources import SOURCE_RANK
 from tbtl_learner.study.schema import Scale, learn, machine_description
 from tbtl_sim.core.tasks import target_variants
 
@@ -34,7 +36,8 @@ def curriculum(families=("reach", "throw", "bic"), target_count: int = 8, pretra
                 f"after {result.rollouts_used} rollouts")
         curve_cl += [(offset + p.rollouts_used, family, p.mean_cost, p.success_rate) for p in result.history]
         offset += result.rollouts_used
-        sources = extract_latent_skills(result.weights, metadata={"families": stages[: i + 1]})
+        sources = latent_skills_by_rule(result.weights, SOURCE_RANK, policy_class("rbf_pd").row_scales, seed,
+                                        metadata={"families": stages[: i + 1]})
     cl_final = result
     nc = learn(target_variants(stages[-1], target_count), "latent", pretrain + budget, seed, evaluator, None, log)
     curve_nc = [(p.rollouts_used, p.mean_cost, p.success_rate) for p in nc.history]

@@ -44,19 +44,22 @@ class Scale:
 
     name: str = "full"
     targets: int = 4  # target variants per run
-    budget: int = 1500  # rollouts per run (all targets together)
-    seeds: tuple[int, ...] = (0, 1)
+    budget: int = 1500  # rollouts per run (all targets together), spent exactly by every method
+    # Seeds 0 and 1 (target variants 0-7) tuned the methods in earlier studies (sigma_l of Tensor-wide,
+    # the task constants of TASK_NOTES.md); the study holds them out and runs on seeds 2-6 (targets 8-27).
+    seeds: tuple[int, ...] = (2, 3, 4, 5, 6)
     sources: int = 16  # source variants per family
+    refine_budget: int = 6000  # rollouts of constructive MTL refining each family's sources (Sec. 3.3)
     fcnn_evaluations: int = 6000  # pycma evaluations per FCNN clone
     curriculum_targets: int = 8
     curriculum_pretrain: int = 6000
     curriculum_budget: int = 4000
-    curriculum_seeds: tuple[int, ...] = (0, 1)
+    curriculum_seeds: tuple[int, ...] = (2, 3, 4, 5, 6)
 
 
 FULL = Scale()
-QUICK = Scale(name="quick", targets=1, budget=40, seeds=(0,), sources=4, fcnn_evaluations=300, curriculum_targets=2,
-              curriculum_pretrain=240, curriculum_budget=160, curriculum_seeds=(0,))
+QUICK = Scale(name="quick", targets=1, budget=40, seeds=(0,), sources=4, refine_budget=120, fcnn_evaluations=300,
+              curriculum_targets=2, curriculum_pretrain=240, curriculum_budget=160, curriculum_seeds=(0,))
 
 
 LABELS = {"scratch": "Scratch", "direct": "Direct", "matrix": "Matrix", "tensor": "Tensor",

@@ -1,17 +1,23 @@
 """The transfer study (paper Secs. 4.2 and 4.3): every (source, target) family pair with every method.
 
-Sources: the source family's first ``Scale.sources`` variants; RBF+PD sources are imitation fits
-of computed demonstrations, competitor sources behavioural clones of those
-(:mod:`tbtl_learner.core.sources`), cached under ``cache``. Seed s learns the target variants
-``s*T .. s*T+T-1`` of the family's 50, so seeds also sample different targets. Every method gets
-the same rollout budget on the same targets with the same seeds; Scratch does not depend on the
-source, so it is run once per target family and seed. Writes ``transfer.json`` (every run, with
-learning curves) and ``transfer.csv`` (one row per pair and method).
+Sources: the source family's first ``Scale.sources`` variants. RBF+PD sources are imitation fits
+of computed demonstrations refined by constructive MTL (Sec. 3.3; ``Scale.refine_budget``
+rollouts per family), factorised with the rank rule's ranks; competitor sources are behavioural
+clones of the imitation fits (:mod:`tbtl_learner.core.sources`); all cached under ``cache``.
+Seed s learns the target variants ``s*T .. s*T+T-1`` of the family's 50, so seeds also sample
+different targets. Every method spends exactly the same rollout budget on the same targets with the
+same seeds; Scratch does not depend on the source, so it is run once per target family and seed.
+
+Each finished run is appended to ``transfer.runs.jsonl`` at once: a study killed part-way resumes
+where it stopped (same scale, methods and sources; otherwise it starts afresh and says so). At the
+end it writes ``transfer.json`` (every run, with per-target results and learning curves) and
+``transfer.csv`` (one row per pair and method).
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import time
 from pathlib import Path
@@ -19,9 +25,10 @@ from pathlib import Path
 import numpy as np
 
 from tbtl_learner.core.evaluation import Evaluator
-from tbtl_learner.core.latent_skills import LatentSkills
+from tbtl_learner.core.latent_skills import LatentSkills, span_angle_to_matrix
 from tbtl_learner.core.learning import LearnResult
-from tbtl_learner.core.sources import cloned_sources, imitation_sources, source_success
+from tbtl_learner.core.policy_classes import policy_class
+from tbtl_learner.core.sources import cloned_sources, imitation_sources, refined_sources, source_success
 from tbtl_learner.study.schema import (
     METHODS,
     Scale,
@@ -33,6 +40,8 @@ from tbtl_learner.study.schema import (
 )
 from tbtl_sim.core.families import FAMILIES
 
+RUNS_FILE = "transfer.runs.jsonl"
+
 
 def _row(source: str, target: str, label: str, seed: int, targets: int, result: LearnResult, wall: float) -> dict:
     method, policy, _ = METHODS[label]
@@ -40,9 +49,66 @@ def _row(source: str, target: str, label: str, seed: int, targets: int, result: 
         "source": source, "target": target, "method": label, "learner": method, "policy": policy, "seed": seed,
         "targets": targets, "rollouts": result.rollouts_used, "success_rate": result.success_rate,
         "total_cost": result.total_cost, "final_costs": result.costs.tolist(), "wall_s": wall,
+        "final_success": result.success.tolist(), "final_in_cup": result.in_cup_at_end.tolist(),
+        "task_total_cost": result.task_total_cost.tolist(), "task_rollouts": result.task_rollouts.tolist(),
+        "failed_rollouts": result.failed_rollouts,
         "curve": [(p.rollouts_used, p.mean_cost, p.success_rate) for p in result.history],
+        "task_success_curve": [(p.rollouts_used, [bool(v) for v in p.task_success]) for p in result.history],
         **({"weights": np.round(result.weights, 6).tolist()} if label.startswith("tensor") else {}),
     }
+
+
+def _run_key(row: dict) -> tuple:
+    return (row["source"], row["target"], row["method"], row["seed"])
+
+
+def _resumed_rows(path: Path, study_key: str, log) -> dict[tuple, dict]:
+    """The runs already finished by this same study (``study_key``), or none."""
+    if not path.exists():
+        return {}
+    lines = path.read_text().splitlines()
+    header = json.loads(lines[0]) if lines else {}
+    if header.get("study_key") != study_key:
+        if log:
+            log(f"{path}: runs of another study (scale, methods or sources differ); starting afresh")
+        return {}
+    rows = {}
+    for line in lines[1:]:
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:  # a line cut by a kill mid-write: that run is redone
+            continue
+        rows[_run_key(row)] = row
+    if log:
+        log(f"{path}: resuming, {len(rows)} runs already done")
+    return rows
+
+
+def study_sources(scale: Scale, evaluator: Evaluator, families, methods, cache: Path, log=print
+                  ) -> tuple[dict[tuple[str, str], LatentSkills], dict]:
+    """Every family's sources for every policy class the methods use, and what is known of them."""
+    sources: dict[tuple[str, str], LatentSkills] = {}
+    info: dict[str, dict] = {}
+    for family in families:
+        imitation = imitation_sources(family, scale.sources, cache=cache, log=log)
+        rbf_pd = refined_sources(family, imitation, evaluator, scale.refine_budget, cache=cache, log=log)
+        sources[(family, "rbf_pd")] = rbf_pd
+        info[family] = {"success": {"rbf_pd": source_success(family, rbf_pd, "rbf_pd")},
+                        "refinement": rbf_pd.metadata.get("refinement"), "ranks": rbf_pd.metadata.get("ranks"),
+                        "rank_rule": rbf_pd.metadata.get("rank_rule"),
+                        "imitation_ranks": imitation.metadata.get("ranks"),
+                        "span_angle_to_matrix_deg": span_angle_to_matrix(rbf_pd, policy_class("rbf_pd").row_scales)}
+        for label in methods:
+            policy = METHODS[label][1]
+            if policy != "rbf_pd" and (family, policy) not in sources:
+                sources[(family, policy)] = cloned_sources(family, policy, imitation, cache, scale.fcnn_evaluations,
+                                                           log=log)
+                info[family]["success"][policy] = source_success(family, sources[(family, policy)], policy)
+        if log:
+            log(f"sources of {family}: ranks {info[family]['ranks']} (span {info[family]['span_angle_to_matrix_deg']:.1f} "
+                f"deg from Matrix's), success on their own tasks " +
+                ", ".join(f"{k} {v:.0%}" for k, v in info[family]["success"].items()))
+    return sources, info
 
 
 def transfer_study(scale: Scale, evaluator: Evaluator, out: Path, families=FAMILIES, methods=tuple(METHODS),
@@ -51,42 +117,44 @@ def transfer_study(scale: Scale, evaluator: Evaluator, out: Path, families=FAMIL
     Source policies are cached in ``cache`` (files named by family, class and count)."""
     cache = Path(cache)
     started = time.perf_counter()
-    sources: dict[tuple[str, str], LatentSkills] = {}
-    source_rates: dict[str, dict[str, float]] = {}
-    for family in families:
-        rbf_pd = imitation_sources(family, scale.sources, cache=cache, log=log)
-        sources[(family, "rbf_pd")] = rbf_pd
-        source_rates[family] = {"rbf_pd": source_success(family, rbf_pd, "rbf_pd")}
-        for label in methods:
-            policy = METHODS[label][1]
-            if policy != "rbf_pd" and (family, policy) not in sources:
-                sources[(family, policy)] = cloned_sources(family, policy, rbf_pd, cache, scale.fcnn_evaluations,
-                                                           log=log)
-                source_rates[family][policy] = source_success(family, sources[(family, policy)], policy)
-        if log:
-            log(f"sources of {family}: success on their own tasks " +
-                ", ".join(f"{k} {v:.0%}" for k, v in source_rates[family].items()))
+    sources, info = study_sources(scale, evaluator, families, methods, cache, log)
     runs = []
     for target in families:
         for label in methods:
             for seed in scale.seeds:
                 for source in ([None] if label == "scratch" else families):
                     runs.append((source, target, label, seed))
+    study_key = hashlib.sha1(json.dumps([scale.__dict__, list(families), list(methods), sorted(
+        (f"{k[0]}/{k[1]}", v.metadata.get("fingerprint", "")) for k, v in sources.items())]).encode()).hexdigest()
+    out.mkdir(parents=True, exist_ok=True)
+    runs_path = out / RUNS_FILE
+    done = _resumed_rows(runs_path, study_key, log)
+    if not done:
+        runs_path.write_text(json.dumps({"study_key": study_key}) + "\n")
     progress = StudyProgress(len(runs) * scale.budget, log)
     rows = []
-    for source, target, label, seed in runs:
-        method, policy, options = METHODS[label]
-        targets = seed_targets(target, scale.targets, seed)
-        began = time.perf_counter()
-        result = learn(targets, method, scale.budget, seed, evaluator,
-                       None if source is None else sources[(source, policy)], policy=policy, label=label, **options)
-        rows.append(_row(source or "-", target, label, seed, scale.targets, result, time.perf_counter() - began))
-        progress.add(result.rollouts_used, f"{source or '(none)'} -> {target} {label} seed {seed}: "
-                     f"success {result.success_rate:.0%}, total cost {result.total_cost:.0f}")
+    with open(runs_path, "a") as journal:
+        for source, target, label, seed in runs:
+            key = (source or "-", target, label, seed)
+            if key in done:
+                rows.append(done[key])
+                progress.total -= scale.budget  # done before: not part of this session's rate and ETA
+                continue
+            method, policy, options = METHODS[label]
+            targets = seed_targets(target, scale.targets, seed)
+            began = time.perf_counter()
+            result = learn(targets, method, scale.budget, seed, evaluator,
+                           None if source is None else sources[(source, policy)], policy=policy, label=label, **options)
+            row = _row(source or "-", target, label, seed, scale.targets, result, time.perf_counter() - began)
+            rows.append(row)
+            journal.write(json.dumps(row) + "\n")
+            journal.flush()
+            progress.add(result.rollouts_used, f"{source or '(none)'} -> {target} {label} seed {seed}: "
+                         f"success {result.success_rate:.0%}, total cost {result.total_cost:.0f}")
     study = {"scale": scale.__dict__, "families": list(families), "methods": list(methods),
              "machine": machine_description(evaluator),
-             "source_success": source_rates, "wall_s": time.perf_counter() - started, "runs": rows}
-    out.mkdir(parents=True, exist_ok=True)
+             "source_success": {f: i["success"] for f, i in info.items()}, "sources": info,
+             "wall_s": time.perf_counter() - started, "runs": rows}
     (out / "transfer.json").write_text(json.dumps(study))
     write_summary_csv(study, out / "transfer.csv")
     return study

@@ -63,6 +63,7 @@ class EpisodeResult:
     ticks: int
     command_timeouts: int = 0
     fault: str = ""
+    in_cup_at_end: bool = False  # catch families: the ball is inside the cup/basket when the episode ends
 
 
 @dataclass(frozen=True)
@@ -197,7 +198,7 @@ class EpisodeRecorder:
         result = EpisodeResult(
             self.variant.family, breakdown.cost, breakdown.action_cost, breakdown.task_cost, breakdown.success,
             breakdown.heights_matched, breakdown.match_time, breakdown.miss_distance, self.tick,
-            self.command_timeouts, fault,
+            self.command_timeouts, fault, breakdown.in_cup_at_end,
         )
         return Episode(result, traj)
 

@@ -58,6 +58,7 @@ class CostBreakdown:
     heights_matched: bool
     match_time: float  # s, NaN if none
     miss_distance: float  # m, NaN if none
+    in_cup_at_end: bool = False  # catch families: the ball's centre is inside the cup/basket at the last tick
 
 
 @dataclass(frozen=True)
@@ -179,16 +180,23 @@ class CatchFamily(SkillFamily):
         cup_positions = self.cup_floor(values, ee_position)
         act = action_cost(actions, control_period)
         rim = cup_positions[:, 1] + self.cup.depth
+        inside = self.inside_cup(ball_position[-1], cup_positions[-1])
         crossing = first_descending_crossing(ball_position[:, 1] - rim)
         if crossing is None:
-            return CostBreakdown(act, act, 0.0, False, False, float("nan"), float("nan"))
+            return CostBreakdown(act, act, 0.0, False, False, float("nan"), float("nan"), inside)
         k = int(crossing)
         frac = crossing - k
         dx = ball_position[:, 0] - cup_positions[:, 0]
         miss = abs(float(dx[k] + frac * (dx[min(k + 1, len(dx) - 1)] - dx[k])))
         match_time = crossing * control_period
         task = float(CATCH_GAMMA ** (match_time / COST_STEP) * min(self.b1 * miss**2 - self.b, 0.0))
-        return CostBreakdown(task + act, act, task, miss < self.success_radius, True, match_time, miss)
+        return CostBreakdown(task + act, act, task, miss < self.success_radius, True, match_time, miss, inside)
+
+    def inside_cup(self, ball: np.ndarray, floor: np.ndarray) -> bool:
+        """The ball's centre lies in the cup's open box (within its inner half-width of the floor centre,
+        between its floor and its rim): "a catch that means it", checked at the episode's last tick."""
+        dx, dz = float(ball[0] - floor[0]), float(ball[1] - floor[1])
+        return bool(abs(dx) <= self.cup.inner_radius and 0.0 <= dz <= self.cup.depth)
 
     def goal(self, values, ee_position) -> GoalShape:
         floor = ee_position if self.cup_on_effector else self.target(values)

@@ -37,6 +37,7 @@ def to_result_message(result, now) -> EpisodeResult:
     msg.ticks = int(result.ticks)
     msg.command_timeouts = int(result.command_timeouts)
     msg.fault = result.fault
+    msg.in_cup_at_end = bool(result.in_cup_at_end)
     return msg
 
 
