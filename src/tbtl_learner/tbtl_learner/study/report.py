@@ -14,6 +14,7 @@ from matplotlib.figure import Figure  # the object API: no pyplot state, no back
 
 from tbtl_learner.core.rollout import InProcessRollout
 from tbtl_learner.study.schema import COMPETITORS, LABELS, NAMES, OURS, PAPER_METHODS, pair_rows, seed_targets
+from tbtl_learner.study.statistics import bootstrap_interval, holm, lower_significantly, pair_units, paired_test
 from tbtl_sim.figures import plot_episode
 
 
@@ -180,6 +181,146 @@ def ordering_holds(study: dict, source: str, target: str) -> bool:
     return all(a < b for a, b in zip(totals, totals[1:]))
 
 
+def sources_section(transfer: dict) -> list[str]:
+    """The sources' refinement (Sec. 3.3), the ranks the rule chose and how far Tensor's start is from Matrix's."""
+    info = transfer.get("sources")
+    if not info:
+        return []
+    lines = ["Sources (RBF+PD), refined by constructive MTL and factorised with the rank rule:", "",
+             "| family | MTL rollouts | success before -> after | mean cost before -> after | sources improved | "
+             "ranks (K1, K2, K) | held-out error at those / at Matrix-equivalent ranks | Tensor's span from "
+             "Matrix's |", "|---|---|---|---|---|---|---|---|"]
+    for family, i in info.items():
+        r = i.get("refinement") or {}
+        rule = i.get("rank_rule") or {}
+        errors = rule.get("held_out_error", {})
+        ranks = i.get("ranks") or []
+        chosen = errors.get(f"{ranks[0]},{ranks[1]}") if len(ranks) == 3 else None
+        full = errors.get(max(errors, key=lambda k: tuple(int(v) for v in k.split(",")))) if errors else None
+        lines.append(
+            f"| {NAMES[family]} | {r.get('rollouts', '-')} | {r.get('imitation_success', float('nan')):.0%} -> "
+            f"{r.get('refined_success', float('nan')):.0%} | {r.get('imitation_mean_cost', float('nan')):.1f} -> "
+            f"{r.get('refined_mean_cost', float('nan')):.1f} | {r.get('improved_sources', '-')} | {tuple(ranks)} | "
+            + (f"{chosen:.3f} / {full:.3f}" if chosen is not None and full is not None else "-")
+            + f" | {i.get('span_angle_to_matrix_deg', float('nan')):.1f} deg |")
+    lines += ["", "Held-out error: RMS residual, in search units, of each source fitted by the best s from the "
+              "latent skills of the other sources. The span angle is the largest principal angle between the "
+              "spans of Tensor's and Matrix's initial bases (0: Tensor starts where Matrix does).", ""]
+    return lines
+
+
+def _ci_text(values, percent: bool) -> str:
+    mean, low, high = bootstrap_interval(values)
+    if not np.isfinite(mean):
+        return "n/a"
+    if percent:
+        return f"{mean:.0%} [{low:.0%}, {high:.0%}]"
+    return f"{mean:.1f} [{low:.1f}, {high:.1f}]"
+
+
+def _p_text(test: dict) -> str:
+    if not np.isfinite(test["p"]):
+        return "n/a"
+    sign = "<" if test["mean_difference"] < 0 else (">" if test["mean_difference"] > 0 else "=")
+    return f"{sign} p={test['p']:.2g}"
+
+
+def transfer_section(transfer: dict, methods: list[str], ours: list[str]) -> list[str]:
+    """Sec. 4.2 with intervals and tests: per pair and method, success, in-cup-at-end, mean cost per rollout
+    and the area under the success curve (95% bootstrap intervals over (seed, target) units); the orderings
+    by paired Wilcoxon tests on mean cost per rollout."""
+    families = transfer["families"]
+    pairs = [(s, t) for s in families for t in families]
+    table = methods + ours
+    units = {(s, t, m): pair_units(transfer, s, t, m) for s, t in pairs for m in table}
+    n_units = max((len(u) for u in units.values()), default=0)
+    lines = ["", "## 1. Transfer matrix (Sec. 4.2, Fig. 4)", "",
+             f"Each cell: mean over the {n_units} (seed, target) units with its 95% bootstrap interval. "
+             "Success is the paper's criterion (ball within the cup's inner radius when it descends through the "
+             "rim height, t_m); *in cup at end* is the ball inside the cup when the episode ends; cost is the "
+             "mean J per rollout over the whole run (every method spends exactly the budget); AUC is the area "
+             "under the success curve over the budget (0..1).", ""]
+    for metric, title, percent in (("success", "success at the end (t_m criterion)", True),
+                                   ("in_cup", "ball in the cup at the end of the episode", True),
+                                   ("cost_per_rollout", "mean cost per rollout (lower is better)", False),
+                                   ("auc", "area under the success curve", True)):
+        if metric == "in_cup":
+            rows = [(s, t) for s, t in pairs if t != "reach"]
+        else:
+            rows = pairs
+        lines += [f"### {title}", "", "| source -> target | " + " | ".join(LABELS[m] for m in table) + " |",
+                  "|---|" + "---|" * len(table)]
+        for s, t in rows:
+            cells = [_ci_text([u[metric] for u in units[(s, t, m)].values()], percent) for m in table]
+            lines.append(f"| {NAMES[s]} -> {NAMES[t]} | " + " | ".join(cells) + " |")
+        lines.append("")
+    comparisons = [(a, b) for a, b in (("tensor", "matrix"), ("tensor", "direct"), ("tensor", "scratch"),
+                                       ("matrix", "direct"), ("direct", "scratch"),
+                                       *[(o, m) for o in ours for m in ("tensor", "direct")])
+                   if a in table and b in table]
+    tests = {(s, t, a, b): paired_test(units[(s, t, a)], units[(s, t, b)], "cost_per_rollout")
+             for s, t in pairs for a, b in comparisons}
+    lines += ["### Paired tests on mean cost per rollout", "",
+              "Two-sided Wilcoxon signed-rank over the paired (seed, target) units; `<` means the first method's "
+              "cost is lower (better). Uncorrected p per cell; the counts below also give Holm's correction over "
+              "the 16 pairs.", "",
+              "| source -> target | " + " | ".join(f"{LABELS[a]} vs {LABELS[b]}" for a, b in comparisons) + " |",
+              "|---|" + "---|" * len(comparisons)]
+    for s, t in pairs:
+        lines.append(f"| {NAMES[s]} -> {NAMES[t]} | "
+                     + " | ".join(_p_text(tests[(s, t, a, b)]) for a, b in comparisons) + " |")
+
+    def significant(a: str, b: str, corrected: bool = False) -> list[bool]:
+        """Per pair: a's cost is significantly lower than b's (the test of (a, b), or that of (b, a) turned)."""
+        if (pairs[0][0], pairs[0][1], a, b) in tests:
+            ts = [tests[(s, t, a, b)] for s, t in pairs]
+        else:
+            ts = [{**tests[(s, t, b, a)], "mean_difference": -tests[(s, t, b, a)]["mean_difference"]} for s, t in pairs]
+        lower = [lower_significantly(x) for x in ts]
+        if not corrected:
+            return lower
+        keep = holm([x["p"] if np.isfinite(x["p"]) else 1.0 for x in ts])
+        return [lo and k for lo, k in zip(lower, keep)]
+
+    def success_at_least(m: str, level: float = 0.9) -> int:
+        return sum(np.mean([u["success"] for u in units[(s, t, m)].values()] or [0.0]) >= level for s, t in pairs)
+
+    lines += ["", "| paper claim / our goal | measured (of 16 pairs; Holm-corrected in brackets) |", "|---|---|"]
+    if "tensor" in table:
+        lines.append(f"| Tensor reaches >= 90% success on every pair | {success_at_least('tensor')} of 16 |")
+    if all(m in table for m in PAPER_METHODS):
+        chain = [all(x) for x in zip(significant("tensor", "matrix"), significant("matrix", "direct"),
+                                     significant("direct", "scratch"))]
+        chain_holm = [all(x) for x in zip(significant("tensor", "matrix", True), significant("matrix", "direct", True),
+                                          significant("direct", "scratch", True))]
+        lines.append(f"| cost Tensor < Matrix < Direct < Scratch, each step p < 0.05, on >= 12 pairs | "
+                     f"{sum(chain)} [{sum(chain_holm)}] |")
+    for a, b in comparisons:
+        lines.append(f"| {LABELS[a]} cost significantly lower than {LABELS[b]} | {sum(significant(a, b))} "
+                     f"[{sum(significant(a, b, True))}]; the reverse: {sum(significant(b, a))} |")
+    if "scratch" in table:
+        scratch = {t: np.mean([u["success"] for u in units[(families[0], t, "scratch")].values()] or [np.nan])
+                   for t in families}
+        lines.append("| Scratch succeeds on reach and throw, mostly fails BIC and casting | "
+                     + ", ".join(f"{NAMES[t]} {v:.0%}" for t, v in scratch.items()) + " |")
+    for m in ours:
+        lines.append(f"| (ours) {LABELS[m]} reaches >= 90% success | {success_at_least(m)} of 16 |")
+    catch = [(s, t) for s, t in pairs if t in ("bic", "cast")]
+    if catch:
+        lines += ["", "Catches that mean it: over the BIC and casting targets, the paper's t_m criterion against "
+                  "the ball in the cup at the end (mean over pairs and units):", "",
+                  "| method | BIC t_m success | BIC in cup at end | Cast t_m success | Cast in cup at end |",
+                  "|---|---|---|---|---|"]
+        for m in table:
+            cells = []
+            for t in ("bic", "cast"):
+                us = [u for s in families for u in units[(s, t, m)].values()]
+                cells += [f"{np.mean([u['success'] for u in us]):.0%}" if us else "-",
+                          f"{np.mean([u['in_cup'] for u in us]):.0%}" if us else "-"]
+            lines.append(f"| {LABELS[m]} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def write_report(folder: str | Path) -> Path:
     folder = Path(folder)
     transfer = json.loads((folder / "transfer.json").read_text())
@@ -188,7 +329,6 @@ def write_report(folder: str | Path) -> Path:
     families = transfer["families"]
     scale = transfer["scale"]
     methods = [m for m in PAPER_METHODS if m in transfer["methods"]]
-    pairs = [(s, t) for s in families for t in families]
     ours = [m for m in OURS if m in transfer["methods"]]
     curves = methods + ours
     pictures = [learning_curves(transfer, curves, folder / "fig4a_learning_curves.png"),
@@ -219,13 +359,23 @@ def write_report(folder: str | Path) -> Path:
         f"s*{scale['targets']}+{scale['targets'] - 1} of the family's 50).",
         f"- Budget: {scale['budget']} rollouts per run (all targets together), seeds {list(scale['seeds'])}; "
         "every method the same budget, targets and seeds.",
-        "- Sources: RBF+PD = imitation fits of computed demonstrations; ELLA / RBF-ELLA / FCNN = behavioural "
-        "clones of those (their success on their own tasks below).",
+        "- Seeds 0 and 1 (targets 0-7) tuned the methods in earlier studies and are held out; "
+        f"{len(scale['seeds'])} seeds x {scale['targets']} targets = {len(scale['seeds']) * scale['targets']} "
+        "(seed, target) units per method and pair, disjoint targets across seeds.",
+        "- Sources: RBF+PD = imitation fits of computed demonstrations refined by constructive MTL (Sec. 3.3, "
+        f"{scale.get('refine_budget', 0)} rollouts per family), factorised in search units with the rank rule's "
+        "ranks (the fewest parameters whose leave-one-source-out error is within 5% of the best candidate's); "
+        "ELLA / RBF-ELLA / FCNN = behavioural clones of the imitation fits.",
         f"- Wall time: transfer study {transfer['wall_s'] / 60:.1f} min"
+        + (f" (this session; the runs' own times sum to {sum(r['wall_s'] for r in transfer['runs']) / 60:.1f} min)"
+           if transfer.get("sources") else "")
         + (f", curriculum {curriculum['wall_s'] / 60:.1f} min" if curriculum else "")
         + f" on {transfer.get('machine', 'an unrecorded machine')}.",
         "- Reproduce: `bash scripts/reproduce.sh` (full) or `bash scripts/reproduce.sh --quick`.",
         "",
+    ]
+    lines += sources_section(transfer)
+    lines += [
         "Source policies, success on their own source tasks:",
         "",
         "| family | " + " | ".join(transfer["source_success"][families[0]]) + " |",
@@ -233,43 +383,7 @@ def write_report(folder: str | Path) -> Path:
     ]
     for f in families:
         lines.append(f"| {NAMES[f]} | " + " | ".join(f"{v:.0%}" for v in transfer["source_success"][f].values()) + " |")
-    table = methods + ours
-    lines += ["", "## 1. Transfer matrix (Sec. 4.2, Fig. 4)", "",
-              "Success at the end (mean over seeds and targets) / total cost during learning (mean over seeds; "
-              "lower is better; rewards make costs negative).", "",
-              "| source -> target | " + " | ".join(LABELS[m] for m in table) + " | Tensor < Matrix < Direct < Scratch |",
-              "|---|" + "---|" * (len(table) + 1)]
-    reached = {m: 0 for m in ("tensor", *ours) if m in table}
-    ordered = 0
-    for s, t in pairs:
-        cells = []
-        for m in table:
-            rows = pair_rows(transfer, s, t, m)
-            cells.append(f"{_mean(rows, 'success_rate'):.0%} / {cost_text(_mean(rows, 'total_cost'))}")
-        holds = ordering_holds(transfer, s, t) if len(methods) == 4 else False
-        ordered += holds
-        for m in reached:
-            reached[m] += _mean(pair_rows(transfer, s, t, m), "success_rate") >= 0.9
-        lines.append(f"| {NAMES[s]} -> {NAMES[t]} | " + " | ".join(cells) + f" | {'yes' if holds else 'no'} |")
-    scratch = {t: _mean(pair_rows(transfer, families[0], t, "scratch"), "success_rate") for t in families}
-
-    def lower(a: str, b: str) -> int:
-        return sum(_mean(pair_rows(transfer, s, t, a), "total_cost") < _mean(pair_rows(transfer, s, t, b), "total_cost")
-                   for s, t in pairs)
-
-    lines += ["", "| paper claim / our goal | measured |", "|---|---|",
-              f"| Tensor reaches >= 90% success on every pair | {reached['tensor']} of {len(pairs)} pairs |",
-              f"| total cost Tensor < Matrix < Direct < Scratch on >= 12 of 16 pairs | {ordered} of {len(pairs)} pairs |",
-              f"| (pairwise) total cost Tensor < Matrix / < Direct / < Scratch | {lower('tensor', 'matrix')} / "
-              f"{lower('tensor', 'direct')} / {lower('tensor', 'scratch')} of {len(pairs)} pairs |",
-              "| Scratch succeeds on reach and throw, mostly fails BIC and casting | "
-              + ", ".join(f"{NAMES[t]} {v:.0%}" for t, v in scratch.items()) + " |"]
-    for m in ours:
-        name = LABELS[m].removesuffix(" (ours)")
-        lines += [f"| (ours) {name} reaches >= 90% success | {reached[m]} of {len(pairs)} pairs |",
-                  f"| (ours) {name} has a lower total cost than Tensor | {lower(m, 'tensor')} of {len(pairs)} pairs |",
-                  f"| (ours) total cost {name} < Matrix / < Direct / < Scratch | {lower(m, 'matrix')} / "
-                  f"{lower(m, 'direct')} / {lower(m, 'scratch')} of {len(pairs)} pairs |"]
+    lines += transfer_section(transfer, methods, ours)
     if comparison:
         lines += ["", "## 2. Comparative analysis (Sec. 4.3, Fig. 5a,b)", "",
                   "Each competitor with its matrix transfer from its own (cloned) sources, on the same pairs.", "",
