@@ -8,7 +8,8 @@ import pytest
 from ros_support import new_domain_id
 
 from tbtl_learner.study.cli import main
-from tbtl_learner.study.schema import METHODS, QUICK, seed_targets
+from tbtl_learner.study.schema import QUICK, TRANSFER_METHODS, seed_targets
+from tbtl_learner.study.sweep import SWEEP_PAIRS
 from tbtl_sim.core.families import FAMILIES
 
 pytestmark = [pytest.mark.e2e, pytest.mark.ros]
@@ -21,23 +22,39 @@ def test_quick_study_runs_every_pair_and_method_and_writes_the_report(tmp_path, 
     transfer = json.loads((tmp_path / "transfer.json").read_text())
     runs = transfer["runs"]
     # Scratch once per target family; every other method on all 16 pairs.
-    assert len(runs) == len(FAMILIES) * (1 + (len(METHODS) - 1) * len(FAMILIES)) * len(QUICK.seeds)
-    assert all(r["rollouts"] <= QUICK.budget and r["curve"] for r in runs)
+    assert len(runs) == len(FAMILIES) * (1 + (len(TRANSFER_METHODS) - 1) * len(FAMILIES)) * len(QUICK.seeds)
+    assert all(r["rollouts"] == QUICK.budget and sum(r["task_rollouts"]) == QUICK.budget and r["curve"] for r in runs)
+    for family in FAMILIES:  # sources refined by constructive MTL, factorised by the rank rule
+        info = transfer["sources"][family]
+        assert info["refinement"]["rollouts"] == QUICK.refine_budget + QUICK.sources
+        assert info["ranks"] == info["rank_rule"]["ranks"] and info["span_angle_to_matrix_deg"] >= 0.0
+    keep = json.loads((tmp_path / "keep_in" / "transfer.json").read_text())  # ours on the catching targets
+    assert {r["target"] for r in keep["runs"]} == {"bic", "cast"} and {r["method"] for r in keep["runs"]} == {"tensor_keep"}
+    for budget in QUICK.sweep_budgets:  # the budget sweep: its pairs, exactly its budget
+        swept = json.loads((tmp_path / "sweep" / f"budget_{budget}" / "transfer.json").read_text())
+        assert {tuple(p) for p in swept["pairs"]} == set(SWEEP_PAIRS)
+        assert swept["runs"] and all(r["rollouts"] == budget for r in swept["runs"])
     with open(tmp_path / "transfer.csv") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 16 * len(METHODS)
+    assert len(rows) == 16 * len(TRANSFER_METHODS)
     curriculum = json.loads((tmp_path / "curriculum.json").read_text())
     assert curriculum["runs"][0]["curve_cl"] and curriculum["runs"][0]["curve_nc"]
     validation = json.loads((tmp_path / "validation.json").read_text())
     assert validation["count"] == 2 and validation["equal"] == 2  # over ROS == in-process, bit for bit
     report = (tmp_path / "REPORT.md").read_text()
     for claim in ("Tensor reaches >= 90% success on every pair", "Tensor < Matrix < Direct < Scratch",
-                  "Tensor wins >= 80%", "CL reaches >= 90% BIC success", "--quick", "Validation over ROS"):
+                  "Tensor wins >= 80%", "CL reaches >= 90% BIC success", "--quick", "Validation over ROS",
+                  "Paired tests on mean cost per rollout", "ball in the cup at the end", "Budget sweep",
+                  "refined by constructive MTL", "Holm", "Keeping the ball in (ours)"):
         assert claim in report
     for name in ("fig4a_learning_curves", "fig4b_success_and_total_cost", "fig5ab_comparison", "fig5cd_curriculum"):
         assert (tmp_path / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     out = capsys.readouterr().out
     assert "ETA" in out and "rollouts" in out  # progress on the terminal
+    # Run again: every run comes from the journal, none is learned again, the results are the same.
+    assert main(["transfer", "--quick", "--out", str(tmp_path), "--cache", str(tmp_path / "sources")]) == 0
+    assert f"resuming, {len(runs)} runs already done" in capsys.readouterr().out
+    assert json.loads((tmp_path / "transfer.json").read_text())["runs"] == runs
     # The report says where it ran and which scale it is from what the study recorded (it hard-coded
     # "2 cores (process pool)" and guessed --quick from the budget).
     assert f"on {os.cpu_count()} cores, process pool (" in report

@@ -160,3 +160,35 @@ def test_best_source_initialisation_starts_every_target_from_its_best_source(met
         picked = learner.task_weights
         assert np.allclose(picked, np.asarray(learner._choices)[[2, 2]])
     assert learner.step(_DistanceEvaluator(goal)).phase in ("s", "w")  # then the method's own search
+
+
+class _EndDistanceEvaluator(_DistanceEvaluator):
+    """As _DistanceEvaluator, and every episode ends with the ball ``end`` m from the cup's centre."""
+
+    def __init__(self, goal: np.ndarray, end: float) -> None:
+        super().__init__(goal)
+        self.end = end
+
+    def evaluate(self, jobs):
+        from dataclasses import replace
+
+        return [replace(r, end_distance=self.end) for r in super().evaluate(jobs)]
+
+
+def test_keep_in_term_is_in_the_fitness_only():
+    """Ours: keep_in adds keep_in * min(b1 d_end^2 - b, 0) to the fitness; bic: b1 = 1e4, b = 1000, so a ball
+    ending 0.1 m from the cup's centre earns 100 - 1000 = -900. A constant term changes no ranking: the run
+    is the paper's, and its reported costs are J alone."""
+    sources = imitation_sources("reach", 4)
+    goal = repair(sources.source_weights[0])[0]
+    targets = target_variants("bic", 2)
+    runs = {}
+    for keep_in in (0.0, 1.0):
+        learner = TransferLearner(targets, LearnConfig(method="tensor", budget=120, seed=0, keep_in=keep_in), sources)
+        evaluator = _EndDistanceEvaluator(goal, 0.1)
+        assert learner._keep_in_term(0, evaluator.evaluate([RolloutJob(targets[0], goal)])[0]) == \
+            pytest.approx(-900.0 * keep_in)
+        runs[keep_in] = learner.run(evaluator)
+    assert np.array_equal(runs[0.0].weights, runs[1.0].weights)
+    assert runs[0.0].total_cost == runs[1.0].total_cost and runs[1.0].total_cost > 0  # J: squared distances
+    assert np.array_equal(runs[0.0].costs, runs[1.0].costs)

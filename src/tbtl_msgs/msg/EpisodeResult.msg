@@ -7,6 +7,7 @@ float64 action_cost        # sum_t alpha |a_t| part of J
 float64 task_cost          # cost - action_cost: the discounted distance (reach) or catch term
 bool success               # ball in cup/basket at t_m; reach: came within tolerance of the target
 bool in_cup_at_end         # throw, bic, cast: the ball's centre is inside the cup/basket at the last tick
+float64 end_distance       # m, throw, bic, cast: ball centre to the cup's inner centre at the last tick (reach: NaN)
 bool heights_matched       # false when the descending ball never reached the cup/basket height
 float64 match_time         # s, t_m (NaN when heights never matched; reach: NaN)
 float64 miss_distance      # m, |x_ball - x_cup| at t_m (reach: closest approach to the target); NaN if undefined

@@ -107,3 +107,13 @@ def test_bad_task_input_names_the_problem():
     with pytest.raises(ValueError, match=r"unknown \['mass'\], missing \['ball_mass'\]"):
         TaskVariant.from_named("cast", ["string_length", "mass"], [0.4, 0.1])
     assert TaskVariant.from_named("cast", ["ball_mass", "string_length"], [0.1, 0.4]).parameters == (0.4, 0.1)
+
+
+def test_end_distance_is_from_the_cups_inner_centre_at_the_last_tick():
+    variant = TaskVariant("bic", (0.3, 0.1))
+    ee = np.array([[0.0, 0.0], [0.2, 0.1]])  # the cup (on the end-effector) ends at (0.2, 0.1)
+    ball = np.array([[0.0, -0.3], [0.23, 0.1 + 0.04 + 0.04]])  # 0.03 m across, 0.04 m above mid-depth (0.04)
+    result = variant.spec.cost(variant.named(), ee, ball, np.zeros((1, 2)), DT)
+    assert result.end_distance == pytest.approx(0.05)
+    assert math.isnan(TaskVariant("reach", (0.3, -0.1)).spec.cost(
+        {"target_x": 0.3, "target_z": -0.1}, ee, np.full_like(ee, np.nan), np.zeros((1, 2)), DT).end_distance)

@@ -91,6 +91,7 @@ class LearnConfig:
     sigma_f: float = 0.1  # mtl: sigma0 on the factors, in units of each factor's initial spread
     mtl_l1: float = 1e-2  # mtl: weight of |U3|_1
     mtl_l2: float = 1e-3  # mtl: weight of |G|^2 + |U1|^2 + |U2|^2
+    keep_in: float = 0.0  # ours: weight of the catch term at the episode's end in the fitness (0: the paper's cost)
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -158,6 +159,7 @@ class TransferLearner:
         self._es_count = 0
         T = len(self.targets)
         self.best_cost = np.full(T, np.inf)
+        self.best_objective = np.full(T, np.inf)  # J plus the keep-in term (ours; equal to J without it)
         self.best_weights = [pc.default.copy() for _ in range(T)]
         self.best_success = np.zeros(T, dtype=bool)
         self.best_in_cup = np.zeros(T, dtype=bool)
@@ -354,7 +356,8 @@ class TransferLearner:
         for (e, c, t, w, excess), result in zip(owners, results):
             j = self._record(t, w, result)
             costs.append(j)
-            fitness[e][c] += (FAILED_COST if j is None else j) + excess + pc.weight_penalty(w, cfg.weight_decay)
+            fitness[e][c] += (FAILED_COST if j is None else j + self._keep_in_term(t, result)) + excess + \
+                pc.weight_penalty(w, cfg.weight_decay)
         if not last:
             for es, candidates, f in zip(self.es, asked, fitness):
                 es.tell(candidates, f.tolist())
@@ -367,6 +370,16 @@ class TransferLearner:
         self._maybe_switch_phase()
         return progress
 
+    def _keep_in_term(self, t: int, result) -> float:
+        """Ours (``keep_in`` > 0): ``keep_in * min(b1 d_end^2 - b, 0)`` with d_end the ball's distance from
+        the cup's inner centre when the episode ends: the catch term once more at the end, so a ball that
+        is caught and stays in earns it twice. In the fitness only; reported costs stay the paper's J."""
+        d = float(getattr(result, "end_distance", float("nan")))
+        spec = self.targets[t].spec
+        if not self.config.keep_in or not math.isfinite(d) or not spec.b1:
+            return 0.0
+        return self.config.keep_in * min(spec.b1 * d * d - spec.b, 0.0)
+
     def _record(self, t: int, w: np.ndarray, result) -> float | None:
         """J of a rollout (the incumbent of task t updated), or None for a failed one (a fault, a NaN cost)."""
         j = float(result.cost)
@@ -374,8 +387,10 @@ class TransferLearner:
         if not math.isfinite(j) or result.fault:
             return None
         self.task_total_cost[t] += j
-        if j < self.best_cost[t]:
-            self.best_cost[t], self.best_weights[t], self.best_success[t] = j, w, bool(result.success)
+        objective = j + self._keep_in_term(t, result)
+        if objective < self.best_objective[t]:
+            self.best_objective[t], self.best_cost[t] = objective, j
+            self.best_weights[t], self.best_success[t] = w, bool(result.success)
             self.best_in_cup[t] = bool(getattr(result, "in_cup_at_end", False))
         return j
 
@@ -407,7 +422,8 @@ class TransferLearner:
         for k, ((t, w, excess), result) in enumerate(zip(policies, results)):
             j = self._record(t, w, result)
             costs.append(j)
-            fitness[t, k % P] = (FAILED_COST if j is None else j) + excess + pc.weight_penalty(w, cfg.weight_decay)
+            fitness[t, k % P] = (FAILED_COST if j is None else j + self._keep_in_term(t, result)) + excess + \
+                pc.weight_penalty(w, cfg.weight_decay)
         picks = fitness.argmin(axis=1)
         if cfg.method == "direct":
             self.reference = [self._choices[j].copy() for j in picks]

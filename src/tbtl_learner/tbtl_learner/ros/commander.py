@@ -49,6 +49,7 @@ def from_result_message(msg) -> EpisodeResult:
     return EpisodeResult(
         msg.family, msg.cost, msg.action_cost, msg.task_cost, msg.success, msg.heights_matched,
         msg.match_time, msg.miss_distance, msg.ticks, msg.command_timeouts, msg.fault, msg.in_cup_at_end,
+        msg.end_distance,
     )
 
 

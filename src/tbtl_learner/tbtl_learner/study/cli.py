@@ -2,20 +2,25 @@
 
     python -m tbtl_learner.study transfer   [--quick]  # Sec. 4.2 + 4.3: 16 pairs, every method
     python -m tbtl_learner.study curriculum [--quick]  # Sec. 4.4: Reach -> Throw -> BIC vs none
+    python -m tbtl_learner.study sweep      [--quick]  # the paper's methods on 4 pairs at other budgets
+    python -m tbtl_learner.study catch      [--quick]  # Tensor-keep (ours) on the BIC and casting targets
     python -m tbtl_learner.study validate   [--out D]  # a sample of the policies over ROS
     python -m tbtl_learner.study report     [--out D]  # results/REPORT.md and the pictures
-    python -m tbtl_learner.study all        [--quick]  # the four above
+    python -m tbtl_learner.study all        [--quick]  # all of the above
 
 Transfer: every family as source and as target (16 pairs). Methods: Scratch, Direct, Matrix and
 Tensor on the RBF+PD network (Sec. 4.2); ours, Tensor-best (s initialised from each target's best
 source) and Tensor-wide (the L phases explore at sigma_l 0.5 instead of 0.2); the competitors
 ELLA, RBF-ELLA and FCNN, each with its matrix transfer (Sec. 4.3).
 Sources: the 16 source variants of the source family; RBF+PD sources are imitation fits of
-computed demonstrations, competitor sources are behavioural clones of those
+computed demonstrations refined by constructive MTL (Sec. 3.3) and factorised with the rank
+rule's ranks; competitor sources are behavioural clones of the imitation fits
 (``tbtl_learner.core.cloning``); all are cached under ``out/sources``. Seed s learns the target
-variants ``s*T .. s*T+T-1`` of the family's 50, so seeds also sample different targets. Every
-method gets the same rollout budget on the same targets with the same seeds. Scratch does not
-depend on the source, so it is run once per target family and seed.
+variants ``s*T .. s*T+T-1`` of the family's 50, so seeds also sample different targets; seeds 0
+and 1 tuned the methods and are held out of the full scale (seeds 2-6). Every method spends
+exactly the same rollout budget on the same targets with the same seeds. Scratch does not depend
+on the source, so it is run once per target family and seed. Each study keeps a journal of its
+finished runs and resumes from it when restarted with the same arguments.
 
 Results are JSON (every run, with learning curves) and CSV (one row per pair and method) under
 ``--out`` (default ``results/study``; ``out/study-quick`` with ``--quick``).
@@ -29,8 +34,9 @@ from pathlib import Path
 from tbtl_learner.core.evaluation import DEFAULT_ENGINE, ENGINES
 from tbtl_learner.ros.evaluators import make_evaluator
 from tbtl_learner.study.curriculum import curriculum_study
-from tbtl_learner.study.report import write_report
-from tbtl_learner.study.schema import FULL, METHODS, QUICK, Scale
+from tbtl_learner.study.report import KEEP_IN_FOLDER, write_report
+from tbtl_learner.study.schema import FULL, METHODS, QUICK, TRANSFER_METHODS, Scale
+from tbtl_learner.study.sweep import budget_sweep
 from tbtl_learner.study.transfer import transfer_study
 from tbtl_sim.core.families import FAMILIES
 
@@ -42,9 +48,11 @@ def main(argv: list[str] | None = None) -> int:
     commands = {
         "transfer": "Sec. 4.2 + 4.3: the 16 source/target pairs with every method",
         "curriculum": "Sec. 4.4: Reach -> Throw -> BIC against no curriculum",
+        "sweep": "the paper's methods on Reach->BIC, Throw->BIC, Throw->Cast, Reach->Throw at other budgets",
+        "catch": "Tensor-keep (ours: the ball must stay in the cup) on every source -> BIC and -> casting pair",
         "validate": "re-run a sample of the learned policies over ROS (starts a sim and a policy node)",
         "report": "write REPORT.md and the pictures from the JSON results",
-        "all": "transfer, curriculum, validate, report",
+        "all": "transfer, curriculum, sweep, catch, validate, report",
     }
     for name, text in commands.items():
         p = sub.add_parser(name, help=text)
@@ -60,8 +68,12 @@ def main(argv: list[str] | None = None) -> int:
                                 "pybullet world)")
             p.add_argument("--seeds", type=int, nargs="+", default=None, help="override the scale's seeds")
             p.add_argument("--budget", type=int, default=None, help="override the rollouts per run")
+            p.add_argument("--sweep-budgets", type=int, nargs="+", default=None,
+                           help="override the budget sweep's budgets")
             p.add_argument("--families", nargs="+", choices=FAMILIES, default=list(FAMILIES))
-            p.add_argument("--methods", nargs="+", choices=list(METHODS), default=list(METHODS))
+            p.add_argument("--targets", nargs="+", choices=FAMILIES, default=None,
+                           help="transfer: only these target families (every source of --families)")
+            p.add_argument("--methods", nargs="+", choices=list(METHODS), default=list(TRANSFER_METHODS))
             p.add_argument("--cache", default="out/sources", help="folder of cached source policies (default out/sources)")
     args = parser.parse_args(argv)
     quick = getattr(args, "quick", False)
@@ -77,20 +89,34 @@ def main(argv: list[str] | None = None) -> int:
     scale = QUICK if quick else FULL
     if args.seeds:
         scale = Scale(**{**scale.__dict__, "name": "custom", "seeds": tuple(args.seeds),
-                         "curriculum_seeds": tuple(args.seeds)})
+                         "curriculum_seeds": tuple(args.seeds), "sweep_seeds": tuple(args.seeds)})
     if args.budget:
         scale = Scale(**{**scale.__dict__, "name": "custom", "budget": args.budget})
+    if args.sweep_budgets:
+        scale = Scale(**{**scale.__dict__, "sweep_budgets": tuple(args.sweep_budgets)})
     options = {"address": args.ray_address, "engine": args.engine} if args.evaluator == "ray" else {"engine": args.engine}
     evaluator = make_evaluator(args.evaluator, args.workers, **options)
     try:
         if args.command in ("transfer", "all"):
-            study = transfer_study(scale, evaluator, out, tuple(args.families), tuple(args.methods), args.cache)
+            pairs = None if not args.targets else [(s, t) for s in args.families for t in args.families
+                                                   if t in args.targets]
+            study = transfer_study(scale, evaluator, out, tuple(args.families), tuple(args.methods), args.cache,
+                                   pairs=pairs)
             print(f"transfer study: {len(study['runs'])} runs in {study['wall_s'] / 60:.1f} min; "
                   f"wrote {out / 'transfer.json'} and {out / 'transfer.csv'}")
         if args.command in ("curriculum", "all"):
             study = curriculum_study(scale, evaluator, out)
             print(f"curriculum study: {len(study['runs'])} seeds in {study['wall_s'] / 60:.1f} min; "
                   f"wrote {out / 'curriculum.json'}")
+        if args.command in ("catch", "all"):
+            catch = [(s, t) for s in args.families for t in args.families if t in ("bic", "cast")]
+            study = transfer_study(scale, evaluator, out / KEEP_IN_FOLDER, tuple(args.families), ("tensor_keep",),
+                                   args.cache, pairs=catch)
+            print(f"keep-in study: {len(study['runs'])} runs; wrote {out / KEEP_IN_FOLDER / 'transfer.json'}")
+        if args.command in ("sweep", "all"):
+            studies = budget_sweep(scale, evaluator, out, cache=args.cache)
+            print(f"budget sweep: {sum(len(s['runs']) for s in studies)} runs at budgets {list(scale.sweep_budgets)}; "
+                  f"wrote {out / 'sweep'}")
     finally:
         evaluator.close()
     if args.command == "all":

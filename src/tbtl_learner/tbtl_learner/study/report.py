@@ -225,7 +225,7 @@ def _p_text(test: dict) -> str:
     return f"{sign} p={test['p']:.2g}"
 
 
-def transfer_section(transfer: dict, methods: list[str], ours: list[str]) -> list[str]:
+def transfer_section(transfer: dict, methods: list[str], ours: list[str], folder: Path | None = None) -> list[str]:
     """Sec. 4.2 with intervals and tests: per pair and method, success, in-cup-at-end, mean cost per rollout
     and the area under the success curve (95% bootstrap intervals over (seed, target) units); the orderings
     by paired Wilcoxon tests on mean cost per rollout."""
@@ -318,6 +318,88 @@ def transfer_section(transfer: dict, methods: list[str], ours: list[str]) -> lis
                 cells += [f"{np.mean([u['success'] for u in us]):.0%}" if us else "-",
                           f"{np.mean([u['in_cup'] for u in us]):.0%}" if us else "-"]
             lines.append(f"| {LABELS[m]} | " + " | ".join(cells) + " |")
+    return lines + keep_in_section(folder, transfer) if folder is not None else lines
+
+
+def sweep_section(folder: Path, transfer: dict) -> list[str]:
+    """The budget sweep: per pair and budget, each method's success and mean cost per rollout, and the
+    method with the lowest cost with its paired test against the runner-up (the study's own budget is
+    read from the study, restricted to the sweep's seeds)."""
+    studies = {}
+    for path in sorted((folder / "sweep").glob("budget_*/transfer.json")):
+        study = json.loads(path.read_text())
+        studies[study["scale"]["budget"]] = study
+    if not studies:
+        return []
+    seeds = set(next(iter(studies.values()))["scale"]["seeds"])
+    main = {**transfer, "runs": [r for r in transfer["runs"] if r["seed"] in seeds]}
+    studies.setdefault(transfer["scale"]["budget"], main)
+    methods = [m for m in PAPER_METHODS if all(m in st["methods"] for st in studies.values())]
+    pairs = [tuple(p) for p in next(iter(s for b, s in studies.items() if "pairs" in s))["pairs"]]
+    lines = ["", "## Budget sweep", "",
+             f"The paper's methods on {len(pairs)} pairs at {len(studies)} budgets (seeds {sorted(seeds)}, "
+             f"{len(seeds)} x {transfer['scale']['targets']} units per cell; the study's own budget restricted to "
+             "these seeds). Cell: success at the end / mean cost per rollout. *Lowest*: the method with the "
+             "lowest mean cost, and the Wilcoxon p against the runner-up.", "",
+             "| pair | budget | " + " | ".join(LABELS[m] for m in methods) + " | lowest cost |",
+             "|---|---|" + "---|" * (len(methods) + 1)]
+    for s, t in pairs:
+        for budget in sorted(studies):
+            study = studies[budget]
+            units = {m: pair_units(study, s, t, m) for m in methods}
+            means = {m: float(np.nanmean([u["cost_per_rollout"] for u in units[m].values()] or [np.nan]))
+                     for m in methods}
+            cells = [f"{np.mean([u['success'] for u in units[m].values()] or [np.nan]):.0%} / {means[m]:.1f}"
+                     for m in methods]
+            ranked = sorted(methods, key=lambda m: means[m] if np.isfinite(means[m]) else np.inf)
+            test = paired_test(units[ranked[0]], units[ranked[1]], "cost_per_rollout")
+            lines.append(f"| {NAMES[s]} -> {NAMES[t]} | {budget} | " + " | ".join(cells)
+                         + f" | {LABELS[ranked[0]]} (p={test['p']:.2g} vs {LABELS[ranked[1]]}) |")
+    return lines
+
+
+KEEP_IN_FOLDER = "keep_in"
+
+
+def keep_in_section(folder: Path, transfer: dict) -> list[str]:
+    """Ours against the paper's cost on the catching targets: Tensor-keep (the catch term again at the
+    episode's end) against Tensor (the study's runs) on the same pairs, seeds and targets."""
+    path = folder / KEEP_IN_FOLDER / "transfer.json"
+    if not path.exists() or "tensor" not in transfer["methods"]:
+        return []
+    keep = json.loads(path.read_text())
+    pairs = [tuple(p) for p in keep.get("pairs", [])]
+    lines = ["", "### Keeping the ball in (ours)", "",
+             "Tensor-keep adds `min(b1 d_end^2 - b, 0)` to the fitness, d_end the ball's distance from the cup's "
+             "inner centre when the episode ends (the catch term once more, at the end); its reported costs are "
+             "the paper's J. Against Tensor on the same units; p: paired Wilcoxon.", "",
+             "| pair | Tensor t_m success | Tensor-keep t_m success | Tensor in cup at end | Tensor-keep in cup "
+             "at end (p) | Tensor cost/rollout | Tensor-keep cost/rollout (p) |", "|---|---|---|---|---|---|---|"]
+    pooled = {"tensor": [], "tensor_keep": []}
+    for s, t in pairs:
+        a, b = pair_units(transfer, s, t, "tensor"), pair_units(keep, s, t, "tensor_keep")
+        common = sorted(set(a) & set(b))
+        if not common:
+            continue
+        a, b = {k: a[k] for k in common}, {k: b[k] for k in common}
+        pooled["tensor"] += a.values()
+        pooled["tensor_keep"] += b.values()
+        cup, cost = paired_test(b, a, "in_cup"), paired_test(b, a, "cost_per_rollout")
+        lines.append(f"| {NAMES[s]} -> {NAMES[t]} | {_ci_text([u['success'] for u in a.values()], True)} | "
+                     f"{_ci_text([u['success'] for u in b.values()], True)} | "
+                     f"{_ci_text([u['in_cup'] for u in a.values()], True)} | "
+                     f"{_ci_text([u['in_cup'] for u in b.values()], True)} ({_p_text(cup)}) | "
+                     f"{_ci_text([u['cost_per_rollout'] for u in a.values()], False)} | "
+                     f"{_ci_text([u['cost_per_rollout'] for u in b.values()], False)} ({_p_text(cost)}) |")
+    if pooled["tensor"]:
+        a = {i: u for i, u in enumerate(pooled["tensor"])}
+        b = {i: u for i, u in enumerate(pooled["tensor_keep"])}
+        lines += ["", f"Pooled over the {len(a)} units: in cup at end Tensor "
+                  f"{_ci_text([u['in_cup'] for u in a.values()], True)}, Tensor-keep "
+                  f"{_ci_text([u['in_cup'] for u in b.values()], True)} ({_p_text(paired_test(b, a, 'in_cup'))}); "
+                  f"t_m success Tensor {_ci_text([u['success'] for u in a.values()], True)}, Tensor-keep "
+                  f"{_ci_text([u['success'] for u in b.values()], True)} "
+                  f"({_p_text(paired_test(b, a, 'success'))})."]
     return lines
 
 
@@ -359,8 +441,9 @@ def write_report(folder: str | Path) -> Path:
         f"s*{scale['targets']}+{scale['targets'] - 1} of the family's 50).",
         f"- Budget: {scale['budget']} rollouts per run (all targets together), seeds {list(scale['seeds'])}; "
         "every method the same budget, targets and seeds.",
-        "- Seeds 0 and 1 (targets 0-7) tuned the methods in earlier studies and are held out; "
-        f"{len(scale['seeds'])} seeds x {scale['targets']} targets = {len(scale['seeds']) * scale['targets']} "
+        ("- Seeds 0 and 1 (targets 0-7) tuned the methods in earlier studies and are held out; "
+         if not {0, 1} & set(scale["seeds"]) else "- These seeds include the tuning seeds 0/1 (not held out); ")
+        + f"{len(scale['seeds'])} seeds x {scale['targets']} targets = {len(scale['seeds']) * scale['targets']} "
         "(seed, target) units per method and pair, disjoint targets across seeds.",
         "- Sources: RBF+PD = imitation fits of computed demonstrations refined by constructive MTL (Sec. 3.3, "
         f"{scale.get('refine_budget', 0)} rollouts per family), factorised in search units with the rank rule's "
@@ -383,7 +466,8 @@ def write_report(folder: str | Path) -> Path:
     ]
     for f in families:
         lines.append(f"| {NAMES[f]} | " + " | ".join(f"{v:.0%}" for v in transfer["source_success"][f].values()) + " |")
-    lines += transfer_section(transfer, methods, ours)
+    lines += transfer_section(transfer, methods, ours, folder)
+    lines += sweep_section(folder, transfer)
     if comparison:
         lines += ["", "## 2. Comparative analysis (Sec. 4.3, Fig. 5a,b)", "",
                   "Each competitor with its matrix transfer from its own (cloned) sources, on the same pairs.", "",

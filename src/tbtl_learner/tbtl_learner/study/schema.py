@@ -21,7 +21,9 @@ from tbtl_sim.core.tasks import TARGET_COUNT, target_variants
 # tensor_best (Algorithm 1 with each target's s initialised from its best source instead of a
 # random one: one rollout of every source per target, charged to the budget) and tensor_wide
 # (Algorithm 1 with the L phases exploring at sigma_l 0.5 instead of 0.2: about the W step of
-# Scratch and Direct's sigma_w 1, which catching tasks need; TASK_NOTES.md item 3); the competitors.
+# Scratch and Direct's sigma_w 1, which catching tasks need; TASK_NOTES.md item 3), tensor_keep
+# (Algorithm 1 whose fitness adds the catch term once more at the episode's end, so the ball must
+# stay in: LearnConfig.keep_in; reported costs stay the paper's J); the competitors.
 METHODS = {
     "scratch": ("scratch", "rbf_pd", {}),
     "direct": ("direct", "rbf_pd", {}),
@@ -29,12 +31,14 @@ METHODS = {
     "tensor": ("tensor", "rbf_pd", {}),
     "tensor_best": ("tensor", "rbf_pd", {"s_init": "best"}),
     "tensor_wide": ("tensor", "rbf_pd", {"sigma_l": 0.5}),
+    "tensor_keep": ("tensor", "rbf_pd", {"keep_in": 1.0}),
     "ella": ("matrix", "ella", {}),
     "rbf_ella": ("matrix", "rbf_ella", {}),
     "fcnn": ("matrix", "fcnn", {}),
 }
 PAPER_METHODS = ("scratch", "direct", "matrix", "tensor")
-OURS = ("tensor_best", "tensor_wide")
+TRANSFER_METHODS = tuple(m for m in METHODS if m != "tensor_keep")  # the transfer study's; catch runs tensor_keep
+OURS = ("tensor_best", "tensor_wide", "tensor_keep")
 COMPETITORS = ("ella", "rbf_ella", "fcnn")
 
 
@@ -55,15 +59,19 @@ class Scale:
     curriculum_pretrain: int = 6000
     curriculum_budget: int = 4000
     curriculum_seeds: tuple[int, ...] = (2, 3, 4, 5, 6)
+    sweep_budgets: tuple[int, ...] = (500, 4000)  # the budget sweep's budgets besides ``budget``
+    sweep_seeds: tuple[int, ...] = (2, 3, 4)
 
 
 FULL = Scale()
 QUICK = Scale(name="quick", targets=1, budget=40, seeds=(0,), sources=4, refine_budget=120, fcnn_evaluations=300,
-              curriculum_targets=2, curriculum_pretrain=240, curriculum_budget=160, curriculum_seeds=(0,))
+              curriculum_targets=2, curriculum_pretrain=240, curriculum_budget=160, curriculum_seeds=(0,),
+              sweep_budgets=(24, 60), sweep_seeds=(0,))
 
 
 LABELS = {"scratch": "Scratch", "direct": "Direct", "matrix": "Matrix", "tensor": "Tensor",
-          "tensor_best": "Tensor-best (ours)", "tensor_wide": "Tensor-wide (ours)", "ella": "ELLA",
+          "tensor_best": "Tensor-best (ours)", "tensor_wide": "Tensor-wide (ours)",
+          "tensor_keep": "Tensor-keep (ours)", "ella": "ELLA",
           "rbf_ella": "RBF-ELLA", "fcnn": "FCNN"}
 NAMES = {"reach": "Reach", "throw": "Throw", "bic": "BIC", "cast": "Cast"}
 

@@ -31,6 +31,7 @@ from tbtl_learner.core.policy_classes import policy_class
 from tbtl_learner.core.sources import cloned_sources, imitation_sources, refined_sources, source_success
 from tbtl_learner.study.schema import (
     METHODS,
+    TRANSFER_METHODS,
     Scale,
     StudyProgress,
     learn,
@@ -111,21 +112,27 @@ def study_sources(scale: Scale, evaluator: Evaluator, families, methods, cache: 
     return sources, info
 
 
-def transfer_study(scale: Scale, evaluator: Evaluator, out: Path, families=FAMILIES, methods=tuple(METHODS),
-                   cache: str | Path = "out/sources", log=print) -> dict:
-    """Every (source, target) pair of ``families`` with every method; writes transfer.json/.csv.
-    Source policies are cached in ``cache`` (files named by family, class and count)."""
+def transfer_study(scale: Scale, evaluator: Evaluator, out: Path, families=FAMILIES, methods=TRANSFER_METHODS,
+                   cache: str | Path = "out/sources", log=print, pairs=None) -> dict:
+    """Every (source, target) pair of ``families`` (or only ``pairs``) with every method; writes
+    transfer.json/.csv. Source policies are cached in ``cache`` (files named by family, class and count)."""
     cache = Path(cache)
     started = time.perf_counter()
-    sources, info = study_sources(scale, evaluator, families, methods, cache, log)
+    pairs = [tuple(p) for p in pairs] if pairs is not None else [(s, t) for s in families for t in families]
+    used = [f for f in families if any(f in p for p in pairs)]
+    sources, info = study_sources(scale, evaluator, [f for f in used if any(p[0] == f for p in pairs)], methods,
+                                  cache, log)
     runs = []
-    for target in families:
+    for target in used:
         for label in methods:
             for seed in scale.seeds:
-                for source in ([None] if label == "scratch" else families):
-                    runs.append((source, target, label, seed))
-    study_key = hashlib.sha1(json.dumps([scale.__dict__, list(families), list(methods), sorted(
-        (f"{k[0]}/{k[1]}", v.metadata.get("fingerprint", "")) for k, v in sources.items())]).encode()).hexdigest()
+                for source in ([None] if label == "scratch" else used):
+                    if (source, target) in pairs or (source is None and any(p[1] == target for p in pairs)):
+                        runs.append((source, target, label, seed))
+    every_pair = len(pairs) == len(families) ** 2
+    fingerprints = sorted((f"{k[0]}/{k[1]}", v.metadata.get("fingerprint", "")) for k, v in sources.items())
+    key_parts = [scale.__dict__, list(families), list(methods), *([] if every_pair else [pairs]), fingerprints]
+    study_key = hashlib.sha1(json.dumps(key_parts).encode()).hexdigest()
     out.mkdir(parents=True, exist_ok=True)
     runs_path = out / RUNS_FILE
     done = _resumed_rows(runs_path, study_key, log)
@@ -151,7 +158,7 @@ def transfer_study(scale: Scale, evaluator: Evaluator, out: Path, families=FAMIL
             journal.flush()
             progress.add(result.rollouts_used, f"{source or '(none)'} -> {target} {label} seed {seed}: "
                          f"success {result.success_rate:.0%}, total cost {result.total_cost:.0f}")
-    study = {"scale": scale.__dict__, "families": list(families), "methods": list(methods),
+    study = {"scale": scale.__dict__, "families": used, "pairs": [list(p) for p in pairs], "methods": list(methods),
              "machine": machine_description(evaluator),
              "source_success": {f: i["success"] for f, i in info.items()}, "sources": info,
              "wall_s": time.perf_counter() - started, "runs": rows}

@@ -325,7 +325,8 @@ class BatchRecorder:
             b = score(variant, traj, dt)
             episodes.append(Episode(EpisodeResult(variant.family, b.cost, b.action_cost, b.task_cost, b.success,
                                                   b.heights_matched, b.match_time, b.miss_distance, n,
-                                                  int(self.command_timeouts[i]), self.faults[i], b.in_cup_at_end),
+                                                  int(self.command_timeouts[i]), self.faults[i], b.in_cup_at_end,
+                                                  b.end_distance),
                                     traj))
         return episodes
 

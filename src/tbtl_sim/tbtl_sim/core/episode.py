@@ -64,6 +64,7 @@ class EpisodeResult:
     command_timeouts: int = 0
     fault: str = ""
     in_cup_at_end: bool = False  # catch families: the ball is inside the cup/basket when the episode ends
+    end_distance: float = float("nan")  # m, catch families: ball to the cup's inner centre when the episode ends
 
 
 @dataclass(frozen=True)
@@ -198,7 +199,7 @@ class EpisodeRecorder:
         result = EpisodeResult(
             self.variant.family, breakdown.cost, breakdown.action_cost, breakdown.task_cost, breakdown.success,
             breakdown.heights_matched, breakdown.match_time, breakdown.miss_distance, self.tick,
-            self.command_timeouts, fault, breakdown.in_cup_at_end,
+            self.command_timeouts, fault, breakdown.in_cup_at_end, breakdown.end_distance,
         )
         return Episode(result, traj)
 

@@ -59,6 +59,7 @@ class CostBreakdown:
     match_time: float  # s, NaN if none
     miss_distance: float  # m, NaN if none
     in_cup_at_end: bool = False  # catch families: the ball's centre is inside the cup/basket at the last tick
+    end_distance: float = float("nan")  # m, catch families: ball centre to the cup's inner centre at the last tick
 
 
 @dataclass(frozen=True)
@@ -181,16 +182,19 @@ class CatchFamily(SkillFamily):
         act = action_cost(actions, control_period)
         rim = cup_positions[:, 1] + self.cup.depth
         inside = self.inside_cup(ball_position[-1], cup_positions[-1])
+        centre = cup_positions[-1] + (0.0, self.cup.depth / 2)
+        end_distance = float(np.hypot(*(ball_position[-1] - centre)))
         crossing = first_descending_crossing(ball_position[:, 1] - rim)
         if crossing is None:
-            return CostBreakdown(act, act, 0.0, False, False, float("nan"), float("nan"), inside)
+            return CostBreakdown(act, act, 0.0, False, False, float("nan"), float("nan"), inside, end_distance)
         k = int(crossing)
         frac = crossing - k
         dx = ball_position[:, 0] - cup_positions[:, 0]
         miss = abs(float(dx[k] + frac * (dx[min(k + 1, len(dx) - 1)] - dx[k])))
         match_time = crossing * control_period
         task = float(CATCH_GAMMA ** (match_time / COST_STEP) * min(self.b1 * miss**2 - self.b, 0.0))
-        return CostBreakdown(task + act, act, task, miss < self.success_radius, True, match_time, miss, inside)
+        return CostBreakdown(task + act, act, task, miss < self.success_radius, True, match_time, miss, inside,
+                             end_distance)
 
     def inside_cup(self, ball: np.ndarray, floor: np.ndarray) -> bool:
         """The ball's centre lies in the cup's open box (within its inner half-width of the floor centre,

@@ -38,6 +38,7 @@ def to_result_message(result, now) -> EpisodeResult:
     msg.command_timeouts = int(result.command_timeouts)
     msg.fault = result.fault
     msg.in_cup_at_end = bool(result.in_cup_at_end)
+    msg.end_distance = float(result.end_distance)
     return msg
 
 
