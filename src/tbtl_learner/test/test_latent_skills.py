@@ -133,3 +133,27 @@ def test_the_rank_rule_finds_the_structure_the_sources_share():
     assert rule["ranks"] == [4, 1, 4]
     assert rule["held_out_error"]["8,2"] < 1e-9 and rule["held_out_error"]["2,2"] > 0.1
     assert "2,1" not in rule["held_out_error"]  # 2 x 1 < K: fewer than 4 independent skills
+
+
+def test_ella_lasso_with_an_orthonormal_basis_is_soft_thresholding():
+    """Gamma = I, L^T L = I: s_j = sign(c_j) max(|c_j| - mu / 2, 0), c = L^T alpha (by hand)."""
+    from tbtl_learner.core.ella import sparse_code
+
+    basis = np.linalg.qr(np.random.default_rng(0).normal(size=(6, 3)))[0]
+    alpha = basis @ np.array([1.0, -0.04, 0.3])
+    s = sparse_code(alpha, basis, np.ones(6), mu=0.1)
+    assert np.allclose(s, [0.95, 0.0, 0.25], atol=1e-9)
+
+
+def test_ella_basis_update_is_the_minimiser_of_its_objective():
+    """The gradient of lambda |L|^2 + (1/N) sum (alpha - L s)^T Gamma (alpha - L s) vanishes at the update."""
+    from tbtl_learner.core.ella import update_basis
+
+    rng = np.random.default_rng(1)
+    alphas, gammas, codes = rng.normal(size=(5, 4)), rng.uniform(0.5, 2.0, (5, 4)), rng.normal(size=(5, 2))
+    lam = 0.01
+    basis = update_basis(alphas, gammas, codes, lam)
+    gradient = 2 * lam * basis
+    for alpha, gamma, s in zip(alphas, gammas, codes):
+        gradient -= 2 / 5 * np.outer(gamma * (alpha - basis @ s), s)
+    assert np.abs(gradient).max() < 1e-10

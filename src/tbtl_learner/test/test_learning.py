@@ -192,3 +192,22 @@ def test_keep_in_term_is_in_the_fitness_only():
     assert np.array_equal(runs[0.0].weights, runs[1.0].weights)
     assert runs[0.0].total_cost == runs[1.0].total_cost and runs[1.0].total_cost > 0  # J: squared distances
     assert np.array_equal(runs[0.0].costs, runs[1.0].costs)
+
+
+def test_pg_ella_codes_every_target_in_a_shared_basis_after_each_round():
+    """Rounds of per-task CMA-ES; after each, every target's ES mean is sparse-coded in L and L updated
+    over sources and targets; the next round starts from L s_t. On a known goal it gets closer."""
+    sources = imitation_sources("reach", 4)
+    goal = repair(sources.source_weights[3])[0]
+    config = LearnConfig(method="pg_ella", budget=400, seed=0, s_generations=3, rank=4)
+    learner = TransferLearner(target_variants("reach", 2), config, sources)
+    basis0 = learner.ella_basis.copy()
+    evaluator = _DistanceEvaluator(goal)
+    for _ in range(3):
+        learner.step(evaluator)
+    assert learner._ella_slot == [4, 5] and len(learner.ella_alphas) == 6  # 4 sources + 2 targets
+    assert not np.allclose(learner.ella_basis, basis0)
+    for t in range(2):
+        assert np.allclose(learner.reference[t], learner._from_search(learner.ella_basis @ learner.task_codes[t]))
+    result = learner.run(evaluator)
+    assert result.rollouts_used == 400 and result.costs.max() < result.history[0].task_costs[0]

@@ -24,11 +24,12 @@ def test_ella_is_linear_in_state_and_time():
     assert np.allclose(phi @ w, [-2.0 * 0.1 + 0.5 * 2.0, -3.0 * 0.4 + 7.0])
 
 
-def test_rbf_tiling_is_one_at_a_centre_and_has_125_bumps():
+def test_rbf_tiling_is_one_at_a_centre_and_has_27_bumps():
+    """3 x 3 x 3 bumps and (xdot, zdot, 1): 30 rows, 60 parameters, near RBF+PD's 56 (the paper: "similar")."""
     phi = rbf_tiling_features(np.array([-0.7, -0.5]), np.array([1.0, 2.0]), 0.0)  # the first centre
-    assert phi.shape == (128,) and phi[0] == 1.0 and phi[-3:].tolist() == [1.0, 2.0, 1.0]
+    assert phi.shape == (30,) and phi[0] == 1.0 and phi[-3:].tolist() == [1.0, 2.0, 1.0]
     # the neighbour one tile away in x: exp(-1/2)
-    assert phi[25] == pytest.approx(np.exp(-0.5))
+    assert phi[9] == pytest.approx(np.exp(-0.5))
 
 
 def test_fcnn_forward_by_hand():

@@ -11,6 +11,11 @@ rollouts, by one of the methods of paper Sec. 4.2:
   sources, ``W_t = L x3 s_t``, s_t initialised from one random source's row of U3;
 * ``latent``: the same structure from a random L and random s (multi-task RL from scratch,
   the first stage of a curriculum);
+* ``pg_ella``: ELLA as PG-ELLA (Ammar et al. 2014) adapts it to policy search, on CMA-ES: rounds of
+  per-task CMA-ES on W (``s_generations`` generations) from ``L s_t``; after each round every task's
+  solution (its ES mean) is sparse-coded in the shared basis L (L1 around the task's own solution,
+  weighted by the ES's curvature) and L is updated in closed form over the sources and the targets
+  (:mod:`tbtl_learner.core.ella`); L starts from the sources;
 * ``mtl``: constructive multi-task learning of the *source* tasks (Sec. 3.3): the factors G, U1,
   U2, U3 of their Tucker factorisation (initialised by HOSVD) are searched together, every
   candidate multiplied out (Eq. 5) and rolled out on every task, with L1 on U3 and L2 on the
@@ -52,12 +57,13 @@ import cma
 import numpy as np
 
 from tbtl_learner.core.artifacts import atomic_write_bytes
+from tbtl_learner.core.ella import initial_basis, sparse_code, update_basis
 from tbtl_learner.core.evaluation import Evaluator, RolloutJob
 from tbtl_learner.core.latent_skills import LatentSkills, TuckerFactors, contract, factorise, stack_policies
 from tbtl_learner.core.policy_classes import PolicyClass, policy_class
 from tbtl_sim.core.tasks import TaskVariant
 
-METHODS = ("scratch", "direct", "matrix", "tensor", "latent", "mtl")
+METHODS = ("scratch", "direct", "matrix", "tensor", "latent", "mtl", "pg_ella")
 FAILED_COST = 1e6  # the fitness of a rollout that could not be run or scored: counted, never silently scored
 
 
@@ -147,7 +153,7 @@ class TransferLearner:
     def __init__(self, targets: list[TaskVariant], config: LearnConfig, sources: LatentSkills | None = None) -> None:
         if not targets:
             raise ValueError("at least one target task is needed")
-        if config.method in ("direct", "matrix", "tensor", "mtl") and sources is None:
+        if config.method in ("direct", "matrix", "tensor", "mtl", "pg_ella") and sources is None:
             raise ValueError(f"method {config.method} needs source policies / latent skills")
         self.targets = list(targets)
         self.config = config
@@ -184,6 +190,17 @@ class TransferLearner:
             self.f_scale = np.concatenate([np.full(int(np.prod(shape)), max(float(block.std()), 1e-3))
                                            for shape, block in zip(self.factor_shapes, [factors.core, *factors.factors])])
             self.phase = "f"
+        elif config.method == "pg_ella":
+            alphas = np.array([self._to_search(pc.repair(w)[0]) for w in sources.source_weights])
+            self.ella_basis, codes = initial_basis(alphas, config.rank)
+            self.ella_alphas, self.ella_codes = list(alphas), list(codes)  # the sources', then the targets'
+            self.ella_gammas = [np.ones(alphas.shape[1]) for _ in alphas]
+            picks = self.rng.integers(len(alphas), size=T)  # as Algorithm 1: a random source's code to start
+            self.task_codes = codes[picks].copy()
+            self.reference = [self._from_search(self.ella_basis @ s) for s in self.task_codes]
+            self._ella_sigma = [config.sigma_w] * T
+            self._ella_slot = [None] * T  # each target's index in ella_alphas once it has a solution
+            self.phase = "w"
         elif config.method in ("scratch", "direct"):
             if config.method == "scratch":
                 self.reference = [pc.default.copy() for _ in range(T)]
@@ -265,7 +282,8 @@ class TransferLearner:
         elif self.phase == "f":
             self.es = [self._new_es(np.zeros(self.f_reference.size), cfg.sigma_f, diagonal=True)]
         elif self.phase == "w":
-            self.es = [self._new_es(np.zeros(self.policy_class.rows * 2), cfg.sigma_w) for _ in range(T)]
+            sigmas = self._ella_sigma if cfg.method == "pg_ella" else [cfg.sigma_w] * T
+            self.es = [self._new_es(np.zeros(self.policy_class.rows * 2), sigma) for sigma in sigmas]
         elif self.phase == "s":
             if self._es_s is None:
                 self.s_reference = self.task_weights.copy()
@@ -279,6 +297,38 @@ class TransferLearner:
                 self._es_l = [self._new_es(np.zeros(self.latent.size), cfg.sigma_l, diagonal=True)]
             self.es = self._es_l
         self._phase_generations = 0
+
+    def _to_search(self, w: np.ndarray) -> np.ndarray:
+        """W (D x A) as a point of the W search space (actuator-major, in row-scale units from the default)."""
+        pc = self.policy_class
+        return ((np.asarray(w) - pc.default) / pc.row_scales).T.ravel()
+
+    def _from_search(self, z: np.ndarray) -> np.ndarray:
+        pc = self.policy_class
+        return pc.default + pc.row_scales * np.asarray(z).reshape(2, pc.rows).T
+
+    def _ella_round(self) -> None:
+        """PG-ELLA (Ammar et al. 2014) on CMA-ES: each target's solution alpha_t is its ES mean and its
+        curvature Gamma_t the inverse of the ES's variances (normalised to mean 1: the directions the
+        search narrowed are the steep ones); s_t is the lasso code of alpha_t in L (L1 around the task's
+        own solution), L is ELLA's closed-form update over the sources and the targets, and each target's
+        next round of CMA-ES starts from L s_t at the sigma its last one ended with."""
+        for t, es in enumerate(self.es):
+            alpha = self._to_search(self.reference[t]) + np.asarray(es.mean)
+            gamma = 1.0 / np.maximum(es.sigma**2 * np.asarray(es.sm.variances), 1e-12)
+            gamma /= gamma.mean()
+            self.task_codes[t] = sparse_code(alpha, self.ella_basis, gamma)
+            if self._ella_slot[t] is None:
+                self._ella_slot[t] = len(self.ella_alphas)
+                self.ella_alphas.append(alpha)
+                self.ella_gammas.append(gamma)
+                self.ella_codes.append(self.task_codes[t])
+            slot = self._ella_slot[t]
+            self.ella_alphas[slot], self.ella_gammas[slot], self.ella_codes[slot] = alpha, gamma, self.task_codes[t]
+            self._ella_sigma[t] = float(es.sigma)
+        self.ella_basis = update_basis(self.ella_alphas, self.ella_gammas, self.ella_codes)
+        self.reference = [self._from_search(self.ella_basis @ s) for s in self.task_codes]
+        self._start_phase()
 
     def factors_of(self, x: np.ndarray) -> TuckerFactors:
         """mtl: the factors G, U1, U2, U3 of a search point."""
@@ -439,7 +489,11 @@ class TransferLearner:
         return progress
 
     def _maybe_switch_phase(self) -> None:
-        """Algorithm 1's alternation: the phase's block is handed over at its ES mean."""
+        """Algorithm 1's alternation: the phase's block is handed over at its ES mean (PG-ELLA: a round ends)."""
+        if self.phase == "w" and self.config.method == "pg_ella" and \
+                self._phase_generations >= self.config.s_generations:
+            self._ella_round()
+            return
         if self.phase in ("w", "f"):
             return
         if self.phase == "s" and self._phase_generations >= self.config.s_generations:

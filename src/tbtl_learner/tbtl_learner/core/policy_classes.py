@@ -5,7 +5,7 @@ Every class has its parameters as a matrix W (D x A, A = 2 actuators), so the sa
 
 * ``rbf_pd``: the paper's network (Eqs. 1-4), :class:`tbtl_policy.core.network.RbfPdPolicy`;
 * ``ella``: ELLA's linear policy on the inputs [x_t, t]: a = W^T [x, z, xdot, zdot, t, 1];
-* ``rbf_ella``: RBF-ELLA: a = W^T [phi(x, z, t), xdot, zdot, 1], phi a 5 x 5 x 5 tiling of Gaussian
+* ``rbf_ella``: RBF-ELLA: a = W^T [phi(x, z, t), xdot, zdot, 1], phi a 3 x 3 x 3 tiling of Gaussian
   RBFs over the workspace and the episode (the velocities and bias give it damping and an offset);
 * ``fcnn``: a fully connected network, inputs [x, z, xdot, zdot, t] (normalised), one hidden layer
   of 8 ReLUs, linear outputs; its 66 parameters are packed as a 33 x 2 matrix.
@@ -31,7 +31,7 @@ KP_RANGE = (1.0, 2500.0)  # 1/s^2: stable at 120 Hz with 2 substeps (kp dt^2 << 
 KD_RANGE = (0.0, 150.0)  # 1/s: kd dt < 2
 DEFAULT_GAINS = (400.0, 40.0)
 ACTUATORS = 2
-TILING = 5  # RBF-ELLA: RBFs per input dimension
+TILING = 3  # RBF-ELLA: RBFs per input dimension: 3^3 + 3 rows, 60 parameters (RBF+PD: 56)
 HIDDEN = 8  # FCNN: hidden ReLUs
 _LIMITS = ArmLimits()
 # Input normalisation (metres, m/s, s) shared by the feature-based classes.

@@ -32,8 +32,8 @@ METHODS = {
     "tensor_best": ("tensor", "rbf_pd", {"s_init": "best"}),
     "tensor_wide": ("tensor", "rbf_pd", {"sigma_l": 0.5}),
     "tensor_keep": ("tensor", "rbf_pd", {"keep_in": 1.0}),
-    "ella": ("matrix", "ella", {}),
-    "rbf_ella": ("matrix", "rbf_ella", {}),
+    "ella": ("pg_ella", "ella", {}),
+    "rbf_ella": ("pg_ella", "rbf_ella", {}),
     "fcnn": ("matrix", "fcnn", {}),
 }
 PAPER_METHODS = ("scratch", "direct", "matrix", "tensor")
