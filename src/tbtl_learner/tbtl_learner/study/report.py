@@ -107,11 +107,13 @@ def comparison_bars(study: dict, path: Path) -> tuple[Path, dict]:
     pairs = [(s, t) for s in families for t in families]
     methods = [m for m in ("tensor", *COMPETITORS) if m in study["methods"]]
     average = {m: float(np.nanmean([_mean(pair_rows(study, s, t, m), "total_cost") for s, t in pairs])) for m in methods}
-    wins = {}
+    wins, significant = {}, {}
     for m in methods[1:]:
         won = [_mean(pair_rows(study, s, t, "tensor"), "total_cost") < _mean(pair_rows(study, s, t, m), "total_cost")
                for s, t in pairs]
         wins[m] = float(np.mean(won))
+        significant[m] = sum(lower_significantly(paired_test(pair_units(study, s, t, "tensor"), pair_units(study, s, t, m),
+                                                             "cost_per_rollout")) for s, t in pairs)
     fig = Figure(figsize=(9, 3.4))
     a, b = fig.subplots(1, 2)
     a.bar([LABELS[m] for m in methods], [average[m] / 1e3 for m in methods], color="tab:blue")
@@ -125,7 +127,7 @@ def comparison_bars(study: dict, path: Path) -> tuple[Path, dict]:
         ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
-    return path, {"average_total_cost": average, "tensor_wins": wins}
+    return path, {"average_total_cost": average, "tensor_wins": wins, "tensor_significant_wins": significant}
 
 
 def curriculum_curves(curriculum: dict, path: Path) -> Path:
@@ -403,9 +405,29 @@ def keep_in_section(folder: Path, transfer: dict) -> list[str]:
     return lines
 
 
+COMPETITORS_FOLDER = "competitors"
+
+
+def merged_studies(main: dict, extra: dict) -> dict:
+    """A transfer study with another one's methods added (same scale, seeds and targets, run apart:
+    e.g. ``transfer --methods ella rbf_ella fcnn --out <folder>/competitors``)."""
+    if extra["scale"]["seeds"] != main["scale"]["seeds"] or extra["scale"]["budget"] != main["scale"]["budget"]:
+        raise ValueError("the studies to merge differ in seeds or budget")
+    new = [m for m in extra["methods"] if m not in main["methods"]]
+    success = {f: {**main["source_success"].get(f, {}), **extra["source_success"].get(f, {})}
+               for f in main["families"]}
+    return {**main, "methods": main["methods"] + new, "source_success": success,
+            "runs": main["runs"] + [r for r in extra["runs"] if r["method"] in new],
+            "wall_s": main["wall_s"] + extra["wall_s"]}
+
+
 def write_report(folder: str | Path) -> Path:
+    """REPORT.md and the pictures from ``folder``'s transfer.json (with ``competitors/transfer.json``'s
+    methods merged in when it exists), curriculum.json, keep_in/, sweep/ and validation.json."""
     folder = Path(folder)
     transfer = json.loads((folder / "transfer.json").read_text())
+    if (folder / COMPETITORS_FOLDER / "transfer.json").exists():
+        transfer = merged_studies(transfer, json.loads((folder / COMPETITORS_FOLDER / "transfer.json").read_text()))
     curriculum_path = folder / "curriculum.json"
     curriculum = json.loads(curriculum_path.read_text()) if curriculum_path.exists() else None
     families = transfer["families"]
@@ -470,11 +492,16 @@ def write_report(folder: str | Path) -> Path:
     lines += sweep_section(folder, transfer)
     if comparison:
         lines += ["", "## 2. Comparative analysis (Sec. 4.3, Fig. 5a,b)", "",
-                  "Each competitor with its matrix transfer from its own (cloned) sources, on the same pairs.", "",
-                  "| method | average total cost | Tensor wins (lower total cost) |", "|---|---|---|"]
+                  "ELLA and RBF-ELLA learn by PG-ELLA on CMA-ES (`core/ella.py`), FCNN by matrix transfer, each "
+                  "from its own sources (behavioural clones of the RBF+PD imitation fits, their success above), on "
+                  "the same pairs, seeds and targets.", "",
+                  "| method | average total cost | Tensor wins (lower mean total cost) | Tensor significantly lower "
+                  "(Wilcoxon p < 0.05, cost per rollout) |", "|---|---|---|---|"]
         for m, v in comparison["average_total_cost"].items():
             win = comparison["tensor_wins"].get(m)
-            lines.append(f"| {LABELS[m]} | {cost_text(v)} | {'-' if win is None else f'{win:.0%} of pairs'} |")
+            sig = comparison["tensor_significant_wins"].get(m)
+            lines.append(f"| {LABELS[m]} | {cost_text(v)} | {'-' if win is None else f'{win:.0%} of pairs'} | "
+                         f"{'-' if sig is None else f'{sig} of 16 pairs'} |")
         lines += ["", "Goal: Tensor wins >= 80% against each: "
                   + ", ".join(f"{LABELS[m]} {v:.0%}" for m, v in comparison["tensor_wins"].items()) + "."]
     if curriculum:

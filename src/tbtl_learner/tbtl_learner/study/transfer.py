@@ -90,15 +90,19 @@ def study_sources(scale: Scale, evaluator: Evaluator, families, methods, cache: 
     """Every family's sources for every policy class the methods use, and what is known of them."""
     sources: dict[tuple[str, str], LatentSkills] = {}
     info: dict[str, dict] = {}
+    refine = any(METHODS[label][1] == "rbf_pd" for label in methods)  # only RBF+PD transfer uses the refined ones
     for family in families:
         imitation = imitation_sources(family, scale.sources, cache=cache, log=log)
-        rbf_pd = refined_sources(family, imitation, evaluator, scale.refine_budget, cache=cache, log=log)
-        sources[(family, "rbf_pd")] = rbf_pd
-        info[family] = {"success": {"rbf_pd": source_success(family, rbf_pd, "rbf_pd")},
-                        "refinement": rbf_pd.metadata.get("refinement"), "ranks": rbf_pd.metadata.get("ranks"),
-                        "rank_rule": rbf_pd.metadata.get("rank_rule"),
-                        "imitation_ranks": imitation.metadata.get("ranks"),
-                        "span_angle_to_matrix_deg": span_angle_to_matrix(rbf_pd, policy_class("rbf_pd").row_scales)}
+        info[family] = {"success": {}}
+        if refine:
+            rbf_pd = refined_sources(family, imitation, evaluator, scale.refine_budget, cache=cache, log=log)
+            sources[(family, "rbf_pd")] = rbf_pd
+            info[family] = {"success": {"rbf_pd": source_success(family, rbf_pd, "rbf_pd")},
+                            "refinement": rbf_pd.metadata.get("refinement"), "ranks": rbf_pd.metadata.get("ranks"),
+                            "rank_rule": rbf_pd.metadata.get("rank_rule"),
+                            "imitation_ranks": imitation.metadata.get("ranks"),
+                            "span_angle_to_matrix_deg": span_angle_to_matrix(rbf_pd,
+                                                                             policy_class("rbf_pd").row_scales)}
         for label in methods:
             policy = METHODS[label][1]
             if policy != "rbf_pd" and (family, policy) not in sources:
@@ -106,8 +110,7 @@ def study_sources(scale: Scale, evaluator: Evaluator, families, methods, cache: 
                                                            log=log)
                 info[family]["success"][policy] = source_success(family, sources[(family, policy)], policy)
         if log:
-            log(f"sources of {family}: ranks {info[family]['ranks']} (span {info[family]['span_angle_to_matrix_deg']:.1f} "
-                f"deg from Matrix's), success on their own tasks " +
+            log(f"sources of {family}: ranks {info[family].get('ranks')}, success on their own tasks " +
                 ", ".join(f"{k} {v:.0%}" for k, v in info[family]["success"].items()))
     return sources, info
 
