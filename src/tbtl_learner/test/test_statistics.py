@@ -47,3 +47,19 @@ def test_holm_rejects_in_order_until_the_first_failure():
     # thresholds for 4 tests: 0.0125, 0.0167, 0.025, 0.05
     assert holm([0.01, 0.04, 0.015, 0.03]) == [True, False, True, False]
     assert holm([0.2, 0.001]) == [False, True]
+
+
+def test_competitors_run_apart_are_merged_into_the_study():
+    from tbtl_learner.study.report import merged_studies
+
+    scale = {"seeds": [2, 3], "budget": 1500}
+    main = {"scale": scale, "families": ["bic"], "methods": ["tensor"], "source_success": {"bic": {"rbf_pd": 1.0}},
+            "runs": [{"method": "tensor"}], "wall_s": 10.0}
+    extra = {"scale": scale, "families": ["bic"], "methods": ["tensor", "ella"],
+             "source_success": {"bic": {"ella": 0.5}}, "runs": [{"method": "tensor"}, {"method": "ella"}],
+             "wall_s": 5.0}
+    both = merged_studies(main, extra)
+    assert both["methods"] == ["tensor", "ella"] and both["runs"] == [{"method": "tensor"}, {"method": "ella"}]
+    assert both["source_success"] == {"bic": {"rbf_pd": 1.0, "ella": 0.5}} and both["wall_s"] == 15.0
+    with pytest.raises(ValueError, match="seeds or budget"):
+        merged_studies(main, {**extra, "scale": {"seeds": [0], "budget": 1500}})

@@ -287,26 +287,36 @@ def transfer_section(transfer: dict, methods: list[str], ours: list[str], folder
     def success_at_least(m: str, level: float = 0.9) -> int:
         return sum(np.mean([u["success"] for u in units[(s, t, m)].values()] or [0.0]) >= level for s, t in pairs)
 
-    lines += ["", "| paper claim / our goal | measured (of 16 pairs; Holm-corrected in brackets) |", "|---|---|"]
+    lines += ["", "| paper claim / our goal | measured (of 16 pairs; Holm-corrected in brackets) | verdict |",
+              "|---|---|---|"]
+
+    def verdict(holds: bool) -> str:
+        return "holds" if holds else "**does not hold**"
+
     if "tensor" in table:
-        lines.append(f"| Tensor reaches >= 90% success on every pair | {success_at_least('tensor')} of 16 |")
+        n = success_at_least("tensor")
+        lines.append(f"| Tensor reaches >= 90% success on every pair | {n} of 16 | {verdict(n == 16)} |")
     if all(m in table for m in PAPER_METHODS):
         chain = [all(x) for x in zip(significant("tensor", "matrix"), significant("matrix", "direct"),
                                      significant("direct", "scratch"))]
         chain_holm = [all(x) for x in zip(significant("tensor", "matrix", True), significant("matrix", "direct", True),
                                           significant("direct", "scratch", True))]
         lines.append(f"| cost Tensor < Matrix < Direct < Scratch, each step p < 0.05, on >= 12 pairs | "
-                     f"{sum(chain)} [{sum(chain_holm)}] |")
+                     f"{sum(chain)} [{sum(chain_holm)}] | {verdict(sum(chain) >= 12)} |")
     for a, b in comparisons:
-        lines.append(f"| {LABELS[a]} cost significantly lower than {LABELS[b]} | {sum(significant(a, b))} "
-                     f"[{sum(significant(a, b, True))}]; the reverse: {sum(significant(b, a))} |")
+        better, worse = sum(significant(a, b)), sum(significant(b, a))
+        lines.append(f"| {LABELS[a]} cost significantly lower than {LABELS[b]} | {better} "
+                     f"[{sum(significant(a, b, True))}]; the reverse: {worse} | "
+                     f"{'better on more pairs' if better > worse else ('worse on more pairs' if worse > better else 'tied')} |")
     if "scratch" in table:
         scratch = {t: np.mean([u["success"] for u in units[(families[0], t, "scratch")].values()] or [np.nan])
                    for t in families}
+        holds = all(scratch.get(f, np.nan) >= 0.5 for f in ("reach", "throw")) and \
+            all(scratch.get(f, np.nan) < 0.5 for f in ("bic", "cast"))
         lines.append("| Scratch succeeds on reach and throw, mostly fails BIC and casting | "
-                     + ", ".join(f"{NAMES[t]} {v:.0%}" for t, v in scratch.items()) + " |")
+                     + ", ".join(f"{NAMES[t]} {v:.0%}" for t, v in scratch.items()) + f" | {verdict(holds)} |")
     for m in ours:
-        lines.append(f"| (ours) {LABELS[m]} reaches >= 90% success | {success_at_least(m)} of 16 |")
+        lines.append(f"| (ours) {LABELS[m]} reaches >= 90% success | {success_at_least(m)} of 16 | - |")
     catch = [(s, t) for s, t in pairs if t in ("bic", "cast")]
     if catch:
         lines += ["", "Catches that mean it: over the BIC and casting targets, the paper's t_m criterion against "
