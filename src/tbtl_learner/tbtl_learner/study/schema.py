@@ -3,7 +3,8 @@
 A method label names a learning method, a policy class and learner options (``METHODS``);
 ``Scale`` says how big a study is (``FULL``, ``QUICK``); ``seed_targets`` picks seed s's target
 variants; ``pair_rows`` selects the runs of one method on one pair; ``learn`` runs one learner
-with progress lines; ``StudyProgress`` prints rollouts done, rate and ETA.
+with progress lines; ``StudyProgress`` prints rollouts done, rate and ETA; ``cost_text`` and
+``mean_of`` format and average results for the report and the pictures.
 """
 
 from __future__ import annotations
@@ -11,6 +12,8 @@ from __future__ import annotations
 import os
 import time
 from dataclasses import dataclass
+
+import numpy as np
 
 from tbtl_learner.core.evaluation import Evaluator
 from tbtl_learner.core.latent_skills import LatentSkills
@@ -123,3 +126,18 @@ def pair_rows(study: dict, source: str, target: str, label: str) -> list[dict]:
 def machine_description(evaluator: Evaluator) -> str:
     """Where a study ran, for its report: the cores of this machine and the evaluator."""
     return f"{os.cpu_count()} cores, {getattr(evaluator, 'description', type(evaluator).__name__)}"
+
+
+def cost_text(value: float) -> str:
+    """A total cost, three significant figures: -1.10M, -16.2k, 312."""
+    if not np.isfinite(value):
+        return "n/a"
+    for unit, size in (("M", 1e6), ("k", 1e3)):
+        if abs(value) >= size:
+            return f"{value / size:.3g}{unit}"
+    return f"{value:.3g}"
+
+
+def mean_of(rows: list[dict], key: str) -> float:
+    """The mean of ``key`` over ``rows`` (NaN for none)."""
+    return float(np.mean([r[key] for r in rows])) if rows else float("nan")
