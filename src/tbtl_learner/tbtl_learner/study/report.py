@@ -21,6 +21,7 @@ from tbtl_learner.study.pictures import (
 )
 from tbtl_learner.study.schema import COMPETITORS, LABELS, NAMES, OURS, PAPER_METHODS, cost_text, mean_of, pair_rows
 from tbtl_learner.study.statistics import bootstrap_interval, holm, lower_significantly, pair_units, paired_test
+from tbtl_learner.study.transfer import RUNS_FILE
 
 
 def competitor_comparison(study: dict) -> dict:
@@ -31,14 +32,17 @@ def competitor_comparison(study: dict) -> dict:
     methods = [m for m in ("tensor", *COMPETITORS) if m in study["methods"]]
     average = {m: float(np.nanmean([mean_of(pair_rows(study, s, t, m), "total_cost") for s, t in pairs]))
                for m in methods}
-    wins, significant = {}, {}
+    wins, significant, compared = {}, {}, {}
     for m in methods[1:]:
+        ran = [(s, t) for s, t in pairs if pair_rows(study, s, t, m)]  # all 16 unless the study is partial
         won = [mean_of(pair_rows(study, s, t, "tensor"), "total_cost") < mean_of(pair_rows(study, s, t, m), "total_cost")
-               for s, t in pairs]
-        wins[m] = float(np.mean(won))
+               for s, t in ran]
+        wins[m] = float(np.mean(won)) if won else float("nan")
         significant[m] = sum(lower_significantly(paired_test(pair_units(study, s, t, "tensor"), pair_units(study, s, t, m),
-                                                             "cost_per_rollout")) for s, t in pairs)
-    return {"average_total_cost": average, "tensor_wins": wins, "tensor_significant_wins": significant}
+                                                             "cost_per_rollout")) for s, t in ran)
+        compared[m] = len(ran)
+    return {"average_total_cost": average, "tensor_wins": wins, "tensor_significant_wins": significant,
+            "pairs": compared}
 
 
 def sources_section(transfer: dict) -> list[str]:
@@ -289,13 +293,33 @@ def merged_studies(main: dict, extra: dict) -> dict:
             "wall_s": main["wall_s"] + extra["wall_s"]}
 
 
+def journal_study(folder: Path, like: dict) -> dict | None:
+    """A study still running (or stopped) read from its journal of finished runs: ``like``'s scale and
+    families, the methods the journal holds, and ``partial`` saying how many runs it has."""
+    path = folder / RUNS_FILE
+    if not path.exists():
+        return None
+    rows = []
+    for line in path.read_text().splitlines()[1:]:
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    return {**like, "methods": methods, "runs": rows, "source_success": {}, "wall_s": sum(r["wall_s"] for r in rows),
+            "partial": f"{len(rows)} finished runs read from its journal (the study did not finish)"}
+
+
 def write_report(folder: str | Path) -> Path:
     """REPORT.md and the pictures from ``folder``'s transfer.json (with ``competitors/transfer.json``'s
     methods merged in when it exists), curriculum.json, keep_in/, sweep/ and validation.json."""
     folder = Path(folder)
     transfer = json.loads((folder / "transfer.json").read_text())
-    if (folder / COMPETITORS_FOLDER / "transfer.json").exists():
-        transfer = merged_studies(transfer, json.loads((folder / COMPETITORS_FOLDER / "transfer.json").read_text()))
+    competitors = folder / COMPETITORS_FOLDER
+    if (competitors / "transfer.json").exists():
+        transfer = merged_studies(transfer, json.loads((competitors / "transfer.json").read_text()))
+    elif (extra := journal_study(competitors, transfer)) is not None:
+        transfer = {**merged_studies(transfer, extra), "competitors_partial": extra["partial"]}
     curriculum_path = folder / "curriculum.json"
     curriculum = json.loads(curriculum_path.read_text()) if curriculum_path.exists() else None
     families = transfer["families"]
@@ -362,14 +386,17 @@ def write_report(folder: str | Path) -> Path:
         lines += ["", "## 2. Comparative analysis (Sec. 4.3, Fig. 5a,b)", "",
                   "ELLA and RBF-ELLA learn by PG-ELLA on CMA-ES (`core/ella.py`), FCNN by matrix transfer, each "
                   "from its own sources (behavioural clones of the RBF+PD imitation fits, their success above), on "
-                  "the same pairs, seeds and targets.", "",
+                  "the same pairs, seeds and targets."
+                  + (f" **Partial: {transfer['competitors_partial']}; the counts are over the pairs it has.**"
+                     if transfer.get("competitors_partial") else ""), "",
                   "| method | average total cost | Tensor wins (lower mean total cost) | Tensor significantly lower "
                   "(Wilcoxon p < 0.05, cost per rollout) |", "|---|---|---|---|"]
         for m, v in comparison["average_total_cost"].items():
             win = comparison["tensor_wins"].get(m)
             sig = comparison["tensor_significant_wins"].get(m)
+            compared = comparison["pairs"].get(m)
             lines.append(f"| {LABELS[m]} | {cost_text(v)} | {'-' if win is None else f'{win:.0%} of pairs'} | "
-                         f"{'-' if sig is None else f'{sig} of 16 pairs'} |")
+                         f"{'-' if sig is None else f'{sig} of {compared} pairs'} |")
         lines += ["", "Goal: Tensor wins >= 80% against each: "
                   + ", ".join(f"{LABELS[m]} {v:.0%}" for m, v in comparison["tensor_wins"].items()) + "."]
     if curriculum:
