@@ -114,7 +114,8 @@ class LearnClient:
 def test_the_module_form_of_the_learner_reports_progress_and_refuses_what_it_cannot_do(tmp_path):
     """``python -m tbtl_learner.ros.learner_node`` (the launcher's fallback) raised NameError at its first
     progress report; a goal re-sent with other sources resumed the old run; a budget below one generation
-    'succeeded' with 0 rollouts; a count of 0 silently meant 4 targets."""
+    'succeeded' with 0 rollouts (now it spends exactly its budget in a cut generation); a count of 0
+    silently meant 4 targets."""
     domain = new_domain_id()
     learner = node_process([sys.executable, "-m", "tbtl_learner.ros.learner_node", "--ros-args",
                            "-p", f"runs_dir:={tmp_path / 'runs'}"], domain, tmp_path, "learner_module")
@@ -132,9 +133,9 @@ def test_the_module_form_of_the_learner_reports_progress_and_refuses_what_it_can
         assert "holds a run of another request (it differs in source_artifact, sources)" in response.result.message
         tiny = Learn.Goal(family="reach", method="scratch", target_task_count=4, rollout_budget=20, seed=4,
                           evaluator="inprocess")
-        response, _ = send(client.client, tiny)
-        assert response.status == GoalStatus.STATUS_ABORTED and not response.result.success
-        assert "less than one generation" in response.result.message
+        response, feedback = send(client.client, tiny)
+        assert response.status == GoalStatus.STATUS_SUCCEEDED and response.result.success
+        assert feedback[-1].progress.rollouts_used == 20 and response.result.final_progress.rollouts_used == 20
         response, _ = send(client.client, Learn.Goal(family="reach", method="scratch", rollout_budget=100))
         assert response is None  # target_task_count 0: refused, not replaced by a default
         assert learner.running(), learner.log()

@@ -10,6 +10,8 @@ The large-sample measurement (1000 policies per family) is ``scripts/bench_inpro
 --equivalence``.
 """
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -45,7 +47,12 @@ def test_batched_episodes_agree_with_the_sequential_engine(engines, family):
     if family == "cast":  # a few contacts with the fixed cup differ in the last bits (about 1e-12 in the cost)
         assert [a.success for a in reference] == [b.success for b in results] and all(same_cost)
     else:
-        assert [repr(a) for a in reference] == [repr(b) for b in results]
+        # Everything scored is bit for bit; the ball's end position (end_distance, not in the paper's cost)
+        # can differ in its last bit where the ball hangs on the string.
+        assert [repr(replace(a, end_distance=0.0)) for a in reference] == \
+            [repr(replace(b, end_distance=0.0)) for b in results]
+    assert all(np.isclose(a.end_distance, b.end_distance, rtol=1e-9, atol=1e-12, equal_nan=True)
+               and a.in_cup_at_end == b.in_cup_at_end for a, b in zip(reference, results))
     assert all(r.ticks == 600 and np.isfinite(r.cost) for r in results)
 
 
