@@ -401,7 +401,11 @@ def write_report(folder: str | Path) -> Path:
                   + ", ".join(f"{LABELS[m]} {v:.0%}" for m, v in comparison["tensor_wins"].items()) + "."]
     if curriculum:
         runs = curriculum["runs"]
+        seeds = sorted(r["seed"] for r in runs)
+        older = seeds != sorted(scale["seeds"]) and scale.get("name") != "quick"
         lines += ["", "## 3. Curriculum (Sec. 4.4, Fig. 5c,d)", "",
+                  *([f"**From an earlier run of the study (seeds {seeds}, not the transfer study's): not re-run with "
+                     "this code.**", ""] if older else []),
                   f"CL: Reach -> Throw ({runs[0]['pretrain']} pretraining trials split evenly, multi-task RL from a "
                   f"random latent basis, then tensor transfer), then {runs[0]['budget']} on BIC; NC: "
                   f"{runs[0]['pretrain'] + runs[0]['budget']} trials on BIC from a random latent basis; "
