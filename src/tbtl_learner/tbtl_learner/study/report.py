@@ -364,7 +364,8 @@ def write_report(folder: str | Path) -> Path:
         "ranks (the fewest parameters whose leave-one-source-out error is within 5% of the best candidate's); "
         "ELLA / RBF-ELLA / FCNN = behavioural clones of the imitation fits.",
         f"- Wall time: transfer study {transfer['wall_s'] / 60:.1f} min"
-        + (f" (this session; the runs' own times sum to {sum(r['wall_s'] for r in transfer['runs']) / 60:.1f} min)"
+        + (f" (its parts summed, competitors included; the runs' own times sum to "
+           f"{sum(r['wall_s'] for r in transfer['runs']) / 60:.1f} min)"
            if transfer.get("sources") else "")
         + (f", curriculum {curriculum['wall_s'] / 60:.1f} min" if curriculum else "")
         + f" on {transfer.get('machine', 'an unrecorded machine')}.",
