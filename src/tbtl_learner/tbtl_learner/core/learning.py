@@ -404,10 +404,9 @@ class TransferLearner:
             fitness[e][c] += offset
         costs = []
         for (e, c, t, w, excess), result in zip(owners, results):
-            j = self._record(t, w, result)
+            j, objective = self._record(t, w, result)
             costs.append(j)
-            fitness[e][c] += (FAILED_COST if j is None else j + self._keep_in_term(t, result)) + excess + \
-                pc.weight_penalty(w, cfg.weight_decay)
+            fitness[e][c] += objective + excess + pc.weight_penalty(w, cfg.weight_decay)
         if not last:
             for es, candidates, f in zip(self.es, asked, fitness):
                 es.tell(candidates, f.tolist())
@@ -430,19 +429,20 @@ class TransferLearner:
             return 0.0
         return self.config.keep_in * min(spec.b1 * d * d - spec.b, 0.0)
 
-    def _record(self, t: int, w: np.ndarray, result) -> float | None:
-        """J of a rollout (the incumbent of task t updated), or None for a failed one (a fault, a NaN cost)."""
+    def _record(self, t: int, w: np.ndarray, result) -> tuple[float | None, float]:
+        """J of a rollout and the objective it is ranked by (J plus the keep-in term), the incumbent of task
+        t updated; (None, FAILED_COST) for a rollout that failed (a fault, a NaN cost)."""
         j = float(result.cost)
         self.task_rollouts[t] += 1
         if not math.isfinite(j) or result.fault:
-            return None
+            return None, FAILED_COST
         self.task_total_cost[t] += j
         objective = j + self._keep_in_term(t, result)
         if objective < self.best_objective[t]:
             self.best_objective[t], self.best_cost[t] = objective, j
             self.best_weights[t], self.best_success[t] = w, bool(result.success)
             self.best_in_cup[t] = bool(getattr(result, "in_cup_at_end", False))
-        return j
+        return j, objective
 
     def _account(self, costs: list[float | None]) -> float:
         """Charge a generation's rollouts to the budget; the mean J of those that ran."""
@@ -470,10 +470,9 @@ class TransferLearner:
         fitness = np.zeros((T, P))
         costs = []
         for k, ((t, w, excess), result) in enumerate(zip(policies, results)):
-            j = self._record(t, w, result)
+            j, objective = self._record(t, w, result)
             costs.append(j)
-            fitness[t, k % P] = (FAILED_COST if j is None else j + self._keep_in_term(t, result)) + excess + \
-                pc.weight_penalty(w, cfg.weight_decay)
+            fitness[t, k % P] = objective + excess + pc.weight_penalty(w, cfg.weight_decay)
         picks = fitness.argmin(axis=1)
         if cfg.method == "direct":
             self.reference = [self._choices[j].copy() for j in picks]

@@ -21,7 +21,7 @@ from tbtl_learner.study.pictures import (
 )
 from tbtl_learner.study.schema import COMPETITORS, LABELS, NAMES, OURS, PAPER_METHODS, cost_text, mean_of, pair_rows
 from tbtl_learner.study.statistics import bootstrap_interval, holm, lower_significantly, pair_units, paired_test
-from tbtl_learner.study.transfer import RUNS_FILE
+from tbtl_learner.study.transfer import RUNS_FILE, read_journal
 
 
 def competitor_comparison(study: dict) -> dict:
@@ -299,12 +299,7 @@ def journal_study(folder: Path, like: dict) -> dict | None:
     path = folder / RUNS_FILE
     if not path.exists():
         return None
-    rows = []
-    for line in path.read_text().splitlines()[1:]:
-        try:
-            rows.append(json.loads(line))
-        except json.JSONDecodeError:
-            continue
+    _, rows = read_journal(path)
     methods = list(dict.fromkeys(r["method"] for r in rows))
     return {**like, "methods": methods, "runs": rows, "source_success": {}, "wall_s": sum(r["wall_s"] for r in rows),
             "partial": f"{len(rows)} finished runs read from its journal (the study did not finish)"}

@@ -63,23 +63,28 @@ def _run_key(row: dict) -> tuple:
     return (row["source"], row["target"], row["method"], row["seed"])
 
 
+def read_journal(path: Path) -> tuple[dict, list[dict]]:
+    """A run journal's header and its finished runs (a line cut by a kill mid-write is skipped)."""
+    lines = path.read_text().splitlines()
+    rows = []
+    for line in lines[1:]:
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
+    return (json.loads(lines[0]) if lines else {}), rows
+
+
 def _resumed_rows(path: Path, study_key: str, log) -> dict[tuple, dict]:
     """The runs already finished by this same study (``study_key``), or none."""
     if not path.exists():
         return {}
-    lines = path.read_text().splitlines()
-    header = json.loads(lines[0]) if lines else {}
+    header, finished = read_journal(path)
     if header.get("study_key") != study_key:
         if log:
             log(f"{path}: runs of another study (scale, methods or sources differ); starting afresh")
         return {}
-    rows = {}
-    for line in lines[1:]:
-        try:
-            row = json.loads(line)
-        except json.JSONDecodeError:  # a line cut by a kill mid-write: that run is redone
-            continue
-        rows[_run_key(row)] = row
+    rows = {_run_key(row): row for row in finished}  # a run cut by a kill is redone
     if log:
         log(f"{path}: resuming, {len(rows)} runs already done")
     return rows
