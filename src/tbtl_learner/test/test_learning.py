@@ -211,3 +211,51 @@ def test_pg_ella_codes_every_target_in_a_shared_basis_after_each_round():
         assert np.allclose(learner.reference[t], learner._from_search(learner.ella_basis @ learner.task_codes[t]))
     result = learner.run(evaluator)
     assert result.rollouts_used == 400 and result.costs.max() < result.history[0].task_costs[0]
+
+
+def test_own_source_initialisation_starts_each_target_from_its_own_source():
+    """direct with s_init=own (refining sources on their own tasks): target t starts from source t."""
+    sources = imitation_sources("reach", 4)
+    learner = TransferLearner(target_variants("reach", 4), LearnConfig(method="direct", budget=64, s_init="own"),
+                              sources)
+    assert all(np.array_equal(ref, repair(w)[0]) for ref, w in zip(learner.reference, sources.source_weights))
+    with pytest.raises(ValueError, match="one source per target"):
+        TransferLearner(target_variants("reach", 3), LearnConfig(method="direct", s_init="own"), sources)
+    with pytest.raises(ValueError, match="s_init=own is for direct"):
+        LearnConfig(method="tensor", s_init="own")
+
+
+class _FixedSuccessEvaluator(_DistanceEvaluator):
+    """Cost = squared distance to the goal in search units (W / row scales), every episode a success (or none)."""
+
+    def __init__(self, goal: np.ndarray, success: bool) -> None:
+        super().__init__(goal / RBF_PD.row_scales)
+        self.success = success
+
+    def evaluate(self, jobs):
+        from dataclasses import replace
+
+        scaled = [replace(j, weights=j.weights / RBF_PD.row_scales) for j in jobs]
+        return [replace(r, success=self.success) for r in super().evaluate(scaled)]
+
+
+def test_refined_clones_stop_at_the_goal_or_at_the_cap(tmp_path):
+    """Competitor sources: rounds of direct CMA-ES on the failing sources until the goal share succeeds, or
+    until each failing source has had ``cap`` rollouts; a source never takes a worse policy."""
+    from tbtl_learner.core.sources import refined_clones
+
+    clones = imitation_sources("reach", 4)
+    goal = repair(clones.source_weights[0])[0]
+    met = refined_clones("reach", "rbf_pd", clones, _FixedSuccessEvaluator(goal, True), 0.9, cap=40, round_budget=20,
+                         cache=tmp_path / "met")
+    r = met.metadata["clone_refinement"]
+    assert (r["rounds"], r["rollouts"], r["cap_hit"]) == (0, 4, False)  # checked once, nothing to refine
+    assert np.array_equal(met.source_weights, clones.source_weights)
+    never = refined_clones("reach", "rbf_pd", clones, _FixedSuccessEvaluator(goal, False), 0.9, cap=500,
+                           round_budget=200, cache=tmp_path / "never")
+    r = never.metadata["clone_refinement"]
+    assert (r["rounds"], r["rollouts"], r["cap_hit"]) == (2, 4 + 2 * 200 * 4, True)  # a third round would pass 500
+    assert r["refined_mean_cost"] < r["clone_mean_cost"]  # CMA-ES moved the sources towards the goal
+    costs = [float((((w - goal) / RBF_PD.row_scales) ** 2).sum()) for w in never.source_weights]
+    clone_costs = [float((((repair(w)[0] - goal) / RBF_PD.row_scales) ** 2).sum()) for w in clones.source_weights]
+    assert all(c <= b + 1e-9 for c, b in zip(costs, clone_costs))

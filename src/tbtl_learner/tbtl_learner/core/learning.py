@@ -91,7 +91,8 @@ class LearnConfig:
     sigma_l: float = 0.2  # sigma0 on the basis L, in units of row_scales / rms(s)
     s_generations: int = 6  # generations of a phase on s
     l_generations: int = 3  # generations of a phase on L
-    s_init: str = "random"  # matrix/tensor/direct: "random" source (Algorithm 1) or the "best" source per target
+    s_init: str = "random"  # matrix/tensor/direct: "random" source (Algorithm 1) or the "best" source per target;
+    # direct also "own": target t starts from source t (refining sources on their own tasks)
     weight_decay: float = 1e-3
     latent_init_scale: float = 0.3  # latent: std of the random L, in row-scale units
     sigma_f: float = 0.1  # mtl: sigma0 on the factors, in units of each factor's initial spread
@@ -107,8 +108,10 @@ class LearnConfig:
         if self.rank < 1:
             raise ValueError(f"rank must be >= 1, got {self.rank}")
         policy_class(self.policy)  # raises on an unknown class
-        if self.s_init not in ("random", "best"):
-            raise ValueError(f"s_init must be random or best, got {self.s_init!r}")
+        if self.s_init not in ("random", "best", "own"):
+            raise ValueError(f"s_init must be random, best or own, got {self.s_init!r}")
+        if self.s_init == "own" and self.method != "direct":
+            raise ValueError(f"s_init=own is for direct (each target from its own source), not {self.method}")
         for name in ("sigma_w", "sigma_s", "sigma_l"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0")
@@ -205,7 +208,11 @@ class TransferLearner:
             if config.method == "scratch":
                 self.reference = [pc.default.copy() for _ in range(T)]
             else:
-                picks = self.rng.integers(len(sources.source_weights), size=T)
+                if config.s_init == "own" and len(sources.source_weights) != T:
+                    raise ValueError(f"s_init=own needs one source per target; got {len(sources.source_weights)} "
+                                     f"sources for {T} targets")
+                picks = (np.arange(T) if config.s_init == "own"
+                         else self.rng.integers(len(sources.source_weights), size=T))
                 self.reference = [pc.repair(sources.source_weights[j])[0] for j in picks]
             self.phase = "w"
         else:

@@ -7,7 +7,7 @@ The paper learns its sources "with supervised demonstration followed by MTL RL r
 factors (Sec. 3.3, Eq. 5; :func:`refined_sources`), factorised into latent skills (Algorithm 1) in
 search units with ranks set by the rank rule (:func:`~tbtl_learner.core.latent_skills.choose_ranks`).
 The competitors' sources (Sec. 4.3) are behavioural clones of the imitation fits
-(:mod:`tbtl_learner.core.cloning`).
+(:mod:`tbtl_learner.core.cloning`), refined by RL in their own class (:func:`refined_clones`).
 
 A cache file carries a fingerprint of everything its policies depend on: the family, the policy
 class, the physics configuration, the rank and count, and the code of every pure-core module
@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +36,7 @@ from tbtl_sim.core.physics import ArmWorld, PhysicsConfig
 from tbtl_sim.core.tasks import family, source_variants
 
 SOURCE_RANK = 8  # K of the sources' latent skills
+CLONE_REFINE_SIGMA = 0.2  # sigma0 of the RL refinement of clones (row-scale units): a local search around each clone
 
 
 def core_source_files() -> list[Path]:
@@ -163,6 +165,66 @@ def cloned_sources(family_name: str, policy: str, rbf_pd: LatentSkills, cache: s
     skills = latent_skills_by_rule(weights, SOURCE_RANK, policy_class(policy).row_scales, metadata={
         "families": [family_name], "policy": policy, "source": "behavioural clones of the RBF+PD sources",
         "fingerprint": fingerprint, "source_parameters": [v.named() for v in variants]})
+    if path is not None:
+        save_latent_skills(skills, path)
+    return skills
+
+
+def refined_clones(family_name: str, policy: str, clones: LatentSkills, evaluator: Evaluator, target_success: float,
+                   cap: int, round_budget: int, cache: str | Path | None = None, seed: int = 0,
+                   config: PhysicsConfig | None = None, log: Callable[[str], None] | None = None) -> LatentSkills:
+    """A competitor's clones refined by RL in their own class until ``target_success`` of them succeed on
+    their own source tasks, or until each still-failing source has had ``cap`` rollouts (the cap: say so).
+
+    Rounds: CMA-ES on the full W of every still-failing source, from its current policy
+    (``TransferLearner`` method ``direct``, ``s_init="own"``, sigma0 ``CLONE_REFINE_SIGMA``: the clones
+    are near their task's solution), ``round_budget`` rollouts per source. A
+    source takes a round's best policy where that is cheaper and fails no task it solved (as
+    :func:`refined_sources`). The metadata says what was spent, the rounds, each stage's success and
+    whether the cap was hit."""
+    count = len(clones.source_weights)
+    path = Path(cache) / f"{family_name}_{policy}_refined_{count}.npz" if cache else None
+    fingerprint = source_fingerprint(family_name, policy, config, count=count, target=round(float(target_success), 6),
+                                     cap=cap, round_budget=round_budget, seed=seed, sigma=CLONE_REFINE_SIGMA,
+                                     clones=clones.metadata.get("fingerprint", ""))
+    cached = _cached(path, fingerprint, log)
+    if cached is not None:
+        return cached
+    variants = source_variants(family_name, count)
+    weights = np.array(clones.source_weights, dtype=float)
+    first = evaluator.evaluate([RolloutJob(v, w, policy) for v, w in zip(variants, weights)])
+    costs = np.array([r.cost if np.isfinite(r.cost) and not r.fault else np.inf for r in first])
+    success = np.array([bool(r.success) for r in first])
+    clone_success, clone_cost, spent, rounds = float(success.mean()), float(np.mean(costs)), len(first), 0
+    while success.mean() < target_success and (rounds + 1) * round_budget <= cap:
+        failing = np.flatnonzero(~success)
+        subset = replace(clones, source_weights=weights[failing])  # direct reads only the source policies
+        learner = TransferLearner([variants[i] for i in failing], LearnConfig(
+            method="direct", policy=policy, budget=round_budget * len(failing), seed=seed + rounds, s_init="own",
+            sigma_w=CLONE_REFINE_SIGMA),
+            subset)
+        result = learner.run(evaluator)
+        better = (result.costs < costs[failing]) & (result.success | ~success[failing])
+        weights[failing[better]] = result.weights[better]
+        costs[failing[better]] = result.costs[better]
+        success[failing[better]] = result.success[better]
+        spent += result.rollouts_used
+        rounds += 1
+        if log is not None:
+            log(f"  [{family_name} {policy} sources, RL round {rounds}] {len(failing)} refined, "
+                f"{result.rollouts_used} rollouts: success {success.mean():.0%} (goal {target_success:.0%})")
+    skills = latent_skills_by_rule(weights, SOURCE_RANK, policy_class(policy).row_scales, seed, metadata={
+        **clones.metadata, "fingerprint": fingerprint,
+        "source": f"{clones.metadata.get('source', 'clones')}, refined by RL (direct CMA-ES) in their own class",
+        "clone_refinement": {"rollouts": int(spent), "rounds": rounds, "round_budget": round_budget, "cap": cap,
+                             "target_success": float(target_success), "clone_success": clone_success,
+                             "clone_mean_cost": clone_cost, "refined_success": float(success.mean()),
+                             "refined_mean_cost": float(np.mean(costs)),
+                             "cap_hit": bool(success.mean() < target_success)}})
+    if log is not None:
+        r = skills.metadata["clone_refinement"]
+        log(f"{family_name} {policy} sources refined by RL in {r['rollouts']} rollouts ({rounds} rounds): success "
+            f"{clone_success:.0%} -> {r['refined_success']:.0%}" + (" (cap hit)" if r["cap_hit"] else ""))
     if path is not None:
         save_latent_skills(skills, path)
     return skills

@@ -15,7 +15,8 @@ ELLA, RBF-ELLA and FCNN, each with its matrix transfer (Sec. 4.3).
 Sources: the 16 source variants of the source family; RBF+PD sources are imitation fits of
 computed demonstrations refined by constructive MTL (Sec. 3.3) and factorised with the rank
 rule's ranks; competitor sources are behavioural clones of the imitation fits
-(``tbtl_learner.core.cloning``); all are cached under ``out/sources``. Seed s learns the target
+(``tbtl_learner.core.cloning``), refined by RL in their own class until their success on their own
+tasks is within 10 points of RBF+PD's or a cap per source is hit; all are cached under ``out/sources``. Seed s learns the target
 variants ``s*T .. s*T+T-1`` of the family's 50, so seeds also sample different targets; seeds 0
 and 1 tuned the methods and are held out of the full scale (seeds 2-6). Every method spends
 exactly the same rollout budget on the same targets with the same seeds. Scratch does not depend

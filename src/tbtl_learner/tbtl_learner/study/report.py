@@ -67,6 +67,15 @@ def sources_section(transfer: dict) -> list[str]:
             f"{r.get('refined_mean_cost', float('nan')):.1f} | {r.get('improved_sources', '-')} | {tuple(ranks)} | "
             + (f"{chosen:.3f} / {full:.3f}" if chosen is not None and full is not None else "-")
             + f" | {i.get('span_angle_to_matrix_deg', float('nan')):.1f} deg |")
+    refined = [(f, p, r) for f, i in info.items() for p, r in (i.get("clone_refinement") or {}).items()]
+    if refined:
+        lines += ["", "Competitor sources, refined by RL in their own class (goal: within 10 points of RBF+PD):", "",
+                  "| family | class | rollouts | rounds x rollouts per source | success clone -> refined | goal | mean cost clone -> refined "
+                  "| cap hit |", "|---|---|---|---|---|---|---|---|"]
+        lines += [f"| {NAMES[f]} | {LABELS.get(p, p)} | {r['rollouts']} | {r['rounds']} x {r['round_budget']} (cap "
+                  f"{r['cap']}) | {r['clone_success']:.0%} -> "
+                  f"{r['refined_success']:.0%} | {r['target_success']:.0%} | {r['clone_mean_cost']:.1f} -> "
+                  f"{r['refined_mean_cost']:.1f} | {'yes' if r['cap_hit'] else 'no'} |" for f, p, r in refined]
     lines += ["", "Held-out error: RMS residual, in search units, of each source fitted by the best s from the "
               "latent skills of the other sources. The span angle is the largest principal angle between the "
               "spans of Tensor's and Matrix's initial bases (0: Tensor starts where Matrix does).", ""]
@@ -288,7 +297,10 @@ def merged_studies(main: dict, extra: dict) -> dict:
     new = [m for m in extra["methods"] if m not in main["methods"]]
     success = {f: {**main["source_success"].get(f, {}), **extra["source_success"].get(f, {})}
                for f in main["families"]}
-    return {**main, "methods": main["methods"] + new, "source_success": success,
+    info = {f: {**i, "clone_refinement": {**(i.get("clone_refinement") or {}),
+                                          **((extra.get("sources") or {}).get(f, {}).get("clone_refinement") or {})}}
+            for f, i in (main.get("sources") or {}).items()}
+    return {**main, "methods": main["methods"] + new, "source_success": success, "sources": info,
             "runs": main["runs"] + [r for r in extra["runs"] if r["method"] in new],
             "wall_s": main["wall_s"] + extra["wall_s"]}
 
@@ -357,7 +369,9 @@ def write_report(folder: str | Path) -> Path:
         "- Sources: RBF+PD = imitation fits of computed demonstrations refined by constructive MTL (Sec. 3.3, "
         f"{scale.get('refine_budget', 0)} rollouts per family), factorised in search units with the rank rule's "
         "ranks (the fewest parameters whose leave-one-source-out error is within 5% of the best candidate's); "
-        "ELLA / RBF-ELLA / FCNN = behavioural clones of the imitation fits.",
+        "ELLA / RBF-ELLA / FCNN = behavioural clones of the imitation fits, refined by RL in their own class "
+        "(rounds of CMA-ES on each still-failing source) until within 10 points of RBF+PD's success or a cap of "
+        "rollouts per source (their table below).",
         f"- Wall time: transfer study {transfer['wall_s'] / 60:.1f} min"
         + (f" (its parts summed, competitors included; the runs' own times sum to "
            f"{sum(r['wall_s'] for r in transfer['runs']) / 60:.1f} min)"
@@ -381,7 +395,8 @@ def write_report(folder: str | Path) -> Path:
     if comparison:
         lines += ["", "## 2. Comparative analysis (Sec. 4.3, Fig. 5a,b)", "",
                   "ELLA and RBF-ELLA learn by PG-ELLA on CMA-ES (`core/ella.py`), FCNN by matrix transfer, each "
-                  "from its own sources (behavioural clones of the RBF+PD imitation fits, their success above), on "
+                  "from its own sources (behavioural clones of the RBF+PD imitation fits refined by RL, their success "
+                  "above), on "
                   "the same pairs, seeds and targets."
                   + (f" **Partial: {transfer['competitors_partial']}; the counts are over the pairs it has.**"
                      if transfer.get("competitors_partial") else ""), "",

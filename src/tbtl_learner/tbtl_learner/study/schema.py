@@ -58,6 +58,8 @@ class Scale:
     sources: int = 16  # source variants per family
     refine_budget: int = 6000  # rollouts of constructive MTL refining each family's sources (Sec. 3.3)
     fcnn_evaluations: int = 6000  # pycma evaluations per FCNN clone
+    clone_refine_round: int = 200  # rollouts per still-failing competitor source per round of RL refinement
+    clone_refine_cap: int = 1200  # at most this many rollouts of RL refinement per competitor source
     curriculum_targets: int = 8
     curriculum_pretrain: int = 6000
     curriculum_budget: int = 4000
@@ -68,6 +70,7 @@ class Scale:
 
 FULL = Scale()
 QUICK = Scale(name="quick", targets=1, budget=40, seeds=(0,), sources=4, refine_budget=120, fcnn_evaluations=300,
+              clone_refine_round=10, clone_refine_cap=20,
               curriculum_targets=2, curriculum_pretrain=240, curriculum_budget=160, curriculum_seeds=(0,),
               sweep_budgets=(24, 60), sweep_seeds=(0,))
 

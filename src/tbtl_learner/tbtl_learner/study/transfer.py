@@ -28,7 +28,13 @@ from tbtl_learner.core.evaluation import Evaluator
 from tbtl_learner.core.latent_skills import LatentSkills, span_angle_to_matrix
 from tbtl_learner.core.learning import LearnResult
 from tbtl_learner.core.policy_classes import policy_class
-from tbtl_learner.core.sources import cloned_sources, imitation_sources, refined_sources, source_success
+from tbtl_learner.core.sources import (
+    cloned_sources,
+    imitation_sources,
+    refined_clones,
+    refined_sources,
+    source_success,
+)
 from tbtl_learner.study.schema import (
     METHODS,
     TRANSFER_METHODS,
@@ -42,6 +48,7 @@ from tbtl_learner.study.schema import (
 from tbtl_sim.core.families import FAMILIES
 
 RUNS_FILE = "transfer.runs.jsonl"
+CLONE_SUCCESS_GAP = 0.10  # competitor sources are refined until within 10 points of RBF+PD's success
 
 
 def _row(source: str, target: str, label: str, seed: int, targets: int, result: LearnResult, wall: float) -> dict:
@@ -95,25 +102,27 @@ def study_sources(scale: Scale, evaluator: Evaluator, families, methods, cache: 
     """Every family's sources for every policy class the methods use, and what is known of them."""
     sources: dict[tuple[str, str], LatentSkills] = {}
     info: dict[str, dict] = {}
-    refine = any(METHODS[label][1] == "rbf_pd" for label in methods)  # only RBF+PD transfer uses the refined ones
     for family in families:
         imitation = imitation_sources(family, scale.sources, cache=cache, log=log)
-        info[family] = {"success": {}}
-        if refine:
-            rbf_pd = refined_sources(family, imitation, evaluator, scale.refine_budget, cache=cache, log=log)
-            sources[(family, "rbf_pd")] = rbf_pd
-            info[family] = {"success": {"rbf_pd": source_success(family, rbf_pd, "rbf_pd")},
-                            "refinement": rbf_pd.metadata.get("refinement"), "ranks": rbf_pd.metadata.get("ranks"),
-                            "rank_rule": rbf_pd.metadata.get("rank_rule"),
-                            "imitation_ranks": imitation.metadata.get("ranks"),
-                            "span_angle_to_matrix_deg": span_angle_to_matrix(rbf_pd,
-                                                                             policy_class("rbf_pd").row_scales)}
+        # RBF+PD transfer runs from the refined sources; the competitors' refinement aims at their success
+        rbf_pd = refined_sources(family, imitation, evaluator, scale.refine_budget, cache=cache, log=log)
+        sources[(family, "rbf_pd")] = rbf_pd
+        info[family] = {"success": {"rbf_pd": source_success(family, rbf_pd, "rbf_pd")},
+                        "refinement": rbf_pd.metadata.get("refinement"), "ranks": rbf_pd.metadata.get("ranks"),
+                        "rank_rule": rbf_pd.metadata.get("rank_rule"),
+                        "imitation_ranks": imitation.metadata.get("ranks"),
+                        "span_angle_to_matrix_deg": span_angle_to_matrix(rbf_pd, policy_class("rbf_pd").row_scales),
+                        "clone_refinement": {}}
         for label in methods:
             policy = METHODS[label][1]
             if policy != "rbf_pd" and (family, policy) not in sources:
-                sources[(family, policy)] = cloned_sources(family, policy, imitation, cache, scale.fcnn_evaluations,
-                                                           log=log)
-                info[family]["success"][policy] = source_success(family, sources[(family, policy)], policy)
+                clones = cloned_sources(family, policy, imitation, cache, scale.fcnn_evaluations, log=log)
+                refined = refined_clones(family, policy, clones, evaluator,
+                                         info[family]["success"]["rbf_pd"] - CLONE_SUCCESS_GAP,
+                                         scale.clone_refine_cap, scale.clone_refine_round, cache=cache, log=log)
+                sources[(family, policy)] = refined
+                info[family]["success"][policy] = source_success(family, refined, policy)
+                info[family]["clone_refinement"][policy] = refined.metadata["clone_refinement"]
         if log:
             log(f"sources of {family}: ranks {info[family].get('ranks')}, success on their own tasks " +
                 ", ".join(f"{k} {v:.0%}" for k, v in info[family]["success"].items()))
