@@ -70,8 +70,8 @@ def sources_section(transfer: dict) -> list[str]:
     refined = [(f, p, r) for f, i in info.items() for p, r in (i.get("clone_refinement") or {}).items()]
     if refined:
         lines += ["", "Competitor sources, refined by RL in their own class (goal: within 10 points of RBF+PD):", "",
-                  "| family | class | rollouts | rounds x rollouts per source | success clone -> refined | goal | mean cost clone -> refined "
-                  "| cap hit |", "|---|---|---|---|---|---|---|---|"]
+                  "| family | class | rollouts | rounds x rollouts per source | success clone -> refined | goal | "
+                  "mean cost clone -> refined | cap hit |", "|---|---|---|---|---|---|---|---|"]
         lines += [f"| {NAMES[f]} | {LABELS.get(p, p)} | {r['rollouts']} | {r['rounds']} x {r['round_budget']} (cap "
                   f"{r['cap']}) | {r['clone_success']:.0%} -> "
                   f"{r['refined_success']:.0%} | {r['target_success']:.0%} | {r['clone_mean_cost']:.1f} -> "
