@@ -61,6 +61,24 @@ def test_episode_over_ros_equals_in_process(system, family):
     assert over_ros.heights_matched == in_process.heights_matched
 
 
+def test_every_node_is_visible_and_owns_its_topics(system):
+    """No hidden helper node: sim_node itself subscribes to ee_accel_cmd (``ros2 node info`` shows it), and
+    every node in /tbtl serves parameters (``ros2 param list`` does not wait on a node without them)."""
+    node = rclpy.create_node("graph_probe", context=system["context"])
+    try:
+        wait_until(lambda: ("policy_node", "/tbtl") in node.get_node_names_and_namespaces(), 20.0, "the nodes")
+        names = node.get_node_names_and_namespaces()
+        assert ("sim_node_commands", "/tbtl") not in names
+        subscriptions = dict(node.get_subscriber_names_and_types_by_node("sim_node", "/tbtl"))
+        assert subscriptions.get("/tbtl/ee_accel_cmd") == ["geometry_msgs/msg/AccelStamped"]
+        for name, namespace in names:
+            if namespace == "/tbtl":
+                services = dict(node.get_service_names_and_types_by_node(name, namespace))
+                assert f"/tbtl/{name}/list_parameters" in services, name
+    finally:
+        node.destroy_node()
+
+
 def test_bad_weights_and_tasks_get_clear_errors_and_the_nodes_keep_serving(system):
     commander = system["commander"]
     variant = source_variants("reach", 1)[0]

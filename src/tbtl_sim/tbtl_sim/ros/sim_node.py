@@ -39,9 +39,10 @@ import rclpy
 from geometry_msgs.msg import AccelStamped
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.callback_groups import CallbackGroup, MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.exceptions import ParameterException
-from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -125,6 +126,19 @@ def sim_config(values: dict) -> SimNodeConfig:
                          float(values["arm_timeout"]))
 
 
+class EpisodeThreadGroup(CallbackGroup):
+    """A callback group no executor runs: its entities are served by the episode thread itself."""
+
+    def can_execute(self, entity) -> bool:
+        return False
+
+    def beginning_execution(self, entity) -> bool:
+        return False
+
+    def ending_execution(self, entity) -> None:
+        pass
+
+
 class SimNode(Node):
     """The simulator node; see the module docstring."""
 
@@ -148,13 +162,11 @@ class SimNode(Node):
         self.state_pub = self.create_publisher(ArmState, "arm_state", qos_profile_sensor_data)
         self.marker_pub = self.create_publisher(MarkerArray, "markers", 1)
         self.clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS) if self.config.mode == "lockstep" else None
-        # The command path bypasses the node's executor: the episode thread spins this private node
-        # itself while it waits for a tick's command (no thread hand-off on the hot path).
-        self._command_node = Node("sim_node_commands", namespace=self.get_namespace(), context=self.context,
-                                  start_parameter_services=False)
-        self._command_node.create_subscription(AccelStamped, "ee_accel_cmd", self._on_command, COMMAND_QOS)
-        self._command_executor = SingleThreadedExecutor(context=self.context)
-        self._command_executor.add_node(self._command_node)
+        # The command path bypasses the executor: the episode thread waits on this subscription and
+        # takes its messages itself (no thread hand-off on the hot path; rclpy's wait_for_message does the same).
+        self._command_sub = self.create_subscription(AccelStamped, "ee_accel_cmd", self._on_command, COMMAND_QOS,
+                                                     callback_group=EpisodeThreadGroup())
+        self._command_wait = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, self.context.handle)
         services = MutuallyExclusiveCallbackGroup()
         self.create_service(ResetTask, "reset_task", self._on_reset_task, callback_group=services)
         self.create_timer(1.0 / self.config.idle_rate, self._on_idle_timer, callback_group=services)
@@ -272,7 +284,7 @@ class SimNode(Node):
                 self._publish_tick(k, recorder.times[k])
                 next_wall += physics.control_period
                 while (remaining := next_wall - time.monotonic()) > 0.0:
-                    self._command_executor.spin_once(timeout_sec=remaining)
+                    self._take_commands(remaining)
                 command = self._fresh_latest_command()
             recorder.step(command)
             if recorder.lost_policy:
@@ -324,7 +336,7 @@ class SimNode(Node):
             if current >= resend:
                 self._publish_state(True, k, float(episode_time), now)  # sensor-data QoS may drop a state
                 resend = current + STATE_RESEND_PERIOD
-            self._command_executor.spin_once(timeout_sec=min(deadline, resend) - current)
+            self._take_commands(min(deadline, resend) - current)
         return self._command
 
     def _arm_policy(self) -> bool:
@@ -339,8 +351,20 @@ class SimNode(Node):
             self._publish_tick(0, 0.0)
             until = min(time.monotonic() + period, deadline)
             while self._latest_command is None and (remaining := until - time.monotonic()) > 0.0:
-                self._command_executor.spin_once(timeout_sec=remaining)
+                self._take_commands(remaining)
         return True
+
+    def _take_commands(self, timeout: float) -> None:
+        """Episode thread: wait up to ``timeout`` s for ee_accel_cmd messages and handle each that arrived."""
+        sub = self._command_sub
+        with sub.handle:
+            self._command_wait.clear_entities()
+            self._command_wait.add_subscription(sub.handle)
+            self._command_wait.wait(max(int(timeout * 1e9), 0))
+            if not self._command_wait.get_ready_entities("subscription"):
+                return
+            while (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                self._on_command(taken[0])
 
     def _fresh_latest_command(self) -> np.ndarray | None:
         latest = self._latest_command
@@ -359,8 +383,6 @@ class SimNode(Node):
 
     def destroy_node(self) -> None:
         self.stop_episodes()
-        self._command_executor.shutdown(timeout_sec=1.0)
-        self._command_node.destroy_node()
         self.world.close()
         super().destroy_node()
 
