@@ -80,9 +80,9 @@ def test_learn_action_over_ros_and_in_process(tmp_path):
         # Every node of the learner lives in /tbtl (its commander sat in the root namespace).
         names = node.get_node_names_and_namespaces()
         assert ("learner_commander", "/tbtl") in names and not [n for n in names if n[1] == "/" and "learner" in n[0]]
-        # A bad goal is rejected and the node keeps serving.
+        # A bad goal is aborted at once with the reason, and the node keeps serving.
         response, _ = send(client, Learn.Goal(family="juggle", method="tensor"))
-        assert response is None
+        assert not response.result.success and "juggle" in response.result.message
         assert learner.running() and sim.running() and policy.running()
     finally:
         executor.shutdown(timeout_sec=1.0)
@@ -137,7 +137,8 @@ def test_the_module_form_of_the_learner_reports_progress_and_refuses_what_it_can
         assert response.status == GoalStatus.STATUS_SUCCEEDED and response.result.success
         assert feedback[-1].progress.rollouts_used == 20 and response.result.final_progress.rollouts_used == 20
         response, _ = send(client.client, Learn.Goal(family="reach", method="scratch", rollout_budget=100))
-        assert response is None  # target_task_count 0: refused, not replaced by a default
+        # target_task_count 0: refused with the reason, not replaced by a default
+        assert response.status == GoalStatus.STATUS_ABORTED and "target_task_count" in response.result.message
         assert learner.running(), learner.log()
     finally:
         client.close()

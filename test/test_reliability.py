@@ -12,6 +12,7 @@ import time
 import numpy as np
 import pytest
 import rclpy
+from action_msgs.msg import GoalStatus
 from geometry_msgs.msg import AccelStamped
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
@@ -233,8 +234,10 @@ def test_bad_input_campaign(system):
         answer = client.call(reset, ResetTask.Request(task=spec))
         expect_error(answer.success, answer.message)
     for duration in (-1.0, -1e9, math.nan, math.inf, -math.inf, 600.001, 1e6, -1e-9):
-        accepted, _ = client.goal(run, RunEpisode.Goal(duration=duration))
-        expect_error(accepted, "goal rejected")
+        accepted, result = client.goal(run, RunEpisode.Goal(duration=duration))  # the client learns why
+        assert accepted and result.status == GoalStatus.STATUS_ABORTED
+        expect_error(result.result.accepted_task, result.result.result.fault)
+        assert "invalid goal" in result.result.result.fault
     bad_goals = [Learn.Goal(family=f, method="scratch") for f in ("", "juggle", "BIC", "x" * 1000)]
     bad_goals += [Learn.Goal(family="bic", method=m) for m in ("", "magic", "Tensor", "curriculum")]
     bad_goals += [Learn.Goal(family="bic", method="tensor", evaluator=e) for e in ("gpu", "ROS", "cluster")]
@@ -242,8 +245,10 @@ def test_bad_input_campaign(system):
     bad_goals += [Learn.Goal(family="bic", method="scratch", target_task_count=n) for n in (51, 1000, 2**31)]
     bad_goals += [Learn.Goal(family="bic", method="scratch", rollout_budget=n) for n in (10**7 + 1, 2**32 - 1)]
     for goal in bad_goals:
-        accepted, _ = client.goal(learn, goal)
-        expect_error(accepted, "goal rejected")
+        accepted, result = client.goal(learn, goal)
+        assert accepted and result.status == GoalStatus.STATUS_ABORTED
+        expect_error(result.result.success, result.result.message)
+        assert result.result.message.startswith("invalid goal: ")
     (system["logs"] / "bad_artifacts").mkdir()
     artifacts = write_bad_artifacts(system["logs"] / "bad_artifacts")
     for path in artifacts:
@@ -477,7 +482,7 @@ def test_a_goal_whose_answer_was_lost_is_followed_by_its_status(fake_sim):
     def execute(goal_handle):
         time.sleep(0.3)
         goal_handle.succeed()
-        return RunEpisode.Result(result=EpisodeResultMsg(family="reach", ticks=7, cost=1.5))
+        return RunEpisode.Result(result=EpisodeResultMsg(family="reach", ticks=7, cost=1.5), accepted_task=True)
 
     ActionServer(server, RunEpisode, "run_episode", execute,
                  callback_group=rclpy.callback_groups.ReentrantCallbackGroup())

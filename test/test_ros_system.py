@@ -10,18 +10,24 @@ import time
 import numpy as np
 import pytest
 import rclpy
+from action_msgs.msg import GoalStatus
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from ros_support import command, cpu_load, new_domain_id, node_process, ros_env, start_policy, start_sim, wait_until
+from rosgraph_msgs.msg import Clock
+from visualization_msgs.msg import MarkerArray
 
 from tbtl_learner.core.demonstrations import imitation_policy
 from tbtl_learner.core.rollout import InProcessRollout
 from tbtl_learner.ros.bags import bag_info, read_messages
-from tbtl_learner.ros.commander import EpisodeCommander, call_service, init_context
+from tbtl_learner.ros.commander import EpisodeCommander, EpisodeError, _wait, call_service, init_context
+from tbtl_msgs.action import RunEpisode
 from tbtl_msgs.msg import ArmState, PolicyWeights, TaskSpec
 from tbtl_msgs.srv import ResetTask, SetPolicy
 from tbtl_policy.core.network import weights_to_message_fields
 from tbtl_sim.core.physics import ArmWorld
 from tbtl_sim.core.tasks import TaskVariant, source_variants
+from tbtl_sim.ros.messages import stamp_ns
 
 pytestmark = pytest.mark.ros
 
@@ -115,6 +121,61 @@ def test_bad_weights_and_tasks_get_clear_errors_and_the_nodes_keep_serving(syste
     assert system["sim"].running() and system["policy"].running()
     # Still serving: a whole episode runs.
     assert commander.run(variant, imitation_weights(variant)).success
+
+
+def test_a_goal_that_cannot_run_tells_its_client_why(system):
+    """RunEpisode goals are accepted and aborted at once with the reason (a rejection carries none)."""
+    commander = system["commander"]
+    variant = source_variants("reach", 1)[0]
+    commander.reset_task(variant)
+    commander.set_policy(imitation_weights(variant))
+    first = commander._run.send(RunEpisode.Goal(duration=30.0), None, 10.0, "a long episode")
+    try:
+        second = commander._run.send(RunEpisode.Goal(duration=1.0), None, 10.0, "a second episode")
+        answer = _wait(second.get_result_async(), 30.0, "the second result")
+        assert answer.status == GoalStatus.STATUS_ABORTED and not answer.result.accepted_task
+        assert answer.result.result.fault == "an episode is already running"
+    finally:
+        _wait(first.cancel_goal_async(), 10.0, "cancel")
+        _wait(first.get_result_async(), 30.0, "the long episode's result")
+    with pytest.raises(EpisodeError, match=r"run_episode refused: invalid goal: .*duration"):
+        commander.run_episode(duration=-1.0)
+
+
+def test_lockstep_stamps_everything_in_sim_time_and_the_idle_state_is_live(system):
+    """One time base in lockstep: ArmState, markers and the EpisodeResult carry sim time (/clock), not the
+    wall clock; between episodes the state has zero velocity and a stamp that keeps moving."""
+    node = rclpy.create_node("time_probe", context=system["context"])
+    states, clocks, markers = [], [], []
+    node.create_subscription(ArmState, "/tbtl/arm_state", states.append, qos_profile_sensor_data)
+    node.create_subscription(Clock, "/clock", lambda m: clocks.append(stamp_ns(m.clock)), 100)
+    node.create_subscription(MarkerArray, "/tbtl/markers", markers.append, 10)
+    executor = SingleThreadedExecutor(context=system["context"])
+    executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    try:
+        commander = system["commander"]
+        variant = source_variants("bic", 1)[0]
+        commander.reset_task(variant)
+        commander.set_policy(imitation_weights(variant))
+        wait_until(lambda: clocks and states, 10.0, "the clock and the idle state")
+        answer = _wait(commander._run.send(RunEpisode.Goal(), None, 10.0, "episode").get_result_async(), 60.0,
+                       "the result")
+        ended = len(states)
+        wait_until(lambda: sum(not m.in_episode for m in states[ended:]) >= 4, 10.0, "idle states")
+        sim_now = max(clocks)
+        assert sim_now < 10**15  # sim time since the node started, not the wall clock's ~1.8e18 ns
+        assert 0 < stamp_ns(answer.result.result.header.stamp) <= sim_now
+        assert markers and all(0 < stamp_ns(m.markers[0].header.stamp) <= sim_now for m in markers)
+        assert all(0 < stamp_ns(m.header.stamp) <= sim_now for m in states)
+        idle = [m for m in states[ended:] if not m.in_episode][1:]  # the first may be the episode's last state
+        assert all(list(m.velocity) == [0.0, 0.0] for m in idle)
+        stamps = [stamp_ns(m.header.stamp) for m in idle]
+        assert stamps == sorted(stamps) and stamps[-1] > stamps[0]  # live, not frozen
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
 
 
 def test_tbtl_echo_once_prints_an_arm_state(system):

@@ -192,8 +192,10 @@ class EpisodeCommander:
         callback = (lambda msg: feedback(msg.feedback)) if feedback else None
         handle = self._run.send(RunEpisode.Goal(duration=float(duration)), callback, 10.0, "run_episode goal")
         if not handle.accepted:
-            raise EpisodeError("run_episode goal rejected (an episode is running, or the duration is invalid)")
+            raise EpisodeError("run_episode goal rejected")
         response = _wait(handle.get_result_async(), wait, "run_episode result")
+        if not response.result.accepted_task:
+            raise EpisodeError(f"run_episode refused: {response.result.result.fault}")
         result = from_result_message(response.result.result)
         if response.status not in (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_ABORTED,
                                    GoalStatus.STATUS_CANCELED):

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
-from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action import ActionServer, CancelResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
@@ -120,7 +120,7 @@ class LearnerNode(Node):
         self.progress_pub = self.create_publisher(LearningProgress, "learner/progress", 10)
         group = ReentrantCallbackGroup()
         self._learn_server = ActionServer(self, Learn, "learn", execute_callback=self._execute_learn,
-                                          goal_callback=self._on_learn_goal, cancel_callback=self._on_cancel,
+                                          cancel_callback=self._on_cancel,
                                           callback_group=group)
         self.create_service(SaveLatentSkills, "save_latent_skills", self._on_save, callback_group=group)
         self.create_service(LoadLatentSkills, "load_latent_skills", self._on_load, callback_group=group)
@@ -187,26 +187,22 @@ class LearnerNode(Node):
         return response
 
     # ------------------------------------------------------------------ the learn action
-    def _on_learn_goal(self, goal: Learn.Goal) -> GoalResponse:
-        try:
-            LearnRequest.from_goal(goal)
-        except ValueError as error:
-            self.get_logger().warning(f"learn goal rejected: {error}")
-            return GoalResponse.REJECT
-        if self._learning.locked():
-            self.get_logger().warning("learn goal rejected: a learning run is in progress")
-            return GoalResponse.REJECT
-        return GoalResponse.ACCEPT
-
     def _on_cancel(self, _goal_handle) -> CancelResponse:
         self._cancel.set()
         return CancelResponse.ACCEPT
 
     def _execute_learn(self, goal_handle) -> Learn.Result:
+        """Every goal is accepted; one that cannot run (invalid, or a run in progress) is aborted at once
+        with the reason in ``result.message`` (a rejected goal could not tell its client why)."""
         result = Learn.Result()
-        with self._learning:
-            self._cancel.clear()
+        try:
             request = LearnRequest.from_goal(goal_handle.request)
+        except ValueError as error:
+            return self._abort(goal_handle, result, f"invalid goal: {error}")
+        if not self._learning.acquire(blocking=False):
+            return self._abort(goal_handle, result, "a learning run is in progress")
+        try:
+            self._cancel.clear()
             evaluator = None
             try:
                 sources = self._sources(request)
@@ -242,6 +238,14 @@ class LearnerNode(Node):
             finally:
                 if evaluator is not None:
                     evaluator.close()
+        finally:
+            self._learning.release()
+        return result
+
+    def _abort(self, goal_handle, result: Learn.Result, reason: str) -> Learn.Result:
+        self.get_logger().warning(f"learn goal aborted: {reason}")
+        goal_handle.abort()
+        result.success, result.message = False, reason
         return result
 
     def _sources(self, request: LearnRequest) -> LatentSkills | None:

@@ -1,7 +1,8 @@
 """sim_node: the pybullet world as a ROS 2 node (thin: messages, parameters and time only).
 
 Publishes ``arm_state`` (tbtl_msgs/ArmState, sensor-data QoS) every control tick of an episode and
-at ``idle_rate`` Hz between episodes, ``/clock`` in lockstep mode, and ``markers``
+at ``idle_rate`` Hz between episodes (zero velocity: the world is not stepped, the end-effector is
+held), ``/clock`` in lockstep mode, and ``markers``
 (visualization_msgs/MarkerArray) for RViz. Subscribes to ``ee_accel_cmd``
 (geometry_msgs/AccelStamped, linear.x and linear.z in m/s^2, stamped with the ArmState stamp it
 answers). Service ``reset_task`` (tbtl_msgs/ResetTask); action ``run_episode``
@@ -9,12 +10,16 @@ answers). Service ``reset_task`` (tbtl_msgs/ResetTask); action ``run_episode``
 
 Modes:
 * ``lockstep`` (learning): the world advances one tick only when the command stamped with the
-  current tick's time has arrived. Sim time (``/clock``) is the number of ticks published times
-  the control period, so nodes with ``use_sim_time`` follow the ticks. The cost equals the
-  in-process cost for the same task and weights.
+  current tick's time has arrived. Sim time (``/clock``) advances one control period per tick in an
+  episode, so nodes with ``use_sim_time`` follow the ticks, and between episodes it follows the wall
+  clock in whole control periods (published at ``idle_rate``), so the idle state is live. The cost
+  equals the in-process cost for the same task and weights.
 * ``realtime`` (a live demo): ticks on the wall clock; each tick uses the latest command. An
   episode starts once the policy is armed: the start state is published every control period
   until a command answers it (at most ``arm_timeout`` s; else the episode ends at once with a fault).
+
+Time base: every stamp the node writes (ArmState, markers, EpisodeResult) is sim time in lockstep
+and the node's wall clock in realtime.
 
 Watchdog: a command that does not arrive within ``watchdog_timeout`` (lockstep: wall time waited
 for the tick's command; realtime: age of the latest command), or one that is not two finite
@@ -38,7 +43,7 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import AccelStamped
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
-from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action import ActionServer, CancelResponse
 from rclpy.callback_groups import CallbackGroup, MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.exceptions import ParameterException
 from rclpy.executors import MultiThreadedExecutor
@@ -151,7 +156,9 @@ class SimNode(Node):
         self.variant = self.config.task
         self.world.reset(self.variant.scene())
         self._period_ns = int(round(1e9 / self.config.physics.control_rate))
-        self._clock_ticks = 0
+        self._sim_ns = 0  # lockstep: sim time (the stamps and /clock)
+        self._sim_wall = time.monotonic()  # lockstep: wall time when sim time last advanced
+        self._clock_lock = threading.Lock()  # one writer of sim time at a time (episode ticks, idle timer)
         self._episode_id = 0
         self._busy = threading.Lock()  # held while an episode runs
         self._stopping = threading.Event()  # set when the node stops: no episode starts, a running one ends
@@ -172,7 +179,7 @@ class SimNode(Node):
         self.create_timer(1.0 / self.config.idle_rate, self._on_idle_timer, callback_group=services)
         self._action = ActionServer(
             self, RunEpisode, "run_episode", execute_callback=self._execute_episode,
-            goal_callback=self._on_goal, cancel_callback=lambda _: CancelResponse.ACCEPT,
+            cancel_callback=lambda _: CancelResponse.ACCEPT,
             callback_group=ReentrantCallbackGroup(),
             # Finished goals stay on the status topic this long (rclpy's default is 900 s: a learning
             # run at 2 episodes/s would publish ~1800 of them 3 times per episode).
@@ -220,31 +227,41 @@ class SimNode(Node):
         if stamp_ns(msg.header.stamp) == self._expected_stamp:
             self._command = accel
 
-    def _on_goal(self, goal: RunEpisode.Goal) -> GoalResponse:
+    def _goal_problem(self, goal: RunEpisode.Goal) -> str:
+        """Why a RunEpisode goal cannot run ("" if it can)."""
+        if self._stopping.is_set():
+            return "sim node stopping"
         try:
             tick_count(goal.duration or self.config.episode_duration, self.config.physics.control_period)
         except ValueError as error:
-            self.get_logger().warning(f"run_episode rejected: {error}")
-            return GoalResponse.REJECT
-        if self._busy.locked():
-            self.get_logger().warning("run_episode rejected: an episode is already running")
-            return GoalResponse.REJECT
-        if self._stopping.is_set():
-            return GoalResponse.REJECT
-        return GoalResponse.ACCEPT
+            return f"invalid goal: {error}"
+        return ""
 
     def _on_idle_timer(self) -> None:
-        if self._busy.locked():
-            return
-        self._publish_state(in_episode=False, tick=0, episode_time=0.0)
+        """Between episodes: the state at a live stamp (lockstep: sim time follows the wall clock in whole
+        control periods, /clock with it) with zero velocity, as the world is not stepped: the end-effector
+        is held where the last episode left it."""
+        with self._clock_lock:
+            if self._busy.locked():
+                return
+            if self.clock_pub is not None:
+                periods = int((time.monotonic() - self._sim_wall) * 1e9 // self._period_ns)
+                self._advance_sim_time(periods)
+            self._publish_state(in_episode=False, tick=0, episode_time=0.0, now_ns=self._now_ns(), held=True)
         self._publish_markers()
 
     # ------------------------------------------------------------------------- episodes
     def _execute_episode(self, goal_handle) -> RunEpisode.Result:
+        """Every goal is accepted; one that cannot run is aborted at once with the reason in
+        ``result.fault`` (a rejected goal could not tell its client why)."""
         result = RunEpisode.Result()
-        if not self._busy.acquire(blocking=False):
+        problem = self._goal_problem(goal_handle.request)
+        if not problem and not self._busy.acquire(blocking=False):
+            problem = "an episode is already running"
+        if problem:
+            self.get_logger().warning(f"run_episode aborted: {problem}")
             goal_handle.abort()
-            result.result.fault = "an episode is already running"
+            result.result.fault = problem
             return result
         try:
             return self._run_episode(goal_handle, result)
@@ -257,7 +274,7 @@ class SimNode(Node):
             self._busy.release()
 
     def _run_episode(self, goal_handle, result: RunEpisode.Result) -> RunEpisode.Result:
-        duration = goal_handle.request.duration or self.config.episode_duration  # validated by _on_goal
+        duration = goal_handle.request.duration or self.config.episode_duration  # validated by _goal_problem
         physics = self.config.physics
         self._episode_id += 1
         recorder = EpisodeRecorder(self.world, self.variant, duration, self.config.max_consecutive_timeouts)
@@ -301,7 +318,7 @@ class SimNode(Node):
         # The state after the last tick, then the score.
         self._publish_tick(recorder.tick, recorder.times[recorder.tick], in_episode=False)
         episode = recorder.finish(fault)
-        result.result = to_result_message(episode.result, self.get_clock().now().to_msg())
+        result.result = to_result_message(episode.result, stamp(self._now_ns()))
         result.accepted_task = True
         if fault == "canceled":
             goal_handle.canceled()
@@ -311,16 +328,27 @@ class SimNode(Node):
             goal_handle.succeed()
         return result
 
+    def _now_ns(self) -> int:
+        """The time base of every stamp this node writes: sim time in lockstep, the wall clock in realtime."""
+        return self._sim_ns if self.clock_pub is not None else self.get_clock().now().nanoseconds
+
+    def _advance_sim_time(self, periods: int) -> None:
+        """Lockstep: sim time forward by whole control periods, published on /clock (caller holds _clock_lock)."""
+        if periods > 0:
+            self._sim_ns += periods * self._period_ns
+            self._sim_wall = time.monotonic()
+            self.clock_pub.publish(Clock(clock=stamp(self._sim_ns)))
+
     def _publish_tick(self, k: int, episode_time: float, in_episode: bool = True) -> int:
         """Publish the state of tick k (lockstep: advance sim time by one tick and publish /clock first);
-        return its stamp (ns): sim time in lockstep, the node's wall clock in realtime mode."""
-        self._clock_ticks += 1
-        now = self._clock_ticks * self._period_ns if self.clock_pub is not None else self.get_clock().now().nanoseconds
-        self._expected_stamp = now
-        self._command = None
-        if self.clock_pub is not None:
-            self.clock_pub.publish(Clock(clock=stamp(now)))
-        self._publish_state(in_episode, k, float(episode_time), now)
+        return its stamp (ns)."""
+        with self._clock_lock:
+            if self.clock_pub is not None:
+                self._advance_sim_time(1)
+            now = self._now_ns()
+            self._expected_stamp = now
+            self._command = None
+            self._publish_state(in_episode, k, float(episode_time), now)
         return now
 
     def _lockstep_command(self, k: int, episode_time: float) -> np.ndarray | None:
@@ -387,10 +415,8 @@ class SimNode(Node):
         super().destroy_node()
 
     # ------------------------------------------------------------------------- publishing
-    def _publish_state(self, in_episode: bool, tick: int, episode_time: float, now_ns: int | None = None) -> None:
+    def _publish_state(self, in_episode: bool, tick: int, episode_time: float, now_ns: int, held: bool = False) -> None:
         msg = ArmState()
-        if now_ns is None:
-            now_ns = self._clock_ticks * self._period_ns if self.clock_pub is not None else self.get_clock().now().nanoseconds
         msg.header.stamp = stamp(now_ns)
         msg.header.frame_id = FRAME_ID
         msg.episode_time = episode_time
@@ -398,7 +424,7 @@ class SimNode(Node):
         msg.episode_id = self._episode_id
         msg.in_episode = in_episode
         msg.position = self.world.ee_position.tolist()
-        msg.velocity = self.world.ee_velocity.tolist()
+        msg.velocity = [0.0, 0.0] if held else self.world.ee_velocity.tolist()
         self.state_pub.publish(msg)
 
     def _publish_markers(self) -> None:
@@ -406,7 +432,7 @@ class SimNode(Node):
             return
         w = self.world
         self.marker_pub.publish(scene_markers(self.variant, w.ee_position, w.ball_position, w.string_stretch,
-                                              self.get_clock().now().to_msg()))
+                                              stamp(self._now_ns())))
 
 
 def main(args=None) -> None:
