@@ -1,13 +1,24 @@
-"""Bags written offline: a recorded rollout reads back; clear errors for bad folders and a full disk."""
+"""Bags: a recorded rollout reads back with its QoS and distribution; clear errors for bad folders and a full
+disk; ``tbtl record`` adds late topics and ``tbtl bag play`` republishes with the recorded QoS."""
 
 import shutil
+import signal
 import subprocess
+import threading
+import time
 
 import numpy as np
 import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from ros_support import command, new_domain_id, ros_env, wait_until
+from rosbags.interfaces import QosReliability
 
 from tbtl_learner.core.rollout import InProcessRollout
-from tbtl_learner.ros.bags import BagError, BagWriter, bag_info, read_messages, write_episode_bag
+from tbtl_learner.ros.bags import BagError, BagWriter, bag_info, playback_qos, read_messages, write_episode_bag
+from tbtl_learner.ros.commander import init_context
+from tbtl_msgs.msg import ArmState
 from tbtl_sim.core.tasks import source_variants
 
 
@@ -28,6 +39,82 @@ def test_an_episode_bag_reads_back(tmp_path):
     states = read_messages(tmp_path / "bag", "/tbtl/arm_state")
     assert [s.tick for s in states] == list(range(601))
     assert np.allclose([s.position for s in states], ep.trajectory.ee_position)
+
+
+def test_a_bag_records_the_offered_qos_and_the_distribution(tmp_path):
+    """As rosbag2: metadata.yaml names the distribution and each topic's offered QoS (arm_state is
+    published best effort by sim_node, commands reliable by policy_node)."""
+    variant, ep, dt = episode()
+    write_episode_bag(ep, variant, tmp_path / "bag", dt)
+    metadata = (tmp_path / "bag" / "metadata.yaml").read_text()
+    assert "ros_distro: jazzy" in metadata and "offered_qos_profiles: []" not in metadata
+    info = bag_info(tmp_path / "bag")
+    assert info["ros_distro"] == "jazzy"
+    state, command = info["topics"]["/tbtl/arm_state"]["offered_qos"], info["topics"]["/tbtl/ee_accel_cmd"]["offered_qos"]
+    assert [q.reliability for q in state] == [QosReliability.BEST_EFFORT] and state[0].depth == 5
+    assert [q.reliability for q in command] == [QosReliability.RELIABLE] and command[0].depth == 10
+    assert playback_qos(state).reliability == ReliabilityPolicy.BEST_EFFORT
+    assert playback_qos(command).reliability == ReliabilityPolicy.RELIABLE
+    assert playback_qos(state + command).reliability == ReliabilityPolicy.BEST_EFFORT  # as ros2 bag play
+
+
+@pytest.mark.ros
+def test_record_adds_late_topics_and_play_republishes_with_the_recorded_qos(tmp_path):
+    """``tbtl record`` started before any publisher adds the topics as they appear (it used to take the
+    list once); ``tbtl bag play`` republishes each topic with the QoS its publishers offered."""
+    domain = new_domain_id()
+    context = init_context(domain)
+    node = rclpy.create_node("bag_peer", context=context)
+    bag = tmp_path / "late"
+    recorder = subprocess.Popen([*command("tbtl", "tbtl_learner.tools.cli"), "record", "-o", str(bag), "--wait", "0.5"],
+                                env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        time.sleep(2.0)  # the recorder runs with nothing to record yet
+        late = node.create_publisher(ArmState, "/tbtl/late_states", qos_profile_sensor_data)
+        reliable = node.create_publisher(ArmState, "/tbtl/late_reliable", QoSProfile(depth=50))
+        wait_until(lambda: late.get_subscription_count() and reliable.get_subscription_count(), 30.0,
+                   "the recorder to add the late topics")
+        time.sleep(0.5)
+        for k in range(40):
+            late.publish(ArmState(tick=k))
+            reliable.publish(ArmState(tick=k))
+            time.sleep(0.005)
+        time.sleep(0.5)
+        recorder.send_signal(signal.SIGINT)
+        output, _ = recorder.communicate(timeout=20)
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+    assert recorder.returncode == 0, output
+    assert "added /tbtl/late_states at +" in output and "added /tbtl/late_reliable at +" in output, output
+    info = bag_info(bag)
+    assert info["topics"]["/tbtl/late_reliable"]["count"] == 40
+    assert [q.reliability for q in info["topics"]["/tbtl/late_states"]["offered_qos"]] == [QosReliability.BEST_EFFORT]
+    assert [q.reliability for q in info["topics"]["/tbtl/late_reliable"]["offered_qos"]] == [QosReliability.RELIABLE]
+
+    received = []
+    node.create_subscription(ArmState, "/tbtl/late_reliable", lambda m: received.append(m.tick), QoSProfile(depth=100))
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    threading.Thread(target=executor.spin, daemon=True).start()
+    player = subprocess.Popen([*command("tbtl", "tbtl_learner.tools.cli"), "bag", "play", str(bag), "--rate", "4",
+                               "--delay", "2"], env=ros_env(domain), stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT, text=True)
+    try:
+        wait_until(lambda: node.get_publishers_info_by_topic("/tbtl/late_states"), 20.0, "the player's publishers")
+        offered = {t: node.get_publishers_info_by_topic(t)[0].qos_profile.reliability
+                   for t in ("/tbtl/late_states", "/tbtl/late_reliable")}
+        output, _ = player.communicate(timeout=60)
+    finally:
+        if player.poll() is None:
+            player.kill()
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert player.returncode == 0, output
+    assert offered == {"/tbtl/late_states": ReliabilityPolicy.BEST_EFFORT,
+                       "/tbtl/late_reliable": ReliabilityPolicy.RELIABLE}
+    assert "played 80 messages" in output and received == list(range(40)), (output, received)
 
 
 def test_bad_output_folders_are_named(tmp_path):

@@ -4,8 +4,10 @@
     tbtl echo TOPIC [--once] [--field F]      messages as YAML, like ``ros2 topic echo``
     tbtl hz TOPIC [--window N]                receive rate, like ``ros2 topic hz``
     tbtl record [TOPICS...] -o DIR            a rosbag2 bag in MCAP storage (default: all /tbtl topics);
+                                              topics that appear later are added ("added TOPIC at +T s");
                                               prints "matched TOPIC" once a publisher of TOPIC is connected
-    tbtl bag info DIR                         what a bag holds
+    tbtl bag info DIR                         what a bag holds (topics, counts, offered QoS, distribution)
+    tbtl bag play DIR [TOPICS...] [--rate R]  republish a bag at its pace with its recorded QoS
 
 Uses the environment's ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE like any ROS 2 tool.
 """
@@ -24,9 +26,10 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from tbtl_learner.ros.bags import BagError, BagWriter, bag_info, message_class
+from tbtl_learner.ros.bags import BagError, BagWriter, bag_info, message_class, playback_qos, raw_messages
 
 DISCOVERY_WAIT = 2.0  # s, how long to wait for a topic to appear on the graph
+RECORD_DISCOVERY_PERIOD = 0.5  # s, how often ``tbtl record`` looks for new topics
 
 
 # ----------------------------------------------------------------------------------- YAML
@@ -170,13 +173,16 @@ def cmd_hz(node: Node, args) -> int:
 
 
 def cmd_record(node: Node, args) -> int:
-    graph = _topic_types(node, args.wait, want=args.topics or None)
-    topics = args.topics or sorted(t for t in graph if t.startswith("/tbtl/") and not _is_action_topic(t))
-    missing = [t for t in topics if t not in graph]
-    if missing:
-        raise SystemExit(f"tbtl record: topics not on the graph: {', '.join(missing)}")
-    if not topics:
-        raise SystemExit("tbtl record: no /tbtl topics on the graph; is the system running on this ROS_DOMAIN_ID?")
+    """Record to a new bag until Ctrl-C/SIGTERM (or ``--duration``). Like ``ros2 bag record -a``, the graph
+    is watched while recording: a topic that appears later (its publisher still being discovered, or
+    started afterwards) is added then, and the command says so. Each topic's offered QoS (its
+    publishers' profiles when it was added) goes into the bag's metadata."""
+    explicit = list(args.topics)
+    graph = _topic_types(node, args.wait, want=explicit or None)
+
+    def wanted(topic: str) -> bool:
+        return topic in explicit if explicit else topic.startswith("/tbtl/") and not _is_action_topic(topic)
+
     try:
         bag = BagWriter(args.output)
     except BagError as error:
@@ -190,10 +196,11 @@ def cmd_record(node: Node, args) -> int:
     signal.signal(signal.SIGTERM, request_stop)
     errors: list[str] = []
     matched: set[str] = set()
-    for topic in topics:
-        bag.add_topic(topic, graph[topic])
 
-        def on_message(data: bytes, topic: str = topic) -> None:
+    def add(topic: str, type_name: str) -> None:
+        bag.add_topic(topic, type_name, [i.qos_profile for i in node.get_publishers_info_by_topic(topic)])
+
+        def on_message(data: bytes) -> None:
             if errors:
                 return
             try:
@@ -201,18 +208,34 @@ def cmd_record(node: Node, args) -> int:
             except BagError as error:
                 errors.append(str(error))
 
-        def on_matched(info, topic: str = topic) -> None:
+        def on_matched(info) -> None:
             if info.current_count > 0 and topic not in matched:
                 matched.add(topic)
                 print(f"matched {topic}", flush=True)  # a publisher is connected: its messages will be recorded
 
-        node.create_subscription(message_class(graph[topic]), topic, on_message, _qos_for(node, topic, 1000), raw=True,
+        node.create_subscription(message_class(type_name), topic, on_message, _qos_for(node, topic, 1000), raw=True,
                                  event_callbacks=SubscriptionEventCallbacks(matched=on_matched))
-    print(f"recording {', '.join(topics)} to {args.output} (Ctrl-C to stop)", flush=True)
+
+    topics = sorted(t for t in graph if wanted(t))
+    for topic in topics:
+        add(topic, graph[topic])
+    waiting = [t for t in explicit if t not in graph]
+    print(f"recording {', '.join(topics) or 'nothing yet'} to {args.output} (Ctrl-C to stop)", flush=True)
+    if waiting or not topics:
+        print(f"waiting for {', '.join(waiting) or 'the first /tbtl topic'} to appear on ROS_DOMAIN_ID "
+              f"{os.environ.get('ROS_DOMAIN_ID', '0')}'s graph", flush=True)
     started = time.monotonic()
+    next_look = started + RECORD_DISCOVERY_PERIOD
     while not stop["now"] and not errors:
         rclpy.spin_once(node, timeout_sec=0.05)
-        if args.duration is not None and time.monotonic() - started >= args.duration:
+        now = time.monotonic()
+        if now >= next_look:
+            next_look = now + RECORD_DISCOVERY_PERIOD
+            for name, types in sorted(node.get_topic_names_and_types()):
+                if wanted(name) and name not in bag.counts:
+                    add(name, types[0])
+                    print(f"added {name} at +{now - started:.1f} s", flush=True)
+        if args.duration is not None and now - started >= args.duration:
             break
     # Drain what is still in flight (until 0.2 s pass without a message, at most 2 s), then finalise the
     # bag (metadata.yaml, MCAP summary).
@@ -230,7 +253,46 @@ def cmd_record(node: Node, args) -> int:
     if errors:
         print(f"tbtl record: {errors[0]}", file=sys.stderr)
         return 1
-    print(f"wrote {args.output} ({counts})", flush=True)
+    print(f"wrote {args.output} ({counts or 'no topics'})", flush=True)
+    if never := [t for t in explicit if t not in bag.counts]:
+        print(f"tbtl record: never appeared on the graph: {', '.join(never)}", file=sys.stderr)
+    return 0
+
+
+def cmd_bag_play(node: Node, args) -> int:
+    """Republish a bag at its recorded pace (x ``--rate``), each topic with the QoS its recording's
+    publishers offered (``playback_qos``: reliable only if they all were), like ``ros2 bag play``."""
+    try:
+        info = bag_info(args.path)
+    except BagError as error:
+        raise SystemExit(f"tbtl bag play: {error}") from None
+    topics = args.topics or sorted(info["topics"])
+    if unknown := [t for t in topics if t not in info["topics"]]:
+        raise SystemExit(f"tbtl bag play: not in {args.path}: {', '.join(unknown)} "
+                         f"(it holds {', '.join(sorted(info['topics']))})")
+    if not args.rate > 0:
+        raise SystemExit(f"tbtl bag play: --rate must be > 0, got {args.rate}")
+    publishers = {}
+    for topic in topics:
+        qos = playback_qos(info["topics"][topic]["offered_qos"])
+        publishers[topic] = node.create_publisher(message_class(info["topics"][topic]["type"]), topic, qos)
+        print(f"{topic}: {info['topics'][topic]['count']} messages, "
+              f"{'reliable' if qos.reliability == ReliabilityPolicy.RELIABLE else 'best effort'}", flush=True)
+    stop = {"now": False}
+    signal.signal(signal.SIGINT, lambda *_: stop.update(now=True))
+    signal.signal(signal.SIGTERM, lambda *_: stop.update(now=True))
+    time.sleep(args.delay)  # let subscribers discover the new publishers (ros2 bag play --delay)
+    started, first, played = time.monotonic(), None, 0
+    for topic, _, timestamp, raw in raw_messages(args.path, topics):
+        first = timestamp if first is None else first
+        while not stop["now"] and (wait := started + (timestamp - first) / 1e9 / args.rate - time.monotonic()) > 0:
+            time.sleep(min(wait, 0.05))
+        if stop["now"]:
+            break
+        publishers[topic].publish(raw)
+        played += 1
+    time.sleep(0.2)  # reliable messages still in flight
+    print(f"played {played} messages in {time.monotonic() - started:.2f} s", flush=True)
     return 0
 
 
@@ -245,11 +307,15 @@ def cmd_bag_info(args) -> int:
         raise SystemExit(f"tbtl bag info: {error}") from None
     print(f"Files:             {', '.join(info['files'])} in {info['path']}")
     print(f"Storage id:        {info['storage']}")
+    print(f"ROS distro:        {info['ros_distro']}")
     print(f"Duration:          {info['duration_s']:.3f}s")
     print(f"Messages:          {info['messages']}")
     print("Topic information:")
     for topic, t in sorted(info["topics"].items()):
-        print(f"  Topic: {topic} | Type: {t['type']} | Count: {t['count']} | Serialization Format: cdr")
+        qos = ", ".join(f"{q.reliability.name.lower()} {q.durability.name.lower()} depth {q.depth}"
+                        for q in t["offered_qos"]) or "not recorded"
+        print(f"  Topic: {topic} | Type: {t['type']} | Count: {t['count']} | Serialization Format: cdr | "
+              f"Offered QoS: {qos}")
     return 0
 
 
@@ -279,16 +345,24 @@ def parser() -> argparse.ArgumentParser:
     bag_sub = bag.add_subparsers(dest="bag_command", required=True)
     info = bag_sub.add_parser("info", help="summarise a bag")
     info.add_argument("path")
+    play = bag_sub.add_parser("play", help="republish a bag with its recorded QoS")
+    play.add_argument("path")
+    play.add_argument("topics", nargs="*", help="topics to play (default: all)")
+    play.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
+    play.add_argument("--delay", type=float, default=1.0,
+                      help="s to wait after creating the publishers, for subscribers to discover them (default 1)")
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    if args.command == "bag":
+    if args.command == "bag" and args.bag_command == "info":
         return cmd_bag_info(args)
     rclpy.init()
     node = Node(f"tbtl_cli_{os.getpid()}", start_parameter_services=False)
     try:
+        if args.command == "bag":
+            return cmd_bag_play(node, args)
         return {"topics": cmd_topics, "echo": cmd_echo, "hz": cmd_hz, "record": cmd_record}[args.command](node, args)
     except KeyboardInterrupt:
         return 0

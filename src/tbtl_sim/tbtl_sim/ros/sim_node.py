@@ -67,6 +67,7 @@ from tbtl_sim.ros.parameters import WORLD_PARAMETERS, check_ranges, declare, dou
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 CLOCK_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+MARKER_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 RESULT_TIMEOUT = 60  # s: how long a finished episode's result is kept for its client
 RESULT_GRACE = 0.5  # s (wall): on stop, how long the executor keeps spinning after an interrupted episode
 STATE_RESEND_PERIOD = 0.05  # s (wall): lockstep re-publishes a tick's state while waiting (sensor QoS may drop)
@@ -167,7 +168,7 @@ class SimNode(Node):
         self._latest_command: tuple[np.ndarray, float] | None = None  # (accel, wall time received)
 
         self.state_pub = self.create_publisher(ArmState, "arm_state", qos_profile_sensor_data)
-        self.marker_pub = self.create_publisher(MarkerArray, "markers", 1)
+        self.marker_pub = self.create_publisher(MarkerArray, "markers", MARKER_QOS)
         self.clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS) if self.config.mode == "lockstep" else None
         # The command path bypasses the executor: the episode thread waits on this subscription and
         # takes its messages itself (no thread hand-off on the hot path; rclpy's wait_for_message does the same).
