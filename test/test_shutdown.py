@@ -1,4 +1,5 @@
-"""Ctrl-C as a terminal sends it: SIGINT to the sim and policy nodes in the middle of an episode, 20 times.
+"""Ctrl-C as a terminal sends it: SIGINT to the sim and policy nodes in the middle of an episode, 20 times;
+to the learner node in the middle of a learn goal.
 
 sim_node segfaulted on about 1 in 10 such stops (its pybullet world closed under a running step) and
 printed tracebacks ("failed to create timer: the given context is not valid", "feedback publisher is
@@ -11,11 +12,12 @@ import os
 import signal
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 import rclpy
-from ros_support import new_domain_id, start_policy, start_sim, wait_until
+from ros_support import command, new_domain_id, node_process, start_policy, start_sim, wait_until
 
 from tbtl_learner.ros.commander import EpisodeCommander, EpisodeError, init_context
 from tbtl_sim.core.tasks import TaskVariant
@@ -76,4 +78,60 @@ def test_sigint_mid_episode_stops_both_nodes_cleanly_every_time(tmp_path):
             assert outcome and not isinstance(outcome[0], EpisodeError), (k, outcome)  # the goal got its result
             assert outcome[0].fault == "sim node stopping" and outcome[0].ticks > 0, outcome[0]
     finally:
+        rclpy.try_shutdown(context=context)
+
+
+LEARNER_STOPS = int(os.environ.get("TBTL_LEARNER_STOPS", "5"))
+
+
+def test_sigint_mid_learning_ends_the_goal_with_a_checkpoint_and_the_run_resumes(tmp_path):
+    """The learner node used rclpy's signal handler: Ctrl-C during a learn goal shut the context down under
+    the running goal. Now the goal ends after its generation with a checkpoint and its result, exit 0 with
+    no error in the log; sending the same goal to a new learner resumes after that generation."""
+    from action_msgs.msg import GoalStatus
+
+    from tbtl_learner.ros.commander import GoalSender
+    from tbtl_msgs.action import Learn
+
+    domain = new_domain_id()
+    context = init_context(domain)
+    node = rclpy.create_node("learn_stopper", context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    threading.Thread(target=executor.spin, daemon=True).start()
+    client = GoalSender(node, Learn, "/tbtl/learn")
+    runs = tmp_path / "runs"
+    goal = Learn.Goal(family="reach", method="scratch", target_task_count=2, rollout_budget=100_000, seed=5,
+                      evaluator="inprocess")
+    stopped_at = []
+    try:
+        for k in range(LEARNER_STOPS + 1):
+            learner = node_process([*command("learner_node", "tbtl_learner.ros.learner_node"), "--ros-args",
+                                    "-p", f"runs_dir:={runs}"], domain, tmp_path, f"learner_{k}")
+            try:
+                assert client.wait_for_server(30.0)
+                generations = []
+                handle = client.send(goal, lambda m, g=generations: g.append(m.feedback.progress.generation), 20.0)
+                assert handle.accepted
+                wait_until(lambda g=generations, n=2 + k % 3: len(g) >= n, 60.0, "learning under way")
+                if stopped_at:  # resumed: it went on after the generation it stopped at
+                    assert generations[0] == stopped_at[-1] + 1, (generations[:3], stopped_at)
+                result = handle.get_result_async()
+                learner.send(signal.SIGINT)
+                code = learner.proc.wait(30)
+                wait_until(result.done, 10.0, "the stopped goal's result")
+            finally:
+                learner.stop()
+            log = learner.log()
+            assert code == 0, (k, code, log)
+            trouble = [line for line in log.splitlines() if any(sign in line for sign in SIGNS_OF_TROUBLE)]
+            assert not trouble, (k, trouble)
+            answer = result.result()
+            assert answer.status == GoalStatus.STATUS_ABORTED, (k, answer.status, answer.result.message)
+            assert "learner node stopping after generation" in answer.result.message, answer.result.message
+            stopped_at.append(int(answer.result.message.split("after generation ")[1].split(",")[0]))
+            assert (Path(answer.result.artifact_path) / "checkpoint.pkl").is_file()
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
         rclpy.try_shutdown(context=context)

@@ -20,7 +20,9 @@ the action's execute callback on a multi-threaded executor (so cancel requests a
 
 from __future__ import annotations
 
+import signal
 import threading
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,8 +31,9 @@ from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.action import ActionServer, CancelResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from tbtl_learner.core.artifacts import load_latent_skills, save_latent_skills
 from tbtl_learner.core.demonstrations import imitation_policy
@@ -48,6 +51,9 @@ from tbtl_sim.core.families import FAMILIES
 from tbtl_sim.core.physics import ArmWorld, PhysicsConfig
 from tbtl_sim.core.tasks import source_variants
 from tbtl_sim.ros.parameters import WORLD_PARAMETERS, check_ranges, declare, double, integer, physics_config, text
+
+STOP_TIMEOUT = 60.0  # s (wall): on stop, how long to wait for a running generation to end
+RESULT_GRACE = 0.5  # s (wall): on stop, how long the executor keeps spinning after an interrupted goal
 
 PARAMETERS = {
     **WORLD_PARAMETERS,
@@ -116,6 +122,7 @@ class LearnerNode(Node):
                                           control_period=self.config.physics.control_period)
         self.skills: LatentSkills | None = None
         self._cancel = threading.Event()
+        self._stopping = threading.Event()  # the node is stopping: a run ends at its next generation
         self._learning = threading.Lock()
         self.progress_pub = self.create_publisher(LearningProgress, "learner/progress", 10)
         group = ReentrantCallbackGroup()
@@ -139,6 +146,8 @@ class LearnerNode(Node):
             world = ArmWorld(self.config.physics)
             best = None
             for i, variant in enumerate(source_variants(self.config.family, count)):
+                if self._stopping.is_set():
+                    break
                 weights = imitation_policy(variant, world, seed=i)
                 result = self.commander.run(variant, weights)
                 self.get_logger().info(
@@ -155,7 +164,8 @@ class LearnerNode(Node):
                 counts = write_episode_bag(episode, best[1], path, rollout.control_period)
                 self.get_logger().info(f"best episode (cost {best[0]:.3f}) recorded to {path}: {counts}")
         except EpisodeError as error:
-            self.get_logger().error(f"start-up episodes failed: {error}")
+            if not self._stopping.is_set():
+                self.get_logger().error(f"start-up episodes failed: {error}")
         finally:
             self.done.set()
 
@@ -199,6 +209,8 @@ class LearnerNode(Node):
             request = LearnRequest.from_goal(goal_handle.request)
         except ValueError as error:
             return self._abort(goal_handle, result, f"invalid goal: {error}")
+        if self._stopping.is_set():
+            return self._abort(goal_handle, result, "learner node stopping")
         if not self._learning.acquire(blocking=False):
             return self._abort(goal_handle, result, "a learning run is in progress")
         try:
@@ -214,23 +226,27 @@ class LearnerNode(Node):
                     self.progress_pub.publish(msg)
                     goal_handle.publish_feedback(Learn.Feedback(progress=msg))
 
-                outcome = run_learning(request, sources, evaluator, runs_dir, report, self._cancel.is_set)
+                outcome = run_learning(request, sources, evaluator, runs_dir, report,
+                                       lambda: self._cancel.is_set() or self._stopping.is_set())
                 if outcome.skills is not None:
                     self.skills = outcome.skills
                 result.final_progress = progress_message(request, outcome.last_progress, request.family,
                                                          self.get_clock().now().to_msg())
                 result.artifact_path = str(outcome.run_dir)
                 result.success = not outcome.stopped
-                result.message = (f"canceled after generation {outcome.generations}; send the same goal to resume"
-                                  if outcome.stopped else
+                why = "canceled" if goal_handle.is_cancel_requested else "learner node stopping"
+                result.message = (f"{why} after generation {outcome.generations}, checkpointed; send the same goal "
+                                  "to resume" if outcome.stopped else
                                   f"run completed: {int(outcome.result.success.sum())} of {len(outcome.result.success)} "
                                   f"targets solved (success rate {outcome.result.success_rate:.0%}) after "
                                   f"{outcome.result.rollouts_used} rollouts")
                 self.get_logger().info(f"learn {request.run_id}: {result.message}")
-                if outcome.stopped:
+                if not outcome.stopped:
+                    goal_handle.succeed()
+                elif goal_handle.is_cancel_requested:
                     goal_handle.canceled()
                 else:
-                    goal_handle.succeed()
+                    goal_handle.abort()
             except (ValueError, EpisodeError, OSError) as error:
                 result.success, result.message = False, str(error)
                 self.get_logger().error(f"learn failed: {error}")
@@ -269,25 +285,48 @@ class LearnerNode(Node):
         options = {"address": c.ray_address} if kind == "ray" else {}
         return make_evaluator(kind, c.pool_workers, config=c.physics, **options)
 
+    def stop_learning(self, timeout: float = STOP_TIMEOUT) -> bool:
+        """End a running learn goal after its current generation (checkpointed; its goal is aborted with
+        "learner node stopping") and wait for it; whether one was running."""
+        self._stopping.set()
+        was_running = self._learning.locked()
+        if self._learning.acquire(timeout=timeout):
+            self._learning.release()
+        return was_running
+
     def destroy_node(self) -> None:
         self.commander.close()
         super().destroy_node()
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
+    """Run the node until SIGINT or SIGTERM, then stop in order: a running learn goal ends after its
+    generation with its checkpoint written and its result sent, the executor's threads finish, the
+    node goes, then rclpy (rclpy's own handler would shut the context down under the running goal)."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    node = executor = spinner = None
     try:
         node = LearnerNode()
         executor = MultiThreadedExecutor(num_threads=4)
         executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        spinner = threading.Thread(target=executor.spin, name="learner_executor", daemon=True)
+        spinner.start()
+        while not stop.wait(0.2) and spinner.is_alive():
+            pass
+        if node.stop_learning():
+            time.sleep(RESULT_GRACE)  # the executor still spins: the stopped goal's result reaches its client
+        node.worker.join(timeout=STOP_TIMEOUT)  # start-up episodes end at their next episode
     except (ValueError, ParameterException) as error:
         print(f"learner_node: invalid parameters: {error}", flush=True)
         raise SystemExit(2) from None
     finally:
+        if executor is not None:
+            executor.shutdown(timeout_sec=5.0)
+        if spinner is not None:
+            spinner.join(timeout=5.0)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
