@@ -4,8 +4,11 @@ ROS, and it stops them cleanly; the launch files, where launch_ros exists."""
 import importlib.util
 import os
 import re
+import signal
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -28,6 +31,44 @@ def test_bringup_runs_an_episode_over_ros_and_stops_cleanly(tmp_path):
     assert "[bringup] stopping" in out
     leftover = subprocess.run(["pgrep", "-f", f"--params-file {tmp_path}"], capture_output=True, text=True)
     assert leftover.stdout.strip() == "", f"processes left running: {leftover.stdout}"
+
+
+BRINGUP_STOPS = int(os.environ.get("TBTL_BRINGUP_STOPS", "20"))
+SIGNS_OF_TROUBLE = ("Traceback", "Segmentation", "[ERROR]", "context is invalid", "context is not valid",
+                    "Failed to", "failed to", "did not stop", "core dumped")
+
+
+def test_ctrl_c_on_the_bringup_mid_episode_stops_every_node_cleanly(tmp_path):
+    """Ctrl-C as a terminal sends it (SIGINT to the whole process group) while the learner's start-up
+    episodes run, 20 times: exit 0, no node killed, no traceback or error line, no process left."""
+    params = (ROOT / "src" / "tbtl_bringup" / "config" / "tbtl.yaml").read_text()
+    (tmp_path / "params.yaml").write_text(params.replace("runs_dir: out/runs", f"runs_dir: {tmp_path / 'runs'}"))
+    domain = new_domain_id()
+    for k in range(BRINGUP_STOPS):
+        proc = subprocess.Popen(["bash", str(ROOT / "scripts" / "bringup.sh"), str(tmp_path / "params.yaml")],
+                                env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                start_new_session=True)
+        lines: list[str] = []
+        reader = threading.Thread(target=lambda p=proc, out=lines: out.extend(p.stdout), daemon=True)
+        reader.start()
+        try:
+            deadline = time.monotonic() + 90.0
+            while not any("episode 1/3" in line for line in lines):  # the second episode is under way
+                assert proc.poll() is None and time.monotonic() < deadline, "".join(lines)
+                time.sleep(0.05)
+            time.sleep(0.05 * (k % 4))
+            os.killpg(proc.pid, signal.SIGINT)
+            code = proc.wait(30)
+            reader.join(10)
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+        out = "".join(lines)
+        assert code == 0, (k, out)
+        trouble = [line for line in out.splitlines() if any(sign in line for sign in SIGNS_OF_TROUBLE)]
+        assert not trouble, (k, trouble)
+        leftover = subprocess.run(["pgrep", "-f", f"--params-file {tmp_path}"], capture_output=True, text=True)
+        assert leftover.stdout.strip() == "", (k, f"processes left running: {leftover.stdout}")
 
 
 @pytest.mark.skipif(importlib.util.find_spec("launch_ros") is None,

@@ -30,6 +30,8 @@ from tbtl_policy.core.network import weights_to_message_fields
 from tbtl_sim.core.episode import EpisodeResult
 from tbtl_sim.core.tasks import TaskVariant
 
+INTERRUPT_POLL = 0.1  # s: how often an interruptible wait looks at its interrupt
+
 
 class EpisodeError(RuntimeError):
     """An episode over ROS could not be run (a service refused, a server is missing, a timeout)."""
@@ -59,27 +61,47 @@ def _result(future, what: str):
     return future.result()
 
 
-def _wait(future, timeout: float, what: str):
+def _wait_event(event: threading.Event, timeout: float, interrupted: threading.Event | None, what: str) -> bool:
+    """``event.wait(timeout)`` that raises ``EpisodeError`` as soon as ``interrupted`` is set."""
+    if interrupted is None:
+        return event.wait(timeout)
+    deadline = time.monotonic() + timeout
+    while not event.wait(min(INTERRUPT_POLL, max(deadline - time.monotonic(), 0.0))):
+        if interrupted.is_set():
+            raise EpisodeError(f"{what}: interrupted (stopping)")
+        if time.monotonic() >= deadline:
+            return False
+    return True
+
+
+def _wait(future, timeout: float, what: str, interrupted: threading.Event | None = None):
     done = threading.Event()
     future.add_done_callback(lambda _: done.set())
-    if not done.wait(timeout):
+    try:
+        finished = _wait_event(done, timeout, interrupted, what)
+    except EpisodeError:
+        future.cancel()
+        raise
+    if not finished:
         future.cancel()
         raise NoAnswer(f"{what}: no answer within {timeout:g} s")
     return _result(future, what)
 
 
-def call_service(client, request, timeout: float = 10.0, what: str = "", logger=None, first_attempt: float = 1.0):
+def call_service(client, request, timeout: float = 10.0, what: str = "", logger=None, first_attempt: float = 1.0,
+                 interrupted: threading.Event | None = None):
     """Call an idempotent service (its client's node spun elsewhere), resending after 1, 2, 4 ... s
     without an answer until ``timeout``: a server that has not yet discovered the client's response
     reader drops the answer (rmw_fastrtps waits only 100 ms for it), which happens right after
-    start-up on a loaded machine. ``NoAnswer`` when no answer came in time."""
+    start-up on a loaded machine. ``NoAnswer`` when no answer came in time; ``EpisodeError`` at once
+    when ``interrupted`` is set."""
     what = what or client.srv_name
     deadline = time.monotonic() + timeout
     attempt = first_attempt
     while True:
         remaining = deadline - time.monotonic()
         try:
-            return _wait(client.call_async(request), min(attempt, remaining), what)
+            return _wait(client.call_async(request), min(attempt, remaining), what, interrupted)
         except NoAnswer:
             if attempt >= remaining:
                 raise NoAnswer(f"{what}: no answer within {timeout:g} s") from None
@@ -114,9 +136,10 @@ class GoalSender:
     def wait_for_server(self, timeout_sec: float) -> bool:
         return self.client.wait_for_server(timeout_sec=timeout_sec)
 
-    def send(self, goal, feedback_callback=None, timeout: float = 10.0, what: str = "goal") -> ClientGoalHandle:
+    def send(self, goal, feedback_callback=None, timeout: float = 10.0, what: str = "goal",
+             interrupted: threading.Event | None = None) -> ClientGoalHandle:
         """The goal's handle (maybe not accepted); ``NoAnswer`` if neither an answer nor the goal's
-        status comes within ``timeout``."""
+        status comes within ``timeout``; ``EpisodeError`` at once when ``interrupted`` is set."""
         goal_id = UUID(uuid=list(uuid.uuid4().bytes))
         key = bytes(goal_id.uuid)
         news, answered = threading.Event(), threading.Event()  # news: the answer or the goal's status
@@ -125,7 +148,12 @@ class GoalSender:
         try:
             future = self.client.send_goal_async(goal, feedback_callback=feedback_callback, goal_uuid=goal_id)
             future.add_done_callback(lambda _: (answered.set(), news.set()))
-            if not news.wait(timeout):
+            try:
+                heard = _wait_event(news, timeout, interrupted, what)
+            except EpisodeError:
+                future.cancel()
+                raise
+            if not heard:
                 future.cancel()
                 raise NoAnswer(f"{what}: no answer within {timeout:g} s")
             if answered.wait(0.5):  # a status seen first is normally followed by the answer at once
@@ -152,6 +180,7 @@ class EpisodeCommander:
         self._reset = self.node.create_client(ResetTask, f"{prefix}/reset_task")
         self._set_policy = self.node.create_client(SetPolicy, f"{prefix}/set_policy")
         self._run = GoalSender(self.node, RunEpisode, f"{prefix}/run_episode")
+        self.interrupted = threading.Event()  # set by interrupt(): every wait ends with EpisodeError at once
         self._executor = SingleThreadedExecutor(context=context)
         self._executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, daemon=True)
@@ -168,19 +197,27 @@ class EpisodeCommander:
         for name, ready in (("reset_task", lambda t: self._reset.wait_for_service(timeout_sec=t)),
                             ("set_policy", lambda t: self._set_policy.wait_for_service(timeout_sec=t)),
                             ("run_episode", lambda t: self._run.wait_for_server(timeout_sec=t))):
-            if not ready(timeout):
-                raise EpisodeError(f"{self.namespace}/{name} not available after {timeout:g} s")
+            deadline = time.monotonic() + timeout
+            while not ready(min(INTERRUPT_POLL * 5, max(deadline - time.monotonic(), 0.0))):
+                if self.interrupted.is_set():
+                    raise EpisodeError(f"{self.namespace}/{name}: interrupted (stopping)")
+                if time.monotonic() >= deadline:
+                    raise EpisodeError(f"{self.namespace}/{name} not available after {timeout:g} s")
+
+    def interrupt(self) -> None:
+        """End the current and every later wait for the pair's answers with ``EpisodeError`` (the owner stops)."""
+        self.interrupted.set()
 
     def reset_task(self, variant: TaskVariant, timeout: float = 10.0) -> None:
         response = call_service(self._reset, ResetTask.Request(task=task_spec(variant)), timeout, "reset_task",
-                                self.node.get_logger())
+                                self.node.get_logger(), interrupted=self.interrupted)
         if not response.success:
             raise EpisodeError(f"reset_task refused: {response.message}")
 
     def set_policy(self, weights: np.ndarray, timeout: float = 10.0) -> None:
         msg = PolicyWeights(**weights_to_message_fields(weights, self.control_period))
         response = call_service(self._set_policy, SetPolicy.Request(weights=msg), timeout, "set_policy",
-                                self.node.get_logger())
+                                self.node.get_logger(), interrupted=self.interrupted)
         if not response.success:
             raise EpisodeError(f"set_policy refused: {response.message}")
 
@@ -190,10 +227,11 @@ class EpisodeCommander:
         ``timeout`` (wall s) defaults to 30 s + 3 x the duration."""
         wait = timeout if timeout is not None else 30.0 + 3.0 * (duration or 5.0)
         callback = (lambda msg: feedback(msg.feedback)) if feedback else None
-        handle = self._run.send(RunEpisode.Goal(duration=float(duration)), callback, 10.0, "run_episode goal")
+        handle = self._run.send(RunEpisode.Goal(duration=float(duration)), callback, 10.0, "run_episode goal",
+                                self.interrupted)
         if not handle.accepted:
             raise EpisodeError("run_episode goal rejected")
-        response = _wait(handle.get_result_async(), wait, "run_episode result")
+        response = _wait(handle.get_result_async(), wait, "run_episode result", self.interrupted)
         if not response.result.accepted_task:
             raise EpisodeError(f"run_episode refused: {response.result.result.fault}")
         result = from_result_message(response.result.result)

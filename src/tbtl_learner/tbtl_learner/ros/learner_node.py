@@ -289,6 +289,7 @@ class LearnerNode(Node):
         """End a running learn goal after its current generation (checkpointed; its goal is aborted with
         "learner node stopping") and wait for it; whether one was running."""
         self._stopping.set()
+        self.commander.interrupt()  # start-up episodes (and learning over ROS) stop waiting for the pair
         was_running = self._learning.locked()
         if self._learning.acquire(timeout=timeout):
             self._learning.release()
