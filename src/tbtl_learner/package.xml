@@ -8,7 +8,8 @@
   <license>Apache-2.0</license>
 
   <!-- Run dependencies, by rosdep key. From pip with no rosdep key: cma (pycma) and tensorly
-       (requirements.txt pins them); rosbags is python3-rosbags-pip. Ray (the ray evaluator only) is optional. -->
+       (requirements.txt pins them); rosbags is python3-rosbags-pip. Ray (the ray evaluator only) and
+       foxglove-sdk (tbtl view only, pip) are optional. -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>

@@ -8,6 +8,7 @@
                                               prints "matched TOPIC" once a publisher of TOPIC is connected
     tbtl bag info DIR                         what a bag holds (topics, counts, offered QoS, distribution)
     tbtl bag play DIR [TOPICS...] [--rate R]  republish a bag at its pace with its recorded QoS
+    tbtl view [--bag DIR] [--port P]          a Foxglove WebSocket server: 3D scene, plots, learning progress
 
 Uses the environment's ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE like any ROS 2 tool.
 """
@@ -18,6 +19,7 @@ import argparse
 import os
 import signal
 import sys
+import threading
 import time
 
 import numpy as np
@@ -319,6 +321,38 @@ def cmd_bag_info(args) -> int:
     return 0
 
 
+def cmd_view(args) -> int:
+    """A Foxglove WebSocket server streaming the live system or a bag (tbtl_learner.tools.view)."""
+    from tbtl_learner.tools.view import FoxgloveView, view_bag, view_live
+
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    if args.duration is not None:
+        threading.Timer(args.duration, stop.set).start()
+    try:
+        view = FoxgloveView(args.host, args.port)
+    except RuntimeError as error:
+        raise SystemExit(f"tbtl view: cannot serve on {args.host}:{args.port}: {error}") from None
+    print(f"Foxglove WebSocket server on ws://{args.host}:{view.port} (Foxglove: Open connection -> Foxglove "
+          f"WebSocket; layout: src/tbtl_bringup/config/foxglove_layout.json); Ctrl-C to stop", flush=True)
+    try:
+        if args.bag:
+            try:
+                streamed = view_bag(view, args.bag, stop, args.rate, args.loop)
+            except (BagError, ValueError) as error:
+                raise SystemExit(f"tbtl view: {error}") from None
+            print(f"streamed {streamed} messages of {args.bag}" + ("" if stop.is_set() else "; Ctrl-C to stop"),
+                  flush=True)
+            stop.wait()
+        else:
+            print(f"streaming {args.namespace}: markers, arm_state, ee_accel_cmd, learner/progress", flush=True)
+            view_live(view, stop, args.namespace)
+    finally:
+        view.close()
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="tbtl", description=__doc__.splitlines()[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
@@ -351,11 +385,21 @@ def parser() -> argparse.ArgumentParser:
     play.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
     play.add_argument("--delay", type=float, default=1.0,
                       help="s to wait after creating the publishers, for subscribers to discover them (default 1)")
+    view = sub.add_parser("view", help="a live Foxglove view (WebSocket server) of the system or of a bag")
+    view.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1: this host only)")
+    view.add_argument("--port", type=int, default=8765, help="WebSocket port (default 8765; 0 = any free port)")
+    view.add_argument("--namespace", default="/tbtl", help="the system's namespace (default /tbtl)")
+    view.add_argument("--bag", help="stream this bag instead of the live system")
+    view.add_argument("--rate", type=float, default=1.0, help="--bag: playback speed factor (default 1)")
+    view.add_argument("--loop", action="store_true", help="--bag: play it again and again")
+    view.add_argument("--duration", type=float, help="s to serve, then stop (default: until Ctrl-C/SIGTERM)")
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    if args.command == "view":
+        return cmd_view(args)
     if args.command == "bag" and args.bag_command == "info":
         return cmd_bag_info(args)
     rclpy.init()
