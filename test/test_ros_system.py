@@ -178,6 +178,45 @@ def test_lockstep_stamps_everything_in_sim_time_and_the_idle_state_is_live(syste
         node.destroy_node()
 
 
+def test_the_unchanged_policy_node_drives_the_articulated_arm(tmp_path):
+    """sim_node with ``arm:=iiwa`` (the 7-joint arm carries the end-effector) and the same policy node:
+    an episode over DDS scores as in-process on the arm, and joint_states reports the 7 joints."""
+    from sensor_msgs.msg import JointState
+
+    from tbtl_sim.core.physics import PhysicsConfig
+
+    domain = new_domain_id()
+    sim, policy = start_sim(domain, tmp_path, "arm:=iiwa", "family:=reach"), start_policy(domain, tmp_path)
+    context = init_context(domain)
+    commander = EpisodeCommander(context=context, node_name="arm_commander")
+    node = rclpy.create_node("joint_probe", context=context)
+    joints = []
+    node.create_subscription(JointState, "/tbtl/joint_states", joints.append, qos_profile_sensor_data)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    threading.Thread(target=executor.spin, daemon=True).start()
+    try:
+        commander.wait_for_servers(30.0)
+        variant = source_variants("reach", 1)[0]
+        weights = imitation_weights(variant)
+        over_ros = commander.run(variant, weights)
+        wait_until(lambda: len(joints) > 600, 10.0, "joint states")
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        commander.close()
+        rclpy.try_shutdown(context=context)
+        for process in (policy, sim):
+            process.stop()
+    rollout = InProcessRollout(PhysicsConfig(arm="iiwa"))
+    in_process = rollout(variant, weights).result
+    assert over_ros.fault == "" and over_ros.ticks == 600 and over_ros.success
+    assert over_ros.cost == pytest.approx(in_process.cost, abs=1e-9)
+    assert len(joints[-1].name) == 7 and joints[-1].name[0] == "lbr_iiwa_joint_1"
+    assert len(joints[-1].position) == len(joints[-1].velocity) == len(joints[-1].effort) == 7
+    assert max(abs(v) for m in joints for v in m.velocity) > 0.1  # the joints moved
+
+
 def test_tbtl_echo_once_prints_an_arm_state(system):
     out = subprocess.run([*command("tbtl", "tbtl_learner.tools.cli"), "echo", "/tbtl/arm_state", "--once", "--timeout", "20"],
                          env=ros_env(system["domain"]), capture_output=True, text=True, timeout=60)

@@ -37,6 +37,7 @@
   ros__parameters:
     physics_rate: 240.0          # Hz, a whole multiple of control_rate
     control_rate: 120.0          # Hz
+    arm: ideal                   # ideal (ideal IK) | iiwa (a 7-joint arm carries the cup; tbtl_sim.core.arm)
     max_acceleration: 40.0       # m/s^2 per axis
     max_speed: 4.0               # m/s per axis
     workspace_x: [-0.7, 0.7]     # m around home

@@ -12,7 +12,7 @@ import numpy as np
 from tbtl_learner.core.policy_classes import policy_class
 from tbtl_sim.core.batch import BatchWorld, run_batch
 from tbtl_sim.core.episode import Episode, run_episode
-from tbtl_sim.core.physics import ArmWorld, PhysicsConfig
+from tbtl_sim.core.physics import PhysicsConfig, make_world
 from tbtl_sim.core.tasks import EPISODE_DURATION, TaskVariant
 
 
@@ -20,7 +20,7 @@ class InProcessRollout:
     """Runs episodes of a policy class (default the RBF+PD network) in one pybullet world owned by this object."""
 
     def __init__(self, config: PhysicsConfig | None = None) -> None:
-        self.world = ArmWorld(config)
+        self.world = make_world(config)
 
     @property
     def control_period(self) -> float:

@@ -32,7 +32,7 @@ from tbtl_learner.core.latent_skills import LatentSkills, latent_skills_by_rule
 from tbtl_learner.core.learning import LearnConfig, TransferLearner
 from tbtl_learner.core.policy_classes import policy_class
 from tbtl_learner.core.rollout import InProcessRollout
-from tbtl_sim.core.physics import ArmWorld, PhysicsConfig
+from tbtl_sim.core.physics import PhysicsConfig, make_world
 from tbtl_sim.core.tasks import family, source_variants
 
 SOURCE_RANK = 8  # K of the sources' latent skills
@@ -81,7 +81,7 @@ def imitation_sources(family_name: str, count: int = 16, rank: int = SOURCE_RANK
     if cached is not None:
         return cached
     variants = source_variants(family_name, count)
-    with ArmWorld(config) as world:
+    with make_world(config) as world:
         weights = [imitation_policy(v, world, seed=i) for i, v in enumerate(variants)]
     skills = latent_skills_by_rule(weights, rank, policy_class("rbf_pd").row_scales, metadata={
         "families": [family_name], "policy": "rbf_pd", "source": "imitation of computed demonstrations",

@@ -48,7 +48,7 @@ from tbtl_msgs.action import Learn
 from tbtl_msgs.msg import LearningProgress
 from tbtl_msgs.srv import DescribeLatentSkills, LoadLatentSkills, SaveLatentSkills
 from tbtl_sim.core.families import FAMILIES
-from tbtl_sim.core.physics import ArmWorld, PhysicsConfig
+from tbtl_sim.core.physics import PhysicsConfig, make_world
 from tbtl_sim.core.tasks import source_variants
 from tbtl_sim.ros.parameters import WORLD_PARAMETERS, check_ranges, declare, double, integer, physics_config, text
 
@@ -143,7 +143,7 @@ class LearnerNode(Node):
             if count == 0:
                 return
             self.commander.wait_for_servers(self.config.server_timeout)
-            world = ArmWorld(self.config.physics)
+            world = make_world(self.config.physics)
             best = None
             for i, variant in enumerate(source_variants(self.config.family, count)):
                 if self._stopping.is_set():

@@ -53,6 +53,9 @@ class BatchWorld:
         self.family = family(family_name)
         self.size = int(size)
         self.config = config or PhysicsConfig()
+        if self.config.arm != "ideal":
+            raise ValueError(f"the batched engine runs the ideal end-effector only, not arm={self.config.arm!r}; "
+                             "use the sequential engine")
         self._closed = False
         self._client: int | None = None
         lowest = dict(zip(self.family.parameter_names, (lo for lo, _ in self.family.parameter_ranges)))

@@ -148,7 +148,7 @@ class EpisodeRecorder:
 
     def step(self, command: np.ndarray | None) -> None:
         """Advance one tick. ``None`` (no command arrived in time) or a command that is not two finite
-        numbers gets the watchdog's safe stop (:meth:`ArmWorld.brake_command`, zero acceleration once
+        numbers gets the watchdog's safe stop (:meth:`ArmWorld.brake`, zero acceleration once
         at rest), counted in ``command_timeouts``."""
         if self.done:
             raise RuntimeError("the episode is over")
@@ -162,7 +162,7 @@ class EpisodeRecorder:
             self.consecutive_missing += 1
             if command is not None and np.shape(command) == (2,):
                 self._commands[k] = command  # what came, though it was not used
-            applied = self.world.step(self.world.brake_command())
+            applied = self.world.brake()
         self._actions[k] = applied
         self.tick = k + 1
         self._record_state(self.tick)
@@ -171,7 +171,7 @@ class EpisodeRecorder:
         """The watchdog's end of a faulted episode: safe-stop ticks (``step(None)``) until the
         end-effector is at rest or the ticks run out; ``on_tick()`` after each. Returns the ticks."""
         ticks = 0
-        while not self.done and np.any(self.world.ee_velocity != 0.0):
+        while not self.done and not self.world.at_rest:
             self.step(None)
             ticks += 1
             if on_tick is not None:

@@ -22,6 +22,7 @@ import numpy as np
 HOME_HEIGHT = 1.0  # m, height of the end-effector's home position above the ground
 GRAVITY = 9.81  # m/s^2
 BALL_RADIUS = 0.02  # m
+ARMS = ("ideal", "iiwa")  # what moves the end-effector: ideal IK, or the KUKA LBR iiwa of pybullet_data
 
 
 @dataclass(frozen=True)
@@ -66,8 +67,11 @@ class PhysicsConfig:
     control_rate: float = 120.0  # Hz, control ticks per second (one command per tick)
     limits: ArmLimits = field(default_factory=ArmLimits)
     string: StringModel = field(default_factory=StringModel)
+    arm: str = "ideal"  # ARMS: the ideal-IK end-effector (paper Sec. 4.1) or a 7-joint arm (tbtl_sim.core.arm)
 
     def __post_init__(self) -> None:
+        if self.arm not in ARMS:
+            raise ValueError(f"arm must be one of {', '.join(ARMS)}, got {self.arm!r}")
         if not (np.isfinite(self.control_rate) and 1.0 <= self.control_rate <= 2000.0):
             raise ValueError(f"control_rate must be in [1, 2000] Hz, got {self.control_rate}")
         if not (np.isfinite(self.physics_rate) and self.control_rate <= self.physics_rate <= 20000.0):
@@ -250,7 +254,11 @@ class ArmWorld:
                 ball, -1, linearDamping=0.0, angularDamping=0.0, restitution=0.2,
                 lateralFriction=0.5, physicsClientId=c,
             )
+        self._add_bodies(c, cup)
         return _BuiltScene(c, ball, cup, p.saveState(physicsClientId=c))
+
+    def _add_bodies(self, client: int, cup: int | None) -> None:
+        """More bodies of a scene, built before its start is saved (the ideal end-effector has none)."""
 
     def place_ball(self, position, velocity=(0.0, 0.0)) -> None:
         """Put the ball at ``position`` (m) with ``velocity`` (m/s), tbtl_home frame (for set-ups and tests)."""
@@ -305,6 +313,15 @@ class ArmWorld:
         """The safe stop: the acceleration that brings the end-effector to rest within one tick, clamped to
         the acceleration limit (so it stops within a few ticks from full speed); zero when at rest."""
         return self.clamp_command(-self.ee_velocity / self.config.control_period)
+
+    def brake(self) -> np.ndarray:
+        """One tick of the watchdog's safe stop (:meth:`brake_command`); the acceleration applied."""
+        return self.step(self.brake_command())
+
+    @property
+    def at_rest(self) -> bool:
+        """The end-effector does not move (the watchdog's braking ends here)."""
+        return not np.any(self.ee_velocity != 0.0)
 
     def step(self, acceleration: np.ndarray) -> np.ndarray:
         """Advance one control tick under ``acceleration`` (m/s^2); return the acceleration applied.
@@ -407,3 +424,14 @@ class ArmWorld:
         dz = float(self.ee_position[1] - self.ball_position[1])
         self.string_stretch = math.hypot(dx, dz) - self.scene.string_length
 
+
+
+def make_world(config: PhysicsConfig | None = None, scene_cache: int = 64) -> ArmWorld:
+    """The world of ``config``: :class:`ArmWorld` (ideal IK) or, for ``arm="iiwa"``,
+    :class:`tbtl_sim.core.arm.ArticulatedArmWorld`."""
+    config = config or PhysicsConfig()
+    if config.arm == "ideal":
+        return ArmWorld(config, scene_cache)
+    from tbtl_sim.core.arm import ArticulatedArmWorld  # pybullet_data's arm only where it is asked for
+
+    return ArticulatedArmWorld(config, scene_cache)

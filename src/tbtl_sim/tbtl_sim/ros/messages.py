@@ -50,8 +50,10 @@ def _point(xz) -> Point:
     return Point(x=float(xz[0]), y=0.0, z=float(xz[1]))
 
 
-def scene_markers(variant: TaskVariant, ee_position, ball_position, string_stretch: float, now) -> MarkerArray:
-    """End-effector, cup/basket/target, ball and string (red taut, green slack), frame tbtl_home."""
+def scene_markers(variant: TaskVariant, ee_position, ball_position, string_stretch: float, now,
+                  arm_points=None) -> MarkerArray:
+    """End-effector, cup/basket/target, ball and string (red taut, green slack), frame tbtl_home; with
+    ``arm_points`` ((N, 3) m, x y z in tbtl_home, base to flange) the arm's links as a grey line strip."""
     markers = []
 
     def marker(ident: int, kind: int, position, scale, colour) -> Marker:
@@ -82,4 +84,8 @@ def scene_markers(variant: TaskVariant, ee_position, ball_position, string_stret
                           _colour(0.9, 0.1, 0.1) if taut else _colour(0.1, 0.7, 0.1))
             line.points = [_point(ee_position), _point(ball_position)]
             markers.append(line)
+    if arm_points is not None:
+        links = marker(4, Marker.LINE_STRIP, (0.0, 0.0), (0.03, 0.0, 0.0), _colour(0.6, 0.6, 0.6, 0.9))
+        links.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in arm_points]
+        markers.append(links)
     return MarkerArray(markers=markers)

@@ -74,6 +74,8 @@ WORLD_PARAMETERS = {
         type=ParameterType.PARAMETER_DOUBLE_ARRAY)),
     "string_stiffness": double("N/m, spring constant of the stretched string", 100.0, 1.0, 1.0e5),
     "string_damping": double("N s/m, damping of the stretched string", 0.5, 0.0, 1.0e3),
+    "arm": text("what moves the end-effector: ideal (ideal IK, paper Sec. 4.1) | iiwa (the 7-joint KUKA LBR iiwa "
+                "of pybullet_data, joint-space control: tbtl_sim.core.arm)", "ideal"),
 }
 
 
@@ -87,4 +89,5 @@ def physics_config(values: Mapping) -> PhysicsConfig:
         workspace[name] = interval
     limits = ArmLimits(float(values["max_acceleration"]), float(values["max_speed"]), **workspace)
     string = StringModel(float(values["string_stiffness"]), float(values["string_damping"]))
-    return PhysicsConfig(float(values["physics_rate"]), float(values["control_rate"]), limits, string)
+    return PhysicsConfig(float(values["physics_rate"]), float(values["control_rate"]), limits, string,
+                         str(values.get("arm", "ideal")))

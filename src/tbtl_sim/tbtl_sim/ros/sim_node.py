@@ -53,6 +53,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from tbtl_msgs.action import RunEpisode
@@ -60,7 +61,7 @@ from tbtl_msgs.msg import ArmState
 from tbtl_msgs.srv import ResetTask
 from tbtl_sim.core.episode import MAX_CONSECUTIVE_MISSING, EpisodeRecorder, tick_count
 from tbtl_sim.core.families import FAMILIES
-from tbtl_sim.core.physics import ArmWorld, PhysicsConfig
+from tbtl_sim.core.physics import PhysicsConfig, make_world
 from tbtl_sim.core.tasks import EPISODE_DURATION, TaskVariant, source_variants
 from tbtl_sim.ros.messages import FRAME_ID, scene_markers, stamp, stamp_ns, to_result_message
 from tbtl_sim.ros.parameters import WORLD_PARAMETERS, check_ranges, declare, double, integer, physics_config, text
@@ -153,7 +154,7 @@ class SimNode(Node):
         self._values = declare(self, PARAMETERS)
         self.config = sim_config(self._values)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.world = ArmWorld(self.config.physics)
+        self.world = make_world(self.config.physics)
         self.variant = self.config.task
         self.world.reset(self.variant.scene())
         self._period_ns = int(round(1e9 / self.config.physics.control_rate))
@@ -169,6 +170,9 @@ class SimNode(Node):
 
         self.state_pub = self.create_publisher(ArmState, "arm_state", qos_profile_sensor_data)
         self.marker_pub = self.create_publisher(MarkerArray, "markers", MARKER_QOS)
+        # An articulated arm (parameter arm) also reports its joints, with every ArmState.
+        self.joint_pub = (self.create_publisher(JointState, "joint_states", qos_profile_sensor_data)
+                          if self.config.physics.arm != "ideal" else None)
         self.clock_pub = self.create_publisher(Clock, "/clock", CLOCK_QOS) if self.config.mode == "lockstep" else None
         # The command path bypasses the executor: the episode thread waits on this subscription and
         # takes its messages itself (no thread hand-off on the hot path; rclpy's wait_for_message does the same).
@@ -427,13 +431,19 @@ class SimNode(Node):
         msg.position = self.world.ee_position.tolist()
         msg.velocity = [0.0, 0.0] if held else self.world.ee_velocity.tolist()
         self.state_pub.publish(msg)
+        if self.joint_pub is not None:
+            w = self.world
+            self.joint_pub.publish(JointState(header=msg.header, name=w.joint_names, position=w.joint_positions.tolist(),
+                                              velocity=[0.0] * len(w.joint_names) if held else w.joint_velocities.tolist(),
+                                              effort=w.joint_efforts.tolist()))
 
     def _publish_markers(self) -> None:
         if self.marker_pub.get_subscription_count() == 0:
             return
         w = self.world
         self.marker_pub.publish(scene_markers(self.variant, w.ee_position, w.ball_position, w.string_stretch,
-                                              stamp(self._now_ns())))
+                                              stamp(self._now_ns()),
+                                              w.link_positions() if self.joint_pub is not None else None))
 
 
 def main(args=None) -> None:
