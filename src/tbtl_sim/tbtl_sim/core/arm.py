@@ -32,6 +32,11 @@ stop (:meth:`ArticulatedArmWorld.brake`) brakes in joint space: every joint's mo
 its effort limit, the reference following the flange. Per episode the world keeps the tracking
 error (flange against reference, 3-D) and the joint extremes.
 
+``ARM_BASE`` and ``ORIENTATION_WEIGHT`` were chosen among 7 placements and 3 weights by the success
+of the imitation policies of source variants 0-7 of each family on the arm (not the study's
+targets): reach 8/8, throw 1/8, ball-in-cup 6/8, casting 7/8 at these values. Throws need the
+workspace's far upper corner at speed, which this arm cannot reach from any placement tried.
+
 The URDF of pybullet_data allows 10 rad/s and 300 N m on every joint; the real LBR iiwa 7 R800
 allows 1.7-3.1 rad/s and 40-176 N m, so this arm is faster and stronger than the real one
 (``JOINT_LIMIT_SCALE`` scales the URDF's velocity and effort limits; 1 = the URDF as shipped).
@@ -52,7 +57,7 @@ FLANGE = 6  # link index of lbr_iiwa_link_7
 HOME_ORIENTATION_EULER = (-math.pi / 2, 0.0, 0.0)  # the flange's z axis along world +y (towards the plane)
 POSITION_GAIN = 60.0  # 1/s, task-space position feedback
 ORIENTATION_GAIN = 30.0  # 1/s, orientation feedback
-ORIENTATION_WEIGHT = 0.3  # weight of the orientation rows in the least squares (1: as the position rows)
+ORIENTATION_WEIGHT = 0.1  # weight of the orientation rows in the least squares (1: as the position rows)
 DAMPING = 0.02  # lambda of the damped least squares
 JOINT_LIMIT_SCALE = 1.0  # multiplies the URDF's velocity and effort limits
 REST_JOINT_SPEED = 1e-3  # rad/s: the arm is at rest when every joint is slower (the watchdog's braking ends)
