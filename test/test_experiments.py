@@ -45,9 +45,17 @@ def test_quick_study_runs_every_pair_and_method_and_writes_the_report(tmp_path, 
     for claim in ("Tensor reaches >= 90% success on every pair", "Tensor < Matrix < Direct < Scratch",
                   "Tensor wins >= 80%", "CL reaches >= 90% BIC success", "--quick", "Validation over ROS",
                   "Paired tests on mean cost per rollout", "ball in the cup at the end", "Budget sweep",
-                  "refined by constructive MTL", "Holm", "Keeping the ball in (ours)"):
+                  "refined by constructive MTL", "Holm", "Keeping the ball in (ours)", "On a 7-joint arm",
+                  "Competitor sources, refined by RL in their own class", "Fine-tuning on the arm"):
         assert claim in report
-    for name in ("fig4a_learning_curves", "fig4b_success_and_total_cost", "fig5ab_comparison", "fig5cd_curriculum"):
+    arm = json.loads((tmp_path / "arm.json").read_text())  # the learned policies on the 7-joint arm
+    assert set(arm["families"]) == set(FAMILIES) and all(len(f["policies"]) == QUICK.sources
+                                                         for f in arm["families"].values())
+    assert arm["fine_tune"]["rollouts"] <= 40
+    for family in FAMILIES:  # competitor sources refined by RL in their own class, with what it cost
+        assert set(transfer["sources"][family]["clone_refinement"]) == {"ella", "rbf_ella", "fcnn"}
+    for name in ("fig4a_learning_curves", "fig4b_success_and_total_cost", "fig5ab_comparison", "fig5cd_curriculum",
+                 "fig6_arm_bic_catch"):
         assert (tmp_path / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     out = capsys.readouterr().out
     assert "ETA" in out and "rollouts" in out  # progress on the terminal

@@ -27,6 +27,7 @@ from tbtl_msgs.action import RunEpisode
 from tbtl_msgs.msg import PolicyWeights, TaskSpec
 from tbtl_msgs.srv import ResetTask, SetPolicy
 from tbtl_policy.core.network import weights_to_message_fields
+from tbtl_policy.ros.network import apply_network_profile
 from tbtl_sim.core.episode import EpisodeResult
 from tbtl_sim.core.tasks import TaskVariant
 
@@ -255,5 +256,6 @@ class EpisodeCommander:
 def init_context(domain_id: int | None = None) -> Context:
     """A fresh rclpy context (optionally on a given ROS_DOMAIN_ID), for commanders in tools and tests."""
     context = Context()
+    apply_network_profile()
     rclpy.init(context=context, domain_id=domain_id)
     return context

@@ -47,6 +47,7 @@ from tbtl_learner.ros.evaluators import make_evaluator
 from tbtl_msgs.action import Learn
 from tbtl_msgs.msg import LearningProgress
 from tbtl_msgs.srv import DescribeLatentSkills, LoadLatentSkills, SaveLatentSkills
+from tbtl_policy.ros.network import apply_network_profile
 from tbtl_sim.core.families import FAMILIES
 from tbtl_sim.core.physics import PhysicsConfig, make_world
 from tbtl_sim.core.tasks import source_variants
@@ -304,6 +305,11 @@ def main(args=None) -> None:
     """Run the node until SIGINT or SIGTERM, then stop in order: a running learn goal ends after its
     generation with its checkpoint written and its result sent, the executor's threads finish, the
     node goes, then rclpy (rclpy's own handler would shut the context down under the running goal)."""
+    try:
+        apply_network_profile()
+    except ValueError as error:
+        print(f"learner_node: {error}", flush=True)
+        raise SystemExit(2) from None
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):

@@ -148,3 +148,37 @@ def bic_trajectory(study: dict, path: Path) -> Path | None:
     finally:
         rollout.close()
     return None
+
+
+def arm_pictures(arm: dict, path: Path) -> Path | None:
+    """The arm's bic catch kept by the arm study: the joints against time with their limits, and the task
+    plane (flange, commanded motion, ball)."""
+    family = arm["families"].get("bic")
+    kept = next((r["ticks"] for r in family["policies"] if "ticks" in r), None) if family else None
+    if kept is None:
+        return None
+    joints = np.array(kept["joints"])
+    t = np.arange(len(joints)) / 120.0
+    fig = Figure(figsize=(10, 3.8))
+    left, right = fig.subplots(1, 2)
+    for j in range(joints.shape[1]):
+        line, = left.plot(t, joints[:, j], label=f"A{j + 1}")
+        left.axhline(family["joint_upper"][j], color=line.get_color(), lw=0.6, ls=":")
+        left.axhline(family["joint_lower"][j], color=line.get_color(), lw=0.6, ls=":")
+    left.set_xlabel("t (s)")
+    left.set_ylabel("joint angle (rad); dotted: limits")
+    left.legend(fontsize=7, ncol=4)
+    left.grid(alpha=0.3)
+    flange, reference, ball = np.array(kept["flange"]), np.array(kept["reference"]), np.array(kept["ball"])
+    right.plot(reference[:, 0], reference[:, 1], "k--", lw=1, label="commanded motion")
+    right.plot(flange[:, 0], flange[:, 1], lw=1.5, label="flange (arm)")
+    right.plot(ball[:, 0], ball[:, 1], lw=1, alpha=0.7, label="ball")
+    right.set_aspect("equal")
+    right.set_xlabel("x (m)")
+    right.set_ylabel("z (m)")
+    right.legend(fontsize=7)
+    right.grid(alpha=0.3)
+    fig.suptitle("Ball-in-cup on the 7-joint arm (first source variant)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=70)
+    return path

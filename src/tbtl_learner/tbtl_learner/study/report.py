@@ -12,7 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
+from tbtl_learner.study.arm import ARM_FILE
 from tbtl_learner.study.pictures import (
+    arm_pictures,
     bic_trajectory,
     comparison_bars,
     curriculum_curves,
@@ -317,6 +319,54 @@ def journal_study(folder: Path, like: dict) -> dict | None:
             "partial": f"{len(rows)} finished runs read from its journal (the study did not finish)"}
 
 
+def arm_section(folder: Path, pictures: list) -> list[str]:
+    """The learned policies on the 7-joint arm against the ideal end-effector, and fine-tuning on it."""
+    path = folder / ARM_FILE
+    if not path.exists():
+        return []
+    arm = json.loads(path.read_text())
+    lines = ["", "## On a 7-joint arm", "",
+             f"The study's RBF+PD sources of every family (imitation fits refined by constructive MTL, on their own "
+             f"source tasks), unchanged, on the {arm['arm']} (`tbtl_sim/core/arm.py`: damped-least-squares joint "
+             "motion within the URDF's position, velocity and effort limits, holding the task plane and the "
+             "flange's orientation) against the ideal end-effector. Tracking: the flange's 3-D distance from the "
+             "commanded motion, RMS over an episode (median and max over the policies). Limited: the share of "
+             "physics steps at which a joint's velocity limit scaled the motion down / a joint was held at a "
+             "position limit. Near a limit: joints that came within 5% of their range of a position limit. "
+             "`python -m tbtl_learner.study arm`.", "",
+             "| family | policies | success ideal | success on the arm | in cup at the end (arm) | tracking RMS "
+             "median / max | orientation error max | velocity-limited steps | position-limited steps | joints "
+             "near a limit |", "|---|---|---|---|---|---|---|---|---|---|"]
+    steps = 2 * 600  # physics steps of an episode at the study's rates
+    for family, f in arm["families"].items():
+        rows = f["policies"]
+        lower, upper = np.array(f["joint_lower"]), np.array(f["joint_upper"])
+        margin = 0.05 * (upper - lower)
+        near = sorted({j + 1 for r in rows for j in range(len(lower))
+                       if r["joint_min"][j] < lower[j] + margin[j] or r["joint_max"][j] > upper[j] - margin[j]})
+        catch = f"{np.mean([r['in_cup_at_end'] for r in rows]):.0%}" if family in ("bic", "cast") else "-"
+        lines.append(
+            f"| {NAMES[family]} | {len(rows)} | {np.mean([r['ideal_success'] for r in rows]):.0%} | "
+            f"{np.mean([r['success'] for r in rows]):.0%} | {catch} | "
+            f"{1e3 * np.median([r['tracking_rms'] for r in rows]):.1f} / "
+            f"{1e3 * np.max([r['tracking_rms'] for r in rows]):.1f} mm | "
+            f"{np.degrees(np.max([r['orientation_error_max'] for r in rows])):.1f} deg | "
+            f"{np.mean([r['velocity_limited_steps'] for r in rows]) / steps:.0%} | "
+            f"{np.mean([r['position_limited_steps'] for r in rows]) / steps:.0%} | "
+            f"{', '.join(f'A{j}' for j in near) or 'none'} |")
+    t = arm["fine_tune"]
+    lines += ["", f"Fine-tuning on the arm ({NAMES[t['family']]}): CMA-ES from each policy that fails on the arm "
+              f"({t['refined']} of them; direct, sigma0 {t['sigma_w']:g} row-scale units), {t['rollouts']} rollouts "
+              f"in all: success {t['start_success']:.0%} -> {t['success']:.0%}; 90% reached "
+              + (f"after {t['first_90_at']} rollouts." if t["first_90_at"] is not None else "not within the budget."),
+              "", "Goals: tracking below 1 cm RMS on reach; >= 80% of the learned throw and reach policies succeed "
+              "unchanged; fine-tuning reaches 90% on bic within 1,000 rollouts."]
+    picture = arm_pictures(arm, folder / "fig6_arm_bic_catch.png")
+    if picture is not None:
+        pictures.append(picture)
+    return lines
+
+
 def write_report(folder: str | Path) -> Path:
     """REPORT.md and the pictures from ``folder``'s transfer.json (with ``competitors/transfer.json``'s
     methods merged in when it exists), curriculum.json, keep_in/, sweep/ and validation.json."""
@@ -429,6 +479,7 @@ def write_report(folder: str | Path) -> Path:
                          f"{cost_text(r['cl_last_stage_cost'])} vs {cost_text(r['nc_cost_same_trials'])} |")
         reached = sum(r["cl_first_90_at"] is not None for r in runs)
         lines += ["", f"Goal: CL reaches >= 90% BIC success within the trials: {reached} of {len(runs)} seeds."]
+    lines += arm_section(folder, pictures)
     validation_path = folder / "validation.json"
     if validation_path.exists():
         v = json.loads(validation_path.read_text())

@@ -29,6 +29,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from tbtl_learner.ros.bags import BagError, BagWriter, bag_info, message_class, playback_qos, raw_messages
+from tbtl_policy.ros.network import apply_network_profile
 
 DISCOVERY_WAIT = 2.0  # s, how long to wait for a topic to appear on the graph
 RECORD_DISCOVERY_PERIOD = 0.5  # s, how often ``tbtl record`` looks for new topics
@@ -402,6 +403,10 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_view(args)
     if args.command == "bag" and args.bag_command == "info":
         return cmd_bag_info(args)
+    try:
+        apply_network_profile()
+    except ValueError as error:
+        raise SystemExit(f"tbtl: {error}") from None
     rclpy.init()
     node = Node(f"tbtl_cli_{os.getpid()}", start_parameter_services=False)
     try:

@@ -43,6 +43,7 @@ from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 
 from tbtl_learner.ros.bags import bag_info, message_class, raw_messages
+from tbtl_policy.ros.network import apply_network_profile
 
 DEFAULT_PORT = 8765
 
@@ -147,6 +148,7 @@ def view_live(view: FoxgloveView, stop: threading.Event, namespace: str = "/tbtl
 
     from tbtl_msgs.msg import ArmState, LearningProgress
 
+    apply_network_profile()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = Node("tbtl_view", namespace=namespace)
     try:

@@ -41,6 +41,7 @@ from rclpy.signals import SignalHandlerOptions
 from tbtl_msgs.msg import ArmState
 from tbtl_msgs.srv import SetPolicy
 from tbtl_policy.core.network import RbfPdPolicy, validate_weights, weights_from_message_fields
+from tbtl_policy.ros.network import apply_network_profile
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 MESSAGE_FIELDS = ("basis_count", "actuator_count", "theta", "psi", "basis_first_centre", "basis_last_centre",
@@ -257,6 +258,11 @@ class PolicyNode(Node):
 def main(args=None) -> None:
     """Run the node until SIGINT or SIGTERM, then stop in order: the rate thread, the executor, the node,
     then rclpy (rclpy's own signal handler would invalidate the context under a publishing thread)."""
+    try:
+        apply_network_profile()
+    except ValueError as error:
+        print(f"policy_node: {error}", flush=True)
+        raise SystemExit(2) from None
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):

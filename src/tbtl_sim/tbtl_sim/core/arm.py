@@ -195,6 +195,11 @@ class ArticulatedArmWorld(ArmWorld):
         return points
 
     @property
+    def reference_position(self) -> np.ndarray:
+        """m, tbtl_home (x, z): where the commanded motion has the end-effector now (what the arm tracks)."""
+        return np.array(self._reference[:2])
+
+    @property
     def flange_y(self) -> float:
         """m, the flange's distance from the task plane."""
         return float(self._flange_position[1])

@@ -59,6 +59,7 @@ from visualization_msgs.msg import MarkerArray
 from tbtl_msgs.action import RunEpisode
 from tbtl_msgs.msg import ArmState
 from tbtl_msgs.srv import ResetTask
+from tbtl_policy.ros.network import apply_network_profile
 from tbtl_sim.core.episode import MAX_CONSECUTIVE_MISSING, EpisodeRecorder, tick_count
 from tbtl_sim.core.families import FAMILIES
 from tbtl_sim.core.physics import PhysicsConfig, make_world
@@ -451,6 +452,11 @@ def main(args=None) -> None:
     aborted with the reason), the executor's threads finish, the node and its pybullet world go, then
     rclpy. rclpy's own signal handler would shut the context down first, under a running episode
     (errors from every publisher; sometimes a segfault when the world was closed under a step)."""
+    try:
+        apply_network_profile()
+    except ValueError as error:
+        print(f"sim_node: {error}", flush=True)
+        raise SystemExit(2) from None
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):

@@ -1,0 +1,126 @@
+"""The gap to a 7-joint arm: the study's learned policies on the articulated arm, unchanged, then fine-tuned.
+
+Policies: the study's RBF+PD sources of every family (imitation fits refined by constructive MTL,
+Sec. 3.3; 16 per family, on their own source tasks), the policies the study learns by RL and keeps.
+Each runs on the ideal end-effector and on the KUKA LBR iiwa (:mod:`tbtl_sim.core.arm`): success,
+cost, the flange's tracking error against the commanded motion (RMS and max, 3-D), the largest
+orientation error, the physics steps at which a joint's velocity or position limit bound, and the
+joint range used. Then, on the arm, the fine-tuning family's policies that fail there are refined by
+CMA-ES from their own policy (direct, ``s_init="own"``) until all of its tasks reach 90% success or
+the budget is spent: the rollouts to 90% are reported. Written to ``<out>/arm.json``; one bic catch
+is kept tick by tick (joints, flange, reference) for the pictures.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tbtl_learner.core.evaluation import Evaluator, RolloutJob
+from tbtl_learner.core.latent_skills import LatentSkills
+from tbtl_learner.core.learning import LearnConfig, TransferLearner
+from tbtl_learner.core.policy_classes import policy_class
+from tbtl_learner.core.rollout import InProcessRollout
+from tbtl_learner.core.sources import CLONE_REFINE_SIGMA, imitation_sources, refined_sources
+from tbtl_learner.study.schema import Scale
+from tbtl_sim.core.arm import ArticulatedArmWorld
+from tbtl_sim.core.episode import EpisodeRecorder
+from tbtl_sim.core.families import FAMILIES
+from tbtl_sim.core.physics import PhysicsConfig
+from tbtl_sim.core.tasks import source_variants
+
+ARM = PhysicsConfig(arm="iiwa")
+ARM_FILE = "arm.json"
+
+
+def _on_arm(world: ArticulatedArmWorld, variant, weights, keep_ticks: bool = False) -> dict:
+    """One episode of an RBF+PD policy on the arm, with the arm's numbers (and its ticks if asked)."""
+    controller = policy_class("rbf_pd").make_controller(weights, world.config.control_period)
+    recorder = EpisodeRecorder(world, variant)
+    controller.start(recorder.times[:-1])
+    ticks = {"joints": [world.joint_positions.tolist()], "flange": [world.ee_position.tolist()],
+             "reference": [[0.0, 0.0]]} if keep_ticks else None
+    for k in range(recorder.ticks):
+        recorder.step(controller.act(k, world.ee_position, world.ee_velocity))
+        if ticks is not None:
+            ticks["joints"].append(world.joint_positions.tolist())
+            ticks["flange"].append(world.ee_position.tolist())
+            ticks["reference"].append(world.reference_position.tolist())
+        if recorder.lost_policy:
+            episode = recorder.finish(recorder.end_for_lost_policy())
+            break
+    else:
+        episode = recorder.finish()
+    row = {"success": bool(episode.result.success), "cost": float(episode.result.cost),
+           "in_cup_at_end": bool(episode.result.in_cup_at_end), "tracking_rms": world.tracking_rms,
+           "tracking_max": world.tracking_max, "orientation_error_max": world.orientation_error_max,
+           "velocity_limited_steps": world.velocity_limited_steps,
+           "position_limited_steps": world.position_limited_steps,
+           "joint_min": world.joint_min.tolist(), "joint_max": world.joint_max.tolist()}
+    if ticks is not None:
+        row["ticks"] = {**ticks, "ball": episode.trajectory.ball_position.tolist()}
+    return row
+
+
+def arm_study(scale: Scale, evaluator: Evaluator, arm_evaluator: Evaluator, out: Path, cache: str | Path,
+              fine_tune: str = "bic", fine_tune_budget: int = 1000, log=print) -> dict:
+    """The gap table and the fine-tuning run (module docstring); ``arm_evaluator`` rolls out on the arm."""
+    started = time.perf_counter()
+    ideal = InProcessRollout()
+    world = ArticulatedArmWorld()
+    families, policies = {}, {}
+    try:
+        for family in FAMILIES:
+            imitation = imitation_sources(family, scale.sources, cache=cache, log=log)
+            skills = refined_sources(family, imitation, evaluator, scale.refine_budget, cache=cache, log=log)
+            variants = source_variants(family, len(skills.source_weights))
+            policies[family] = (variants, np.asarray(skills.source_weights))
+            rows = []
+            for i, (variant, weights) in enumerate(zip(*policies[family])):
+                row = _on_arm(world, variant, weights, keep_ticks=family == "bic" and i == 0)
+                reference = ideal(variant, weights).result
+                rows.append({**row, "ideal_success": bool(reference.success), "ideal_cost": float(reference.cost)})
+            families[family] = {"joint_names": world.joint_names, "joint_lower": world.joint_lower.tolist(),
+                                "joint_upper": world.joint_upper.tolist(), "policies": rows}
+            if log:
+                log(f"arm: {family}: {np.mean([r['success'] for r in rows]):.0%} succeed on the arm "
+                    f"({np.mean([r['ideal_success'] for r in rows]):.0%} ideal), tracking RMS median "
+                    f"{1e3 * np.median([r['tracking_rms'] for r in rows]):.1f} mm")
+    finally:
+        ideal.close()
+        world.close()
+    variants, weights = policies[fine_tune]
+    tuned = _fine_tune(variants, weights, arm_evaluator, fine_tune_budget, log)
+    study = {"scale": scale.__dict__, "families": families, "fine_tune": {"family": fine_tune, **tuned},
+             "wall_s": time.perf_counter() - started, "arm": "KUKA LBR iiwa (pybullet_data kuka_iiwa/model.urdf)"}
+    out.mkdir(parents=True, exist_ok=True)
+    (out / ARM_FILE).write_text(json.dumps(study))
+    return study
+
+
+def _fine_tune(variants, weights, evaluator: Evaluator, budget: int, log) -> dict:
+    """CMA-ES on the arm from each policy that fails there (direct, ``s_init="own"``), ``budget`` rollouts
+    in all (the first check of every policy included); the rollouts at which 90% of the family's tasks
+    first succeeded."""
+    start = evaluator.evaluate([RolloutJob(v, w) for v, w in zip(variants, weights)])
+    succeeded = np.array([bool(r.success) for r in start])
+    failing = np.flatnonzero(~succeeded)
+    curve = [(len(start), float(succeeded.mean()))]
+    result = None
+    if len(failing) and budget > len(start):
+        sources = LatentSkills(np.zeros((1, 1, 1)), np.zeros((len(failing), 1)), np.asarray(weights)[failing])
+        learner = TransferLearner([variants[i] for i in failing], LearnConfig(
+            method="direct", budget=budget - len(start), seed=0, s_init="own", sigma_w=CLONE_REFINE_SIGMA), sources)
+        result = learner.run(evaluator)
+        curve += [(len(start) + p.rollouts_used, (succeeded.sum() + sum(p.task_success)) / len(variants))
+                  for p in result.history]
+    first = next((r for r, share in curve if share >= 0.9), None)
+    final = curve[-1][1]
+    if log:
+        log(f"arm: fine-tuning the {len(failing)} of {len(variants)} policies that fail on the arm: success "
+            f"{succeeded.mean():.0%} -> {final:.0%} in {curve[-1][0]} rollouts (90% at {first})")
+    return {"start_success": float(succeeded.mean()), "success": float(final), "rollouts": int(curve[-1][0]),
+            "first_90_at": first, "curve": curve, "refined": len(failing), "sigma_w": CLONE_REFINE_SIGMA}
