@@ -94,12 +94,13 @@ def test_record_adds_late_topics_and_play_republishes_with_the_recorded_qos(tmp_
 
     received = []
     node.create_subscription(ArmState, "/tbtl/late_reliable", lambda m: received.append(m.tick), QoSProfile(depth=100))
+    node.create_subscription(ArmState, "/tbtl/late_states", lambda m: None, qos_profile_sensor_data)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     threading.Thread(target=executor.spin, daemon=True).start()
     player = subprocess.Popen([*command("tbtl", "tbtl_learner.tools.cli"), "bag", "play", str(bag), "--rate", "4",
-                               "--delay", "2"], env=ros_env(domain), stdout=subprocess.PIPE,
-                              stderr=subprocess.STDOUT, text=True)
+                               "--delay", "0.5", "--wait-for-subscribers", "20"], env=ros_env(domain),
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         wait_until(lambda: node.get_publishers_info_by_topic("/tbtl/late_states"), 20.0, "the player's publishers")
         offered = {t: node.get_publishers_info_by_topic(t)[0].qos_profile.reliability

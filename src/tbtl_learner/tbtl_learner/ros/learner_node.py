@@ -20,20 +20,15 @@ the action's execute callback on a multi-threaded executor (so cancel requests a
 
 from __future__ import annotations
 
-import signal
 import threading
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.action import ActionServer, CancelResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.exceptions import ParameterException
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 
 from tbtl_learner.core.artifacts import load_latent_skills, save_latent_skills
 from tbtl_learner.core.demonstrations import imitation_policy
@@ -47,14 +42,13 @@ from tbtl_learner.ros.evaluators import make_evaluator
 from tbtl_msgs.action import Learn
 from tbtl_msgs.msg import LearningProgress
 from tbtl_msgs.srv import DescribeLatentSkills, LoadLatentSkills, SaveLatentSkills
-from tbtl_policy.ros.network import apply_network_profile
+from tbtl_policy.ros.lifecycle import run_node
 from tbtl_sim.core.families import FAMILIES
 from tbtl_sim.core.physics import PhysicsConfig, make_world
 from tbtl_sim.core.tasks import source_variants
 from tbtl_sim.ros.parameters import WORLD_PARAMETERS, check_ranges, declare, double, integer, physics_config, text
 
 STOP_TIMEOUT = 60.0  # s (wall): on stop, how long to wait for a running generation to end
-RESULT_GRACE = 0.5  # s (wall): on stop, how long the executor keeps spinning after an interrupted goal
 
 PARAMETERS = {
     **WORLD_PARAMETERS,
@@ -301,42 +295,17 @@ class LearnerNode(Node):
         super().destroy_node()
 
 
+def _stop(node: LearnerNode) -> bool:
+    interrupted = node.stop_learning()
+    node.worker.join(timeout=STOP_TIMEOUT)  # start-up episodes end at their next episode
+    return interrupted
+
+
 def main(args=None) -> None:
     """Run the node until SIGINT or SIGTERM, then stop in order: a running learn goal ends after its
     generation with its checkpoint written and its result sent, the executor's threads finish, the
-    node goes, then rclpy (rclpy's own handler would shut the context down under the running goal)."""
-    try:
-        apply_network_profile()
-    except ValueError as error:
-        print(f"learner_node: {error}", flush=True)
-        raise SystemExit(2) from None
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
-    node = executor = spinner = None
-    try:
-        node = LearnerNode()
-        executor = MultiThreadedExecutor(num_threads=4)
-        executor.add_node(node)
-        spinner = threading.Thread(target=executor.spin, name="learner_executor", daemon=True)
-        spinner.start()
-        while not stop.wait(0.2) and spinner.is_alive():
-            pass
-        if node.stop_learning():
-            time.sleep(RESULT_GRACE)  # the executor still spins: the stopped goal's result reaches its client
-        node.worker.join(timeout=STOP_TIMEOUT)  # start-up episodes end at their next episode
-    except (ValueError, ParameterException) as error:
-        print(f"learner_node: invalid parameters: {error}", flush=True)
-        raise SystemExit(2) from None
-    finally:
-        if executor is not None:
-            executor.shutdown(timeout_sec=5.0)
-        if spinner is not None:
-            spinner.join(timeout=5.0)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    node goes, then rclpy (:func:`tbtl_policy.ros.lifecycle.run_node`)."""
+    run_node("learner_node", LearnerNode, lambda: MultiThreadedExecutor(num_threads=4), _stop, args)
 
 
 if __name__ == "__main__":

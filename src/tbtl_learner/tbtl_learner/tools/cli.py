@@ -285,6 +285,13 @@ def cmd_bag_play(node: Node, args) -> int:
     signal.signal(signal.SIGINT, lambda *_: stop.update(now=True))
     signal.signal(signal.SIGTERM, lambda *_: stop.update(now=True))
     time.sleep(args.delay)  # let subscribers discover the new publishers (ros2 bag play --delay)
+    if args.wait_for_subscribers:
+        deadline = time.monotonic() + args.wait_for_subscribers
+        while not stop["now"] and time.monotonic() < deadline and \
+                not all(pub.get_subscription_count() for pub in publishers.values()):
+            rclpy.spin_once(node, timeout_sec=0.05)
+        if missing := [t for t, pub in publishers.items() if not pub.get_subscription_count()]:
+            print(f"no subscriber after {args.wait_for_subscribers:g} s on: {', '.join(missing)}", flush=True)
     started, first, played = time.monotonic(), None, 0
     for topic, _, timestamp, raw in raw_messages(args.path, topics):
         first = timestamp if first is None else first
@@ -386,6 +393,8 @@ def parser() -> argparse.ArgumentParser:
     play.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
     play.add_argument("--delay", type=float, default=1.0,
                       help="s to wait after creating the publishers, for subscribers to discover them (default 1)")
+    play.add_argument("--wait-for-subscribers", type=float, default=0.0,
+                      help="then wait up to this many s until every topic has a subscriber (default 0: do not wait)")
     view = sub.add_parser("view", help="a live Foxglove view (WebSocket server) of the system or of a bag")
     view.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1: this host only)")
     view.add_argument("--port", type=int, default=8765, help="WebSocket port (default 8765; 0 = any free port)")

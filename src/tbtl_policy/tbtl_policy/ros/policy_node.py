@@ -21,7 +21,6 @@ a non-finite action is dropped (and logged); the action is clamped to ``max_acce
 
 from __future__ import annotations
 
-import signal
 import sys
 import threading
 import time
@@ -29,19 +28,16 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import AccelStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
-from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from rclpy.signals import SignalHandlerOptions
 
 from tbtl_msgs.msg import ArmState
 from tbtl_msgs.srv import SetPolicy
 from tbtl_policy.core.network import RbfPdPolicy, validate_weights, weights_from_message_fields
-from tbtl_policy.ros.network import apply_network_profile
+from tbtl_policy.ros.lifecycle import run_node
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 MESSAGE_FIELDS = ("basis_count", "actuator_count", "theta", "psi", "basis_first_centre", "basis_last_centre",
@@ -255,39 +251,15 @@ class PolicyNode(Node):
         self.commands_published += 1
 
 
+def _stop(node: PolicyNode) -> bool:
+    node.stop_rate_loop()  # no command is published after this
+    return False
+
+
 def main(args=None) -> None:
     """Run the node until SIGINT or SIGTERM, then stop in order: the rate thread, the executor, the node,
-    then rclpy (rclpy's own signal handler would invalidate the context under a publishing thread)."""
-    try:
-        apply_network_profile()
-    except ValueError as error:
-        print(f"policy_node: {error}", flush=True)
-        raise SystemExit(2) from None
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
-    node = executor = spinner = None
-    try:
-        node = PolicyNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        spinner = threading.Thread(target=executor.spin, name="policy_executor", daemon=True)
-        spinner.start()
-        while not stop.wait(0.2) and spinner.is_alive():
-            pass
-        node.stop_rate_loop()
-    except (ValueError, ParameterException) as error:
-        print(f"policy_node: invalid parameters: {error}", flush=True)
-        raise SystemExit(2) from None
-    finally:
-        if executor is not None:
-            executor.shutdown(timeout_sec=5.0)
-        if spinner is not None:
-            spinner.join(timeout=5.0)  # out of the executor's wait before the node and rclpy go
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    then rclpy (:func:`tbtl_policy.ros.lifecycle.run_node`)."""
+    run_node("policy_node", PolicyNode, SingleThreadedExecutor, _stop, args)
 
 
 if __name__ == "__main__":

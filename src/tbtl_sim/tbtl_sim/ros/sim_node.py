@@ -34,24 +34,20 @@ Parameters: ``PARAMETERS`` (the world's are shared with the learner node:
 
 from __future__ import annotations
 
-import signal
 import threading
 import time
 from dataclasses import dataclass
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import AccelStamped
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.action import ActionServer, CancelResponse
 from rclpy.callback_groups import CallbackGroup, MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.exceptions import ParameterException
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
@@ -59,7 +55,7 @@ from visualization_msgs.msg import MarkerArray
 from tbtl_msgs.action import RunEpisode
 from tbtl_msgs.msg import ArmState
 from tbtl_msgs.srv import ResetTask
-from tbtl_policy.ros.network import apply_network_profile
+from tbtl_policy.ros.lifecycle import run_node
 from tbtl_sim.core.episode import MAX_CONSECUTIVE_MISSING, EpisodeRecorder, tick_count
 from tbtl_sim.core.families import FAMILIES
 from tbtl_sim.core.physics import PhysicsConfig, make_world
@@ -71,7 +67,6 @@ COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 CLOCK_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 MARKER_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 RESULT_TIMEOUT = 60  # s: how long a finished episode's result is kept for its client
-RESULT_GRACE = 0.5  # s (wall): on stop, how long the executor keeps spinning after an interrupted episode
 STATE_RESEND_PERIOD = 0.05  # s (wall): lockstep re-publishes a tick's state while waiting (sensor QoS may drop)
 
 
@@ -450,39 +445,8 @@ class SimNode(Node):
 def main(args=None) -> None:
     """Run the node until SIGINT or SIGTERM, then stop in order: the running episode ends (its goal
     aborted with the reason), the executor's threads finish, the node and its pybullet world go, then
-    rclpy. rclpy's own signal handler would shut the context down first, under a running episode
-    (errors from every publisher; sometimes a segfault when the world was closed under a step)."""
-    try:
-        apply_network_profile()
-    except ValueError as error:
-        print(f"sim_node: {error}", flush=True)
-        raise SystemExit(2) from None
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
-    node = executor = spinner = None
-    try:
-        node = SimNode()
-        executor = MultiThreadedExecutor(num_threads=4)
-        executor.add_node(node)
-        spinner = threading.Thread(target=executor.spin, name="sim_executor", daemon=True)
-        spinner.start()
-        while not stop.wait(0.2) and spinner.is_alive():
-            pass
-        if node.stop_episodes():
-            time.sleep(RESULT_GRACE)  # the executor still spins: the interrupted goal's result reaches its client
-    except (ValueError, ParameterException) as error:
-        print(f"sim_node: invalid parameters: {error}", flush=True)
-        raise SystemExit(2) from None
-    finally:
-        if executor is not None:
-            executor.shutdown(timeout_sec=5.0)
-        if spinner is not None:
-            spinner.join(timeout=5.0)  # out of the executor's wait before the node and rclpy go
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    rclpy (:func:`tbtl_policy.ros.lifecycle.run_node`)."""
+    run_node("sim_node", SimNode, lambda: MultiThreadedExecutor(num_threads=4), SimNode.stop_episodes, args)
 
 
 if __name__ == "__main__":

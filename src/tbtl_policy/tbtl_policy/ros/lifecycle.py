@@ -1,0 +1,65 @@
+"""How every tbtl node process runs and stops (sim_node, policy_node, learner_node).
+
+rclpy's own signal handler shuts the context down at the first SIGINT, under whatever the node is
+doing (an episode, a rate thread, a learn goal): tracebacks from every publisher, and sometimes a
+segfault when the sim's world closed under a step. So each node takes SIGINT and SIGTERM itself and
+stops in order: its own work first (``stop_work``; when that interrupted something, the executor
+keeps spinning ``RESULT_GRACE`` s so the interrupted goal's result reaches its client), then the
+executor's threads, the node, and rclpy. Before ``rclpy.init`` the DDS profile is applied
+(:mod:`tbtl_policy.ros.network`).
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+import time
+from collections.abc import Callable
+
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import Executor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from tbtl_policy.ros.network import apply_network_profile
+
+RESULT_GRACE = 0.5  # s (wall): on stop, how long the executor keeps spinning after interrupted work
+
+
+def run_node(program: str, make_node: Callable[[], Node], make_executor: Callable[[], Executor],
+             stop_work: Callable[[Node], bool], args=None) -> None:
+    """Run ``make_node()`` on ``make_executor()`` until SIGINT or SIGTERM, then stop in order (module
+    docstring); ``stop_work(node)`` says whether it interrupted something. Bad parameters or a bad
+    ``TBTL_DDS_INTERFACE`` end the program with the reason and exit code 2."""
+    try:
+        apply_network_profile()
+    except ValueError as error:
+        print(f"{program}: {error}", flush=True)
+        raise SystemExit(2) from None
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    node = executor = spinner = None
+    try:
+        node = make_node()
+        executor = make_executor()
+        executor.add_node(node)
+        spinner = threading.Thread(target=executor.spin, name=f"{program}_executor", daemon=True)
+        spinner.start()
+        while not stop.wait(0.2) and spinner.is_alive():
+            pass
+        if stop_work(node):
+            time.sleep(RESULT_GRACE)  # the executor still spins: the interrupted goal's result reaches its client
+    except (ValueError, ParameterException) as error:
+        print(f"{program}: invalid parameters: {error}", flush=True)
+        raise SystemExit(2) from None
+    finally:
+        if executor is not None:
+            executor.shutdown(timeout_sec=5.0)
+        if spinner is not None:
+            spinner.join(timeout=5.0)  # out of the executor's wait before the node and rclpy go
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
