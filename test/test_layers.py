@@ -23,7 +23,10 @@ import pytest
 from import_graph import build_graph
 
 SRC = Path(__file__).resolve().parents[1] / "src"
-CORE_LIBRARIES = {"numpy", "pybullet", "cma", "tensorly"}
+CORE_LIBRARIES = {"numpy", "pybullet", "pybullet_data", "cma", "tensorly"}  # pybullet_data: pybullet's own models
+# The process plumbing every node shares (DDS profile, signal handling, ordered stop) lives with the
+# policy node, the one package that must run alone on a real arm; the simulator may use it too.
+NODE_PLUMBING = {"tbtl_policy.ros.lifecycle", "tbtl_policy.ros.network"}
 # A pure core runs no programs (latent_skills ran git for a version string). The process pool is the
 # one exception: the core's evaluator interface includes it (multiprocessing, not subprocess).
 CORE_FORBIDDEN_STDLIB = {"subprocess"}
@@ -62,7 +65,7 @@ def layer_violations(graph) -> list[str]:
                 problems.append(f"{module} -> {target} ({here} must not import {there})")
             if module.split(".")[0] == "tbtl_policy" and target.split(".")[0] != "tbtl_policy":
                 problems.append(f"{module} -> {target} (the policy node runs on a real arm with tbtl_policy alone)")
-            if module.split(".")[0] == "tbtl_sim" and target.split(".")[0] not in ("tbtl_sim",):
+            if module.split(".")[0] == "tbtl_sim" and target.split(".")[0] != "tbtl_sim" and target not in NODE_PLUMBING:
                 problems.append(f"{module} -> {target} (the simulator depends on no other tbtl package)")
         if here == "core":
             extra = graph.external[module] - CORE_LIBRARIES

@@ -7,8 +7,9 @@ import pytest
 from tbtl_sim.core.arm import ArticulatedArmWorld
 from tbtl_sim.core.batch import BatchWorld
 from tbtl_sim.core.episode import EpisodeRecorder
-from tbtl_sim.core.physics import ArmWorld, PhysicsConfig, make_world
+from tbtl_sim.core.physics import ArmWorld, PhysicsConfig
 from tbtl_sim.core.tasks import source_variants
+from tbtl_sim.core.worlds import make_world
 
 IIWA = PhysicsConfig(arm="iiwa")
 

@@ -12,8 +12,9 @@ import numpy as np
 from tbtl_learner.core.policy_classes import policy_class
 from tbtl_sim.core.batch import BatchWorld, run_batch
 from tbtl_sim.core.episode import Episode, run_episode
-from tbtl_sim.core.physics import PhysicsConfig, make_world
+from tbtl_sim.core.physics import PhysicsConfig
 from tbtl_sim.core.tasks import EPISODE_DURATION, TaskVariant
+from tbtl_sim.core.worlds import make_world
 
 
 class InProcessRollout:

@@ -32,8 +32,9 @@ from tbtl_learner.core.latent_skills import LatentSkills, latent_skills_by_rule
 from tbtl_learner.core.learning import LearnConfig, TransferLearner
 from tbtl_learner.core.policy_classes import policy_class
 from tbtl_learner.core.rollout import InProcessRollout
-from tbtl_sim.core.physics import PhysicsConfig, make_world
+from tbtl_sim.core.physics import PhysicsConfig
 from tbtl_sim.core.tasks import family, source_variants
+from tbtl_sim.core.worlds import make_world
 
 SOURCE_RANK = 8  # K of the sources' latent skills
 CLONE_REFINE_SIGMA = 0.2  # sigma0 of the RL refinement of clones (row-scale units): a local search around each clone

@@ -44,8 +44,9 @@ from tbtl_msgs.msg import LearningProgress
 from tbtl_msgs.srv import DescribeLatentSkills, LoadLatentSkills, SaveLatentSkills
 from tbtl_policy.ros.lifecycle import run_node
 from tbtl_sim.core.families import FAMILIES
-from tbtl_sim.core.physics import PhysicsConfig, make_world
+from tbtl_sim.core.physics import PhysicsConfig
 from tbtl_sim.core.tasks import source_variants
+from tbtl_sim.core.worlds import make_world
 from tbtl_sim.ros.parameters import WORLD_PARAMETERS, check_ranges, declare, double, integer, physics_config, text
 
 STOP_TIMEOUT = 60.0  # s (wall): on stop, how long to wait for a running generation to end

@@ -425,13 +425,3 @@ class ArmWorld:
         self.string_stretch = math.hypot(dx, dz) - self.scene.string_length
 
 
-
-def make_world(config: PhysicsConfig | None = None, scene_cache: int = 64) -> ArmWorld:
-    """The world of ``config``: :class:`ArmWorld` (ideal IK) or, for ``arm="iiwa"``,
-    :class:`tbtl_sim.core.arm.ArticulatedArmWorld`."""
-    config = config or PhysicsConfig()
-    if config.arm == "ideal":
-        return ArmWorld(config, scene_cache)
-    from tbtl_sim.core.arm import ArticulatedArmWorld  # pybullet_data's arm only where it is asked for
-
-    return ArticulatedArmWorld(config, scene_cache)

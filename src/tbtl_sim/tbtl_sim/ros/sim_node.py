@@ -58,8 +58,9 @@ from tbtl_msgs.srv import ResetTask
 from tbtl_policy.ros.lifecycle import run_node
 from tbtl_sim.core.episode import MAX_CONSECUTIVE_MISSING, EpisodeRecorder, tick_count
 from tbtl_sim.core.families import FAMILIES
-from tbtl_sim.core.physics import PhysicsConfig, make_world
+from tbtl_sim.core.physics import PhysicsConfig
 from tbtl_sim.core.tasks import EPISODE_DURATION, TaskVariant, source_variants
+from tbtl_sim.core.worlds import make_world
 from tbtl_sim.ros.messages import FRAME_ID, scene_markers, stamp, stamp_ns, to_result_message
 from tbtl_sim.ros.parameters import WORLD_PARAMETERS, check_ranges, declare, double, integer, physics_config, text
 
