@@ -88,7 +88,8 @@ def test_a_budget_below_the_best_source_pick_is_refused():
 
 
 @pytest.mark.parametrize("method,s_init", [("scratch", "random"), ("direct", "random"), ("matrix", "random"),
-                                           ("tensor", "random"), ("tensor", "best"), ("latent", "random")])
+                                           ("tensor", "random"), ("tensor", "best"), ("latent", "random"),
+                                           ("shaped", "best")])
 def test_every_method_spends_exactly_its_budget(method, s_init):
     """Equal budgets to the rollout: 157 is no multiple of any generation size, so the last one is cut."""
     sources = imitation_sources("reach", 4)
@@ -259,3 +260,20 @@ def test_refined_clones_stop_at_the_goal_or_at_the_cap(tmp_path):
     costs = [float((((w - goal) / RBF_PD.row_scales) ** 2).sum()) for w in never.source_weights]
     clone_costs = [float((((repair(w)[0] - goal) / RBF_PD.row_scales) ** 2).sum()) for w in clones.source_weights]
     assert all(c <= b + 1e-9 for c, b in zip(costs, clone_costs))
+
+
+def test_shaped_exploration_favours_the_latent_skills_span():
+    """Ours: a search step y becomes the W step B y (search units), B = P + c (I - P) with P the projector on
+    the span of the sources' latent skills: inside the span at full scale, outside at complement_scale."""
+    sources = imitation_sources("reach", 4)
+    learner = TransferLearner(target_variants("reach", 2), LearnConfig(method="shaped", budget=64,
+                                                                        complement_scale=0.25), sources)
+    latent = np.asarray(sources.latent) / RBF_PD.row_scales[:, :, None]
+    inside = latent[:, :, 0].T.ravel()  # a latent skill, laid out as the search point (actuator-major)
+    assert np.allclose(learner.shape @ inside, inside)
+    outside = np.random.default_rng(0).normal(size=inside.size)
+    skills = np.stack([latent[:, :, k].T.ravel() for k in range(latent.shape[2])], axis=1)
+    outside -= skills @ np.linalg.lstsq(skills, outside, rcond=None)[0]  # orthogonal to every skill
+    assert np.allclose(learner.shape @ outside, 0.25 * outside)
+    w = learner._candidate_policies(inside, 0)[0][1]  # the W step of y = that skill is the skill itself
+    assert np.allclose((w - learner.reference[0]) / RBF_PD.row_scales, latent[:, :, 0])

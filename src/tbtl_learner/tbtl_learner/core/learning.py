@@ -16,6 +16,10 @@ rollouts, by one of the methods of paper Sec. 4.2:
   solution (its ES mean) is sparse-coded in the shared basis L (L1 around the task's own solution,
   weighted by the ES's curvature) and L is updated in closed form over the sources and the targets
   (:mod:`tbtl_learner.core.ella`); L starts from the sources;
+* ``shaped`` (ours): per task, CMA-ES on the full W (as direct), its initial covariance shaped by
+  the sources' latent skills: steps in their span (search units) at ``sigma_w``, steps outside it
+  at ``complement_scale * sigma_w``, so exploration favours the latent skills without being
+  confined to them; with ``s_init="best"`` it starts from each target's best source;
 * ``mtl``: constructive multi-task learning of the *source* tasks (Sec. 3.3): the factors G, U1,
   U2, U3 of their Tucker factorisation (initialised by HOSVD) are searched together, every
   candidate multiplied out (Eq. 5) and rolled out on every task, with L1 on U3 and L2 on the
@@ -63,7 +67,7 @@ from tbtl_learner.core.latent_skills import LatentSkills, TuckerFactors, contrac
 from tbtl_learner.core.policy_classes import PolicyClass, policy_class
 from tbtl_sim.core.tasks import TaskVariant
 
-METHODS = ("scratch", "direct", "matrix", "tensor", "latent", "mtl", "pg_ella")
+METHODS = ("scratch", "direct", "matrix", "tensor", "latent", "mtl", "pg_ella", "shaped")
 FAILED_COST = 1e6  # the fitness of a rollout that could not be run or scored: counted, never silently scored
 
 
@@ -81,7 +85,7 @@ class GaussianSampler:
 class LearnConfig:
     """Configuration of one learning run (cleanrl style: one dataclass)."""
 
-    method: str = "tensor"  # scratch | direct | matrix | tensor | latent | mtl
+    method: str = "tensor"  # METHODS: scratch | direct | matrix | tensor | latent | mtl | pg_ella | shaped
     policy: str = "rbf_pd"  # the policy class searched (tbtl_learner.core.policy_classes)
     budget: int = 2000  # rollouts, all tasks together
     seed: int = 0
@@ -99,6 +103,7 @@ class LearnConfig:
     mtl_l1: float = 1e-2  # mtl: weight of |U3|_1
     mtl_l2: float = 1e-3  # mtl: weight of |G|^2 + |U1|^2 + |U2|^2
     keep_in: float = 0.0  # ours: weight of the catch term at the episode's end in the fitness (0: the paper's cost)
+    complement_scale: float = 0.3  # shaped (ours): exploration outside the latent skills' span, relative to inside
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -110,8 +115,10 @@ class LearnConfig:
         policy_class(self.policy)  # raises on an unknown class
         if self.s_init not in ("random", "best", "own"):
             raise ValueError(f"s_init must be random, best or own, got {self.s_init!r}")
-        if self.s_init == "own" and self.method != "direct":
+        if self.s_init == "own" and self.method not in ("direct", "shaped"):
             raise ValueError(f"s_init=own is for direct (each target from its own source), not {self.method}")
+        if not self.complement_scale > 0:
+            raise ValueError(f"complement_scale must be > 0, got {self.complement_scale}")
         for name in ("sigma_w", "sigma_s", "sigma_l"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0")
@@ -156,7 +163,7 @@ class TransferLearner:
     def __init__(self, targets: list[TaskVariant], config: LearnConfig, sources: LatentSkills | None = None) -> None:
         if not targets:
             raise ValueError("at least one target task is needed")
-        if config.method in ("direct", "matrix", "tensor", "mtl", "pg_ella") and sources is None:
+        if config.method in ("direct", "matrix", "tensor", "mtl", "pg_ella", "shaped") and sources is None:
             raise ValueError(f"method {config.method} needs source policies / latent skills")
         self.targets = list(targets)
         self.config = config
@@ -204,7 +211,9 @@ class TransferLearner:
             self._ella_sigma = [config.sigma_w] * T
             self._ella_slot = [None] * T  # each target's index in ella_alphas once it has a solution
             self.phase = "w"
-        elif config.method in ("scratch", "direct"):
+        elif config.method in ("scratch", "direct", "shaped"):
+            if config.method == "shaped":
+                self.shape = self._exploration_shape(sources)
             if config.method == "scratch":
                 self.reference = [pc.default.copy() for _ in range(T)]
             else:
@@ -230,9 +239,10 @@ class TransferLearner:
         self._es_s: list[cma.CMAEvolutionStrategy] | None = None
         self._es_l: list[cma.CMAEvolutionStrategy] | None = None
         self._next_phase = self.phase
-        if config.s_init == "best" and config.method in ("direct", "matrix", "tensor"):
+        if config.s_init == "best" and config.method in ("direct", "matrix", "tensor", "shaped"):
             # One generation that tries every source on every target and starts each target from its best.
-            self._choices = (self._source_policies(sources) if config.method == "direct" else coefficients)
+            self._choices = (self._source_policies(sources) if config.method in ("direct", "shaped")
+                             else coefficients)
             self.phase = "pick"
         self._start_phase()
         if self.phase == "pick" and self._generation_size() > config.budget:
@@ -364,7 +374,22 @@ class TransferLearner:
         if self.phase == "s":
             return [(es_index, contract(self.latent, self.s_reference[es_index] + self.s_scale * x))]
         pc = self.policy_class
+        if self.config.method == "shaped":
+            x = self.shape @ x
         return [(es_index, self.reference[es_index] + pc.row_scales * x.reshape(2, pc.rows).T)]
+
+    def _exploration_shape(self, sources: LatentSkills) -> np.ndarray:
+        """shaped (ours): the map B of a search point y to a W step in search units, x = B y, so that
+        CMA-ES's initial covariance sigma_w^2 B^2 explores the span of the sources' latent skills (in
+        search units) at full scale and its complement at ``complement_scale``: it favours the latent
+        skills without being confined to them (y is a W step in every other respect)."""
+        pc = self.policy_class
+        latent = np.asarray(sources.latent) / pc.row_scales[:, :, None]  # D x A x K, search units
+        skills = np.stack([latent[:, :, k].T.ravel() for k in range(latent.shape[2])], axis=1)  # (A D) x K
+        u, singular, _ = np.linalg.svd(skills, full_matrices=False)
+        span = u[:, singular > 1e-9 * singular.max()]
+        inside = span @ span.T
+        return inside + self.config.complement_scale * (np.eye(len(inside)) - inside)
 
     def _generation_size(self) -> int:
         if self.phase == "pick":
@@ -469,7 +494,7 @@ class TransferLearner:
         jobs, policies = [], []
         for t in range(T):
             for choice in self._choices:
-                w = choice if cfg.method == "direct" else contract(self.latent, choice)
+                w = choice if cfg.method in ("direct", "shaped") else contract(self.latent, choice)
                 w, excess = pc.repair(w)
                 policies.append((t, w, excess))
                 jobs.append(RolloutJob(self.targets[t], w, cfg.policy))
@@ -481,7 +506,7 @@ class TransferLearner:
             costs.append(j)
             fitness[t, k % P] = objective + excess + pc.weight_penalty(w, cfg.weight_decay)
         picks = fitness.argmin(axis=1)
-        if cfg.method == "direct":
+        if cfg.method in ("direct", "shaped"):
             self.reference = [self._choices[j].copy() for j in picks]
         else:
             self.task_weights = self._choices[picks].copy()

@@ -26,7 +26,8 @@ from tbtl_sim.core.tasks import TARGET_COUNT, target_variants
 # (Algorithm 1 with the L phases exploring at sigma_l 0.5 instead of 0.2: about the W step of
 # Scratch and Direct's sigma_w 1, which catching tasks need; TASK_NOTES.md item 3), tensor_keep
 # (Algorithm 1 whose fitness adds the catch term once more at the episode's end, so the ball must
-# stay in: LearnConfig.keep_in; reported costs stay the paper's J); the competitors.
+# stay in: LearnConfig.keep_in; reported costs stay the paper's J), shaped (CMA-ES on the full W from
+# each target's best source, its initial covariance favouring the sources' latent skills); the competitors.
 METHODS = {
     "scratch": ("scratch", "rbf_pd", {}),
     "direct": ("direct", "rbf_pd", {}),
@@ -35,13 +36,15 @@ METHODS = {
     "tensor_best": ("tensor", "rbf_pd", {"s_init": "best"}),
     "tensor_wide": ("tensor", "rbf_pd", {"sigma_l": 0.5}),
     "tensor_keep": ("tensor", "rbf_pd", {"keep_in": 1.0}),
+    "shaped": ("shaped", "rbf_pd", {"s_init": "best"}),
     "ella": ("pg_ella", "ella", {}),
     "rbf_ella": ("pg_ella", "rbf_ella", {}),
     "fcnn": ("matrix", "fcnn", {}),
 }
 PAPER_METHODS = ("scratch", "direct", "matrix", "tensor")
-TRANSFER_METHODS = tuple(m for m in METHODS if m != "tensor_keep")  # the transfer study's; catch runs tensor_keep
-OURS = ("tensor_best", "tensor_wide", "tensor_keep")
+# The transfer study's; catch runs tensor_keep; shaped (ours, issue 14) is tuned on seeds 0-1 before it joins.
+TRANSFER_METHODS = tuple(m for m in METHODS if m not in ("tensor_keep", "shaped"))
+OURS = ("tensor_best", "tensor_wide", "tensor_keep", "shaped")
 COMPETITORS = ("ella", "rbf_ella", "fcnn")
 
 
@@ -77,7 +80,7 @@ QUICK = Scale(name="quick", targets=1, budget=40, seeds=(0,), sources=4, refine_
 
 LABELS = {"scratch": "Scratch", "direct": "Direct", "matrix": "Matrix", "tensor": "Tensor",
           "tensor_best": "Tensor-best (ours)", "tensor_wide": "Tensor-wide (ours)",
-          "tensor_keep": "Tensor-keep (ours)", "ella": "ELLA",
+          "tensor_keep": "Tensor-keep (ours)", "shaped": "Shaped (ours)", "ella": "ELLA",
           "rbf_ella": "RBF-ELLA", "fcnn": "FCNN"}
 NAMES = {"reach": "Reach", "throw": "Throw", "bic": "BIC", "cast": "Cast"}
 
