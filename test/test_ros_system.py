@@ -296,12 +296,13 @@ def test_policy_killed_mid_episode_the_watchdog_brakes_and_reports(tmp_path):
         sim.stop()
 
 
-def test_realtime_mode_runs_on_the_wall_clock_with_the_cpus_loaded(tmp_path):
+@pytest.mark.parametrize("arm", ["ideal", "iiwa"])
+def test_realtime_mode_runs_on_the_wall_clock_with_the_cpus_loaded(tmp_path, arm):
     """sim_node in realtime mode and policy_node on wall time: the shape of a real-arm deployment. With
     every core busy, an episode used to start before the policy answered (3 ticks without a command,
-    a fault); now it starts when the policy is armed."""
+    a fault); now it starts when the policy is armed. On the ideal end-effector and on the 7-joint arm."""
     domain = new_domain_id()
-    sim = start_sim(domain, tmp_path, "mode:=realtime", "watchdog_timeout:=0.05")
+    sim = start_sim(domain, tmp_path, "mode:=realtime", "watchdog_timeout:=0.05", f"arm:={arm}")
     policy = node_process([*command("policy_node", "tbtl_policy.ros.policy_node")], domain, tmp_path, "policy_wall")
     context = init_context(domain)
     commander = EpisodeCommander(context=context)
