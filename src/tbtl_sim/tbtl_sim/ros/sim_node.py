@@ -248,7 +248,7 @@ class SimNode(Node):
                 return
             if self.clock_pub is not None:
                 periods = int((time.monotonic() - self._sim_wall) * 1e9 // self._period_ns)
-                self._advance_sim_time(periods)
+                self._advance_sim_time(periods, idle=True)
             self._publish_state(in_episode=False, tick=0, episode_time=0.0, now_ns=self._now_ns(), held=True)
         self._publish_markers()
 
@@ -334,11 +334,13 @@ class SimNode(Node):
         """The time base of every stamp this node writes: sim time in lockstep, the wall clock in realtime."""
         return self._sim_ns if self.clock_pub is not None else self.get_clock().now().nanoseconds
 
-    def _advance_sim_time(self, periods: int) -> None:
+    def _advance_sim_time(self, periods: int, idle: bool = False) -> None:
         """Lockstep: sim time forward by whole control periods, published on /clock (caller holds _clock_lock)."""
         if periods > 0:
             self._sim_ns += periods * self._period_ns
-            self._sim_wall = time.monotonic()
+            # Between episodes sim time keeps pace with the wall clock (the remainder carries over);
+            # after a tick it restarts from now.
+            self._sim_wall = (self._sim_wall + periods * self._period_ns / 1e9 if idle else time.monotonic())
             self.clock_pub.publish(Clock(clock=stamp(self._sim_ns)))
 
     def _publish_tick(self, k: int, episode_time: float, in_episode: bool = True) -> int:
