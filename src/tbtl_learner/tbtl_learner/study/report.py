@@ -335,8 +335,8 @@ def arm_section(folder: Path, pictures: list) -> list[str]:
              "position limit. Near a limit: joints that came within 5% of their range of a position limit. "
              "`python -m tbtl_learner.study arm`.", "",
              "| family | policies | success ideal | success on the arm | in cup at the end (arm) | tracking RMS "
-             "median / max | orientation error max | velocity-limited steps | position-limited steps | joints "
-             "near a limit |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "median / max | tracked within 1 cm RMS | orientation error max | velocity-limited steps | "
+             "position-limited steps | joints near a limit |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     steps = 2 * 600  # physics steps of an episode at the study's rates
     for family, f in arm["families"].items():
         rows = f["policies"]
@@ -350,6 +350,7 @@ def arm_section(folder: Path, pictures: list) -> list[str]:
             f"{np.mean([r['success'] for r in rows]):.0%} | {catch} | "
             f"{1e3 * np.median([r['tracking_rms'] for r in rows]):.1f} / "
             f"{1e3 * np.max([r['tracking_rms'] for r in rows]):.1f} mm | "
+            f"{sum(r['tracking_rms'] < 0.01 for r in rows)} of {len(rows)} | "
             f"{np.degrees(np.max([r['orientation_error_max'] for r in rows])):.1f} deg | "
             f"{np.mean([r['velocity_limited_steps'] for r in rows]) / steps:.0%} | "
             f"{np.mean([r['position_limited_steps'] for r in rows]) / steps:.0%} | "
