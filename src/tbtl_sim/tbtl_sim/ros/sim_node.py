@@ -6,7 +6,9 @@ held), ``/clock`` in lockstep mode, and ``markers``
 (visualization_msgs/MarkerArray) for RViz. Subscribes to ``ee_accel_cmd``
 (geometry_msgs/AccelStamped, linear.x and linear.z in m/s^2, stamped with the ArmState stamp it
 answers). Service ``reset_task`` (tbtl_msgs/ResetTask); action ``run_episode``
-(tbtl_msgs/RunEpisode). All names are relative: the default namespace is ``/tbtl``.
+(tbtl_msgs/RunEpisode). All names are relative: the default namespace is ``/tbtl``. With the world
+parameter ``arm`` = iiwa (a 7-joint arm carries the end-effector: :mod:`tbtl_sim.core.arm`) it also
+publishes ``joint_states`` (sensor_msgs/JointState, with every ArmState) and the links in ``markers``.
 
 Modes:
 * ``lockstep`` (learning): the world advances one tick only when the command stamped with the
