@@ -75,17 +75,23 @@ def _wait_event(event: threading.Event, timeout: float, interrupted: threading.E
     return True
 
 
-def _wait(future, timeout: float, what: str, interrupted: threading.Event | None = None):
-    done = threading.Event()
-    future.add_done_callback(lambda _: done.set())
+def _wait_or_cancel(event: threading.Event, future, timeout: float, interrupted: threading.Event | None,
+                    what: str) -> None:
+    """Wait for ``event``; on a timeout (``NoAnswer``) or an interrupt (``EpisodeError``) cancel ``future``."""
     try:
-        finished = _wait_event(done, timeout, interrupted, what)
+        heard = _wait_event(event, timeout, interrupted, what)
     except EpisodeError:
         future.cancel()
         raise
-    if not finished:
+    if not heard:
         future.cancel()
         raise NoAnswer(f"{what}: no answer within {timeout:g} s")
+
+
+def _wait(future, timeout: float, what: str, interrupted: threading.Event | None = None):
+    done = threading.Event()
+    future.add_done_callback(lambda _: done.set())
+    _wait_or_cancel(done, future, timeout, interrupted, what)
     return _result(future, what)
 
 
@@ -149,14 +155,7 @@ class GoalSender:
         try:
             future = self.client.send_goal_async(goal, feedback_callback=feedback_callback, goal_uuid=goal_id)
             future.add_done_callback(lambda _: (answered.set(), news.set()))
-            try:
-                heard = _wait_event(news, timeout, interrupted, what)
-            except EpisodeError:
-                future.cancel()
-                raise
-            if not heard:
-                future.cancel()
-                raise NoAnswer(f"{what}: no answer within {timeout:g} s")
+            _wait_or_cancel(news, future, timeout, interrupted, what)
             if answered.wait(0.5):  # a status seen first is normally followed by the answer at once
                 return _result(future, what)
             future.cancel()  # accepted (the server lists it) but its answer was lost
