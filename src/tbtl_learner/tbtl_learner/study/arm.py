@@ -8,7 +8,7 @@ orientation error, the physics steps at which a joint's velocity or position lim
 joint range used. Then, on the arm, the fine-tuning family's policies that fail there are refined by
 CMA-ES from their own policy (direct, ``s_init="own"``) until all of its tasks reach 90% success or
 the budget is spent: the rollouts to 90% are reported. Written to ``<out>/arm.json``; one bic catch
-is kept tick by tick (joints, flange, reference) for the pictures.
+(the first that succeeds on the arm) is kept tick by tick (joints, flange, reference) for the pictures.
 """
 
 from __future__ import annotations
@@ -79,10 +79,15 @@ def arm_study(scale: Scale, evaluator: Evaluator, arm_evaluator: Evaluator, out:
             variants = source_variants(family, len(skills.source_weights))
             policies[family] = (variants, np.asarray(skills.source_weights))
             rows = []
-            for i, (variant, weights) in enumerate(zip(*policies[family])):
-                row = _on_arm(world, variant, weights, keep_ticks=family == "bic" and i == 0)
+            for variant, weights in zip(*policies[family]):
+                row = _on_arm(world, variant, weights, keep_ticks=family == "bic")
                 reference = ideal(variant, weights).result
                 rows.append({**row, "ideal_success": bool(reference.success), "ideal_cost": float(reference.cost)})
+            if family == "bic":  # the pictures show the first catch on the arm (or the first episode)
+                kept = next((r for r in rows if r["success"]), rows[0])
+                for r in rows:
+                    if r is not kept:
+                        r.pop("ticks")
             families[family] = {"joint_names": world.joint_names, "joint_lower": world.joint_lower.tolist(),
                                 "joint_upper": world.joint_upper.tolist(), "policies": rows}
             if log:

@@ -154,9 +154,10 @@ def arm_pictures(arm: dict, path: Path) -> Path | None:
     """The arm's bic catch kept by the arm study: the joints against time with their limits, and the task
     plane (flange, commanded motion, ball)."""
     family = arm["families"].get("bic")
-    kept = next((r["ticks"] for r in family["policies"] if "ticks" in r), None) if family else None
-    if kept is None:
+    row = next((r for r in family["policies"] if "ticks" in r), None) if family else None
+    if row is None:
         return None
+    kept = row["ticks"]
     joints = np.array(kept["joints"])
     t = np.arange(len(joints)) / 120.0
     fig = Figure(figsize=(10, 3.8))
@@ -178,7 +179,9 @@ def arm_pictures(arm: dict, path: Path) -> Path | None:
     right.set_ylabel("z (m)")
     right.legend(fontsize=7)
     right.grid(alpha=0.3)
-    fig.suptitle("Ball-in-cup on the 7-joint arm (first source variant)", fontsize=10)
+    index = family["policies"].index(row)
+    fig.suptitle(f"Ball-in-cup on the 7-joint arm: source variant {index}, "
+                 f"{'a catch' if row['success'] else 'a miss'} (cost {row['cost']:.0f})", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=70)
     return path
