@@ -24,6 +24,9 @@ from tbtl_learner.study.pictures import (
 from tbtl_learner.study.schema import COMPETITORS, LABELS, NAMES, OURS, PAPER_METHODS, cost_text, mean_of, pair_rows
 from tbtl_learner.study.statistics import bootstrap_interval, holm, lower_significantly, pair_units, paired_test
 from tbtl_learner.study.transfer import RUNS_FILE, read_journal
+from tbtl_sim.core.episode import tick_count
+from tbtl_sim.core.physics import PhysicsConfig
+from tbtl_sim.core.tasks import EPISODE_DURATION
 
 
 def competitor_comparison(study: dict) -> dict:
@@ -337,7 +340,8 @@ def arm_section(folder: Path, pictures: list) -> list[str]:
              "| family | policies | success ideal | success on the arm | in cup at the end (arm) | tracking RMS "
              "median / max | tracked within 1 cm RMS | orientation error max | velocity-limited steps | "
              "position-limited steps | joints near a limit |", "|---|---|---|---|---|---|---|---|---|---|---|"]
-    steps = 2 * 600  # physics steps of an episode at the study's rates
+    physics = PhysicsConfig()  # the arm study runs the default world
+    steps = physics.substeps * tick_count(EPISODE_DURATION, physics.control_period)  # physics steps of an episode
     for family, f in arm["families"].items():
         rows = f["policies"]
         lower, upper = np.array(f["joint_lower"]), np.array(f["joint_upper"])

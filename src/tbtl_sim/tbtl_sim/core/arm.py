@@ -176,6 +176,7 @@ class ArticulatedArmWorld(ArmWorld):
         arm = self._arms[c]
         state = p.getLinkState(arm, FLANGE, computeLinkVelocity=1, computeForwardKinematics=1, physicsClientId=c)
         self._flange_position, self._flange_orientation, self._flange_velocity = state[4], state[5], state[6]
+        self._orientation_error = _rotation_vector(self._home_orientation, state[5])  # read once per step
         joints = p.getJointStates(arm, range(len(self.joint_names)), physicsClientId=c)
         self.joint_positions = np.array([j[0] for j in joints])
         self.joint_velocities = np.array([j[1] for j in joints])
@@ -258,8 +259,7 @@ class ArticulatedArmWorld(ArmWorld):
                     zr, vzr = min(max(zr, z_low), z_high), 0.0
                 wanted = np.array([vxr + POSITION_GAIN * (xr - fx), -POSITION_GAIN * fy,
                                    vzr + POSITION_GAIN * (zr + HOME_HEIGHT - fz),
-                                   *(ORIENTATION_GAIN * _rotation_vector(self._home_orientation,
-                                                                         self._flange_orientation))])
+                                   *(ORIENTATION_GAIN * self._orientation_error)])
                 linear, angular = p.calculateJacobian(arm, FLANGE, [0.0, 0.0, 0.0], self.joint_positions.tolist(),
                                                       self.joint_velocities.tolist(), zeros, physicsClientId=c)
                 jacobian = np.vstack([linear, ORIENTATION_WEIGHT * np.asarray(angular)])
@@ -291,8 +291,7 @@ class ArticulatedArmWorld(ArmWorld):
             self._tracking_squares += error * error
             self._tracking_max = max(self._tracking_max, error)
             self._tracking_steps += 1
-            self.orientation_error_max = max(self.orientation_error_max, float(np.linalg.norm(
-                _rotation_vector(self._home_orientation, self._flange_orientation))))
+            self.orientation_error_max = max(self.orientation_error_max, float(np.linalg.norm(self._orientation_error)))
             self.joint_min = np.minimum(self.joint_min, self.joint_positions)
             self.joint_max = np.maximum(self.joint_max, self.joint_positions)
         self._reference = (xr, zr, vxr, vzr)
