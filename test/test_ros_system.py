@@ -327,6 +327,36 @@ def test_realtime_mode_runs_on_the_wall_clock_with_the_cpus_loaded(tmp_path, arm
         sim.stop()
 
 
+def test_a_realtime_sim_running_behind_the_wall_clock_still_reads_its_commands(tmp_path):
+    """When a tick's physics takes longer than the control period (here the 7-joint arm at 400 substeps
+    per tick, about 30 ms against a 20 ms period), the realtime loop has no time left to wait in. It used
+    to skip reading commands then, so every command went stale and the episode ended on the watchdog (the
+    CI failure of the loaded realtime test on the arm). Now each tick reads what arrived."""
+    domain = new_domain_id()
+    rates = ("physics_rate:=20000.0", "control_rate:=50.0")
+    sim = start_sim(domain, tmp_path, "mode:=realtime", "watchdog_timeout:=0.2", "arm:=iiwa", *rates)
+    policy = node_process([*command("policy_node", "tbtl_policy.ros.policy_node"), "--ros-args",
+                           *(x for p in rates for x in ("-p", p))], domain, tmp_path, "policy_wall")
+    context = init_context(domain)
+    commander = EpisodeCommander(context=context, control_period=1.0 / 50.0)
+    try:
+        commander.wait_for_servers(30.0)
+        variant = TaskVariant("reach", (0.3, 0.2))
+        commander.reset_task(variant)
+        commander.set_policy(imitation_weights(variant))
+        started = time.monotonic()
+        result = commander.run_episode(duration=1.0)
+        wall = time.monotonic() - started
+        assert result.ticks == 50 and result.fault == "", result.fault
+        assert wall > 1.2  # the ticks really ran behind the 1 s of wall time they stand for
+        assert result.command_timeouts <= 2
+    finally:
+        commander.close()
+        rclpy.try_shutdown(context=context)
+        policy.stop()
+        sim.stop()
+
+
 def test_a_policy_with_non_finite_actions_ends_alike_in_process_and_over_ros(system):
     """A NaN command was zeroed in-process but dropped (and watchdog-faulted) over ROS: the two paths gave
     different episodes for one policy. Now both apply the recorder's rule: no valid command, the safe stop,

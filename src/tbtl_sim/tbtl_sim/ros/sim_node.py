@@ -304,6 +304,7 @@ class SimNode(Node):
             else:
                 self._publish_tick(k, recorder.times[k])
                 next_wall += physics.control_period
+                self._take_commands(0.0)  # a tick running late still reads the commands that arrived
                 while (remaining := next_wall - time.monotonic()) > 0.0:
                     self._take_commands(remaining)
                 command = self._fresh_latest_command()
