@@ -5,23 +5,30 @@ import sys
 import threading
 from pathlib import Path
 
+import numpy as np
 import pytest
 import rclpy
 from action_msgs.msg import GoalStatus
 from ros_support import command, new_domain_id, node_process, start_policy, start_sim, wait_until
 
-from tbtl_learner.core.artifacts import load_latent_skills, load_policies
+from tbtl_learner.core.artifacts import load_latent_skills, load_policies, save_contextual
+from tbtl_learner.core.contextual import fit_contextual
+from tbtl_learner.core.evaluation import InProcessEvaluator, RolloutJob
 from tbtl_learner.core.rollout import InProcessRollout
-from tbtl_learner.ros.commander import GoalSender, call_service, init_context
+from tbtl_learner.core.sources import imitation_sources
+from tbtl_learner.ros.commander import EpisodeCommander, GoalSender, call_service, init_context, task_spec
 from tbtl_msgs.action import Learn
-from tbtl_msgs.msg import LearningProgress
-from tbtl_msgs.srv import DescribeLatentSkills
+from tbtl_msgs.msg import LearningProgress, TaskSpec
+from tbtl_msgs.srv import ContextualPolicy, DescribeLatentSkills
+from tbtl_policy.core.network import weights_from_message_fields
 from tbtl_sim.core.physics import PhysicsConfig, StringModel
-from tbtl_sim.core.tasks import target_variants
+from tbtl_sim.core.tasks import source_variants, target_variants
 
 pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parents[1]
+FIELDS = ("basis_count", "actuator_count", "theta", "psi", "basis_first_centre", "basis_last_centre", "basis_width",
+          "control_period")  # of PolicyWeights
 
 
 def send(client: GoalSender, goal: Learn.Goal, timeout: float = 120.0):
@@ -180,4 +187,53 @@ def test_the_learner_learns_in_the_world_of_the_shared_parameter_file(tmp_path):
     finally:
         client.close()
         for process in reversed(nodes):
+            process.stop()
+
+
+def test_the_contextual_policy_service_gives_a_task_specs_zero_shot_policy_that_runs_on_the_sim(tmp_path):
+    """contextual_policy: the learner node answers a TaskSpec with W(c) of the family's contextual weights (here
+    fitted to four imitation reach sources); the policy goes to the sim node as it comes and scores there as it
+    does in-process. Bad requests are refused with the reason."""
+    sources = imitation_sources("reach", 4, cache=tmp_path / "sources")
+    evaluator = InProcessEvaluator()
+    contextual = fit_contextual("reach", source_variants("reach", 4), np.asarray(sources.source_weights), evaluator)
+    save_contextual(contextual, tmp_path / "contextual" / "contextual_reach.npz")
+    domain = new_domain_id()
+    sim, policy = start_sim(domain, tmp_path), start_policy(domain, tmp_path)
+    learner = node_process([*command("learner_node", "tbtl_learner.ros.learner_node"), "--ros-args",
+                           "-p", f"contextual_dir:={tmp_path / 'contextual'}"], domain, tmp_path, "learner_node")
+    context = init_context(domain)
+    node = rclpy.create_node("contextual_test", context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    threading.Thread(target=executor.spin, daemon=True).start()
+    client = node.create_client(ContextualPolicy, "/tbtl/contextual_policy")
+    commander = EpisodeCommander(context=context)
+    try:
+        variant = target_variants("reach", 30)[29]
+        response = call_service(client, ContextualPolicy.Request(task=task_spec(variant)), timeout=30.0)
+        assert response.success, response.message
+        assert response.regression == contextual.regression
+        assert response.weights_file == str(tmp_path / "contextual" / "contextual_reach.npz")
+        weights = weights_from_message_fields(**{f: getattr(response.weights, f) for f in FIELDS}).weights
+        assert np.allclose(weights, contextual.weights_for([variant])[0])
+        commander.wait_for_servers(30.0)
+        commander.reset_task(variant)
+        commander.set_policy(weights)
+        over_ros = commander.run_episode()
+        in_process = evaluator.evaluate([RolloutJob(variant, weights)])[0]
+        assert over_ros.success == in_process.success and abs(over_ros.cost - in_process.cost) < 1e-6
+        refused = call_service(client, ContextualPolicy.Request(task=TaskSpec(
+            family="reach", parameter_names=["target_x", "target_z"], parameter_values=[0.9, 0.0])), timeout=10.0)
+        assert not refused.success and "outside its range" in refused.message
+        missing = call_service(client, ContextualPolicy.Request(task=task_spec(target_variants("bic", 1)[0])),
+                               timeout=10.0)
+        assert not missing.success and "no artifact at" in missing.message and "contextual_bic.npz" in missing.message
+    finally:
+        commander.close()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        evaluator.close()
+        for process in (learner, policy, sim):
             process.stop()

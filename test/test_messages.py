@@ -4,7 +4,7 @@ import numpy as np
 
 from tbtl_msgs.action import Learn, RunEpisode
 from tbtl_msgs.msg import ArmState, EpisodeResult, LearningProgress, PolicyWeights, TaskSpec
-from tbtl_msgs.srv import DescribeLatentSkills, LoadLatentSkills, ResetTask, SaveLatentSkills, SetPolicy
+from tbtl_msgs.srv import ContextualPolicy, DescribeLatentSkills, LoadLatentSkills, ResetTask, SaveLatentSkills, SetPolicy
 from tbtl_policy.core.network import weights_from_message_fields, weights_to_message_fields
 
 
@@ -21,7 +21,7 @@ def test_all_interfaces_exist():
     TaskSpec(family="bic", parameter_names=["string_length", "ball_mass"], parameter_values=[0.3, 0.1])
     EpisodeResult(cost=-1.0, success=True)
     LearningProgress(run_id="bic__tensor__0")
-    for srv in (ResetTask, SetPolicy, SaveLatentSkills, LoadLatentSkills, DescribeLatentSkills):
+    for srv in (ResetTask, SetPolicy, SaveLatentSkills, LoadLatentSkills, DescribeLatentSkills, ContextualPolicy):
         srv.Request(), srv.Response()
     for action in (RunEpisode, Learn):
         action.Goal(), action.Result(), action.Feedback()

@@ -17,6 +17,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/SaveLatentSkills.srv"
   "srv/LoadLatentSkills.srv"
   "srv/DescribeLatentSkills.srv"
+  "srv/ContextualPolicy.srv"
   "action/RunEpisode.action"
   "action/Learn.action"
   DEPENDENCIES std_msgs builtin_interfaces

@@ -159,7 +159,7 @@ def test_best_source_initialisation_starts_every_target_from_its_best_source(met
         assert all(np.array_equal(ref, goal) for ref in learner.reference)
     else:
         picked = learner.task_weights
-        assert np.allclose(picked, np.asarray(learner._choices)[[2, 2]])
+        assert np.allclose(picked, learner._picked[[2, 2]])
     assert learner.step(_DistanceEvaluator(goal)).phase in ("s", "w")  # then the method's own search
 
 
@@ -277,3 +277,70 @@ def test_shaped_exploration_favours_the_latent_skills_span():
     assert np.allclose(learner.shape @ outside, 0.25 * outside)
     w = learner._candidate_policies(inside, 0)[0][1]  # the W step of y = that skill is the skill itself
     assert np.allclose((w - learner.reference[0]) / RBF_PD.row_scales, latent[:, :, 0])
+
+
+def test_shaped_first_steps_in_the_latent_span_from_the_best_source_then_searches_w_from_the_incumbents():
+    """Ours with latent_generations: after the pick, every candidate is the best source plus L x3 ds (a step
+    in the latent skills' span); after that many generations the full-W search starts at each task's
+    incumbent; the budget is still spent to the rollout."""
+    sources = imitation_sources("reach", 4)
+    goal = repair(sources.source_weights[2])[0]
+    learner = TransferLearner(target_variants("reach", 2), LearnConfig(method="shaped", budget=157, seed=0,
+                                                                        s_init="best", latent_generations=2),
+                              sources)
+    evaluator = _DistanceEvaluator(goal)
+    learner.step(evaluator)  # the pick
+    assert learner.phase == "s"
+    picked = [w.copy() for w in learner.reference]
+    latent = np.asarray(sources.latent)
+    skills = np.stack([latent[:, :, k].ravel() for k in range(latent.shape[2])], axis=1)
+    for x in learner.es[0].ask():
+        step = (learner._candidate_policies(np.asarray(x), 0)[0][1] - picked[0]).ravel()
+        assert np.allclose(skills @ np.linalg.lstsq(skills, step, rcond=None)[0], step, atol=1e-9)
+    learner.step(evaluator)
+    learner.step(evaluator)
+    assert learner.phase == "w"
+    assert all(np.array_equal(r, w) for r, w in zip(learner.reference, learner.best_weights))
+    assert learner.run(evaluator).rollouts_used == 157
+
+
+def test_a_given_start_is_rolled_out_first_and_is_each_targets_first_incumbent():
+    """s_init=given (e.g. contextual weights): the first generation rolls out each target's start (T rollouts,
+    charged) and the search then steps from it."""
+    sources = imitation_sources("reach", 4)
+    targets = target_variants("reach", 2)
+    starts = np.array([repair(w)[0] for w in sources.source_weights[[3, 1]]])
+    learner = TransferLearner(targets, LearnConfig(method="shaped", budget=100, seed=0, s_init="given"),
+                              sources, start_weights=starts)
+    progress = learner.step(_DistanceEvaluator(starts[0]))
+    assert progress.phase == "pick" and progress.rollouts_used == 2
+    assert np.array_equal(learner.best_weights[0], starts[0]) and learner.best_cost[0] == 0.0
+    assert all(np.array_equal(r, w) for r, w in zip(learner.reference, starts))
+    with pytest.raises(ValueError, match=r"start_weights of shape \(2, 28, 2\)"):
+        TransferLearner(targets, LearnConfig(method="direct", s_init="given"), sources, start_weights=starts[:1])
+    with pytest.raises(ValueError, match="s_init=given is for direct and shaped"):
+        LearnConfig(method="tensor", s_init="given")
+
+
+def test_shaped_with_a_tensor_share_runs_tensor_best_first_then_the_full_w_from_the_incumbents():
+    """Ours with tensor_share: Tensor-best's generations (the pick over the sources' task weights, then s and L)
+    until that share of the budget is used, then CMA-ES on W from each task's incumbent, its shape from the
+    learned L; the budget is still spent to the rollout."""
+    sources = imitation_sources("reach", 4)
+    goal = repair(sources.source_weights[1])[0]
+    config = LearnConfig(method="shaped", budget=157, seed=0, s_init="best", tensor_share=0.5, s_generations=2,
+                         l_generations=1)
+    learner = TransferLearner(target_variants("reach", 2), config, sources)
+    tensor_best = TransferLearner(target_variants("reach", 2), LearnConfig(
+        method="tensor", budget=157, seed=0, s_init="best", s_generations=2, l_generations=1), sources)
+    evaluator = _DistanceEvaluator(goal)
+    phases = []
+    while learner._tensor_stage:
+        before = learner.rollouts_used
+        progress = learner.step(evaluator)
+        phases.append(progress.phase)
+        assert tensor_best.step(evaluator).mean_cost == progress.mean_cost  # the same generations as Tensor-best
+        assert before < 0.5 * 157
+    assert phases[:4] == ["pick", "s", "s", "l"] and learner.phase == "w"
+    assert all(np.array_equal(r, w) for r, w in zip(learner.reference, learner.best_weights))
+    assert learner.run(evaluator).rollouts_used == 157

@@ -1,8 +1,9 @@
 """Artifacts: ``.npz`` files with arrays and a JSON ``metadata`` entry, written atomically.
 
-Two kinds: ``latent_skills`` (L, the sources' task weights U3 and their policies, with families,
-task parameters, D, A, K, ranks, seed and code version) and ``policies`` (learned policies
-T x D x A with their metadata). Loading checks kind, shapes and finiteness and raises
+Three kinds: ``latent_skills`` (L, the sources' task weights U3 and their policies, with families,
+task parameters, D, A, K, ranks, seed and code version), ``policies`` (learned policies
+T x D x A with their metadata) and ``contextual_weights`` (a family's regression W(c),
+:mod:`tbtl_learner.core.contextual`). Loading checks kind, shapes and finiteness and raises
 ``ValueError`` saying what is wrong.
 """
 
@@ -16,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tbtl_learner.core.contextual import REGRESSIONS, ContextualWeights
 from tbtl_learner.core.latent_skills import LatentSkills
 
 FORMAT_VERSION = 1
@@ -96,3 +98,23 @@ def load_policies(path: str | Path) -> tuple[np.ndarray, dict]:
     if w is None or w.ndim != 3 or not np.isfinite(w).all():
         raise ValueError(f"{path}: 'weights' must be a finite T x D x A array")
     return w, metadata
+
+
+def save_contextual(weights: ContextualWeights, path: str | Path) -> Path:
+    return save_npz(path, {"kind": "contextual_weights", "family": weights.family, "regression": weights.regression,
+                           "ridge": weights.ridge, "length_scale": weights.length_scale, "policy": weights.policy,
+                           "selection": weights.selection},
+                    parameters=weights.parameters, search_weights=weights.search_weights)
+
+
+def load_contextual(path: str | Path) -> ContextualWeights:
+    metadata, arrays = load_npz(path, "contextual_weights")
+    c, y = arrays.get("parameters"), arrays.get("search_weights")
+    if c is None or y is None or c.ndim != 2 or y.ndim != 2 or len(c) != len(y) or not (
+            np.isfinite(c).all() and np.isfinite(y).all()):
+        raise ValueError(f"{path}: 'parameters' (P x n) and 'search_weights' (P x m) must be finite and match")
+    if metadata.get("regression") not in REGRESSIONS:
+        raise ValueError(f"{path}: unknown regression {metadata.get('regression')!r}")
+    return ContextualWeights(metadata["family"], metadata["regression"], c, y, float(metadata["ridge"]),
+                             float(metadata["length_scale"]), metadata.get("policy", "rbf_pd"),
+                             metadata.get("selection", {}))

@@ -16,10 +16,13 @@ rollouts, by one of the methods of paper Sec. 4.2:
   solution (its ES mean) is sparse-coded in the shared basis L (L1 around the task's own solution,
   weighted by the ES's curvature) and L is updated in closed form over the sources and the targets
   (:mod:`tbtl_learner.core.ella`); L starts from the sources;
-* ``shaped`` (ours): per task, CMA-ES on the full W (as direct), its initial covariance shaped by
-  the sources' latent skills: steps in their span (search units) at ``sigma_w``, steps outside it
-  at ``complement_scale * sigma_w``, so exploration favours the latent skills without being
-  confined to them; with ``s_init="best"`` it starts from each target's best source;
+* ``shaped`` (ours): per task, from the target's best source (``s_init="best"``), first
+  ``latent_generations`` generations of CMA-ES on a step in the span of the sources' latent skills,
+  ``W = W_best + L x3 ds`` (K parameters: quick early gains, the exact source kept), then CMA-ES on
+  the full W (as direct) from the task's incumbent, its initial covariance shaped by the latent
+  skills: steps in their span (search units) at ``sigma_w``, steps outside it at
+  ``complement_scale * sigma_w``, so exploration favours the latent skills without being confined
+  to them;
 * ``mtl``: constructive multi-task learning of the *source* tasks (Sec. 3.3): the factors G, U1,
   U2, U3 of their Tucker factorisation (initialised by HOSVD) are searched together, every
   candidate multiplied out (Eq. 5) and rolled out on every task, with L1 on U3 and L2 on the
@@ -96,7 +99,8 @@ class LearnConfig:
     s_generations: int = 6  # generations of a phase on s
     l_generations: int = 3  # generations of a phase on L
     s_init: str = "random"  # matrix/tensor/direct: "random" source (Algorithm 1) or the "best" source per target;
-    # direct also "own": target t starts from source t (refining sources on their own tasks)
+    # direct also "own": target t starts from source t (refining sources on their own tasks);
+    # direct and shaped also "given": from the start_weights handed to the learner (e.g. contextual weights)
     weight_decay: float = 1e-3
     latent_init_scale: float = 0.3  # latent: std of the random L, in row-scale units
     sigma_f: float = 0.1  # mtl: sigma0 on the factors, in units of each factor's initial spread
@@ -104,6 +108,8 @@ class LearnConfig:
     mtl_l2: float = 1e-3  # mtl: weight of |G|^2 + |U1|^2 + |U2|^2
     keep_in: float = 0.0  # ours: weight of the catch term at the episode's end in the fitness (0: the paper's cost)
     complement_scale: float = 0.3  # shaped (ours): exploration outside the latent skills' span, relative to inside
+    latent_generations: int = 0  # shaped (ours): generations on a step in the latent span before the full W
+    tensor_share: float = 0.0  # shaped (ours): share of the budget spent as Tensor(-best) before the full W
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -113,10 +119,15 @@ class LearnConfig:
         if self.rank < 1:
             raise ValueError(f"rank must be >= 1, got {self.rank}")
         policy_class(self.policy)  # raises on an unknown class
-        if self.s_init not in ("random", "best", "own"):
-            raise ValueError(f"s_init must be random, best or own, got {self.s_init!r}")
-        if self.s_init == "own" and self.method not in ("direct", "shaped"):
-            raise ValueError(f"s_init=own is for direct (each target from its own source), not {self.method}")
+        if self.s_init not in ("random", "best", "own", "given"):
+            raise ValueError(f"s_init must be random, best, own or given, got {self.s_init!r}")
+        if self.s_init in ("own", "given") and self.method not in ("direct", "shaped"):
+            raise ValueError(f"s_init={self.s_init} is for direct and shaped (a start policy per target), "
+                             f"not {self.method}")
+        if not 0.0 <= self.tensor_share < 1.0:
+            raise ValueError(f"tensor_share must be in [0, 1), got {self.tensor_share}")
+        if self.latent_generations < 0:
+            raise ValueError(f"latent_generations must be >= 0, got {self.latent_generations}")
         if not self.complement_scale > 0:
             raise ValueError(f"complement_scale must be > 0, got {self.complement_scale}")
         for name in ("sigma_w", "sigma_s", "sigma_l"):
@@ -158,9 +169,11 @@ class LearnResult:
 
 
 class TransferLearner:
-    """Learns ``targets`` by ``config.method``; ``sources`` is needed by direct, matrix and tensor."""
+    """Learns ``targets`` by ``config.method``; ``sources`` is needed by direct, matrix and tensor;
+    ``start_weights`` (T x D x A) by ``s_init="given"``."""
 
-    def __init__(self, targets: list[TaskVariant], config: LearnConfig, sources: LatentSkills | None = None) -> None:
+    def __init__(self, targets: list[TaskVariant], config: LearnConfig, sources: LatentSkills | None = None,
+                 start_weights: np.ndarray | None = None) -> None:
         if not targets:
             raise ValueError("at least one target task is needed")
         if config.method in ("direct", "matrix", "tensor", "mtl", "pg_ella", "shaped") and sources is None:
@@ -189,6 +202,8 @@ class TransferLearner:
         self.latent: np.ndarray | None = None
         self.task_weights: np.ndarray | None = None
         coefficients = None
+        # shaped with tensor_share: Tensor's alternation on s and L first, then the full W
+        self._tensor_stage = config.method == "shaped" and config.tensor_share > 0
         if config.method == "mtl":
             if len(sources.source_weights) != T:
                 raise ValueError(f"mtl learns the sources' own {len(sources.source_weights)} tasks; got {T} targets")
@@ -211,19 +226,28 @@ class TransferLearner:
             self._ella_sigma = [config.sigma_w] * T
             self._ella_slot = [None] * T  # each target's index in ella_alphas once it has a solution
             self.phase = "w"
-        elif config.method in ("scratch", "direct", "shaped"):
+        elif config.method in ("scratch", "direct") or (config.method == "shaped" and not self._tensor_stage):
             if config.method == "shaped":
-                self.shape = self._exploration_shape(sources)
+                self.shape = self._exploration_shape(sources.latent)
+                self.latent = np.array(sources.latent)
+                self.s_scale = np.maximum(np.asarray(sources.source_task_weights).std(axis=0), 1e-6)
             if config.method == "scratch":
                 self.reference = [pc.default.copy() for _ in range(T)]
             else:
                 if config.s_init == "own" and len(sources.source_weights) != T:
                     raise ValueError(f"s_init=own needs one source per target; got {len(sources.source_weights)} "
                                      f"sources for {T} targets")
-                picks = (np.arange(T) if config.s_init == "own"
-                         else self.rng.integers(len(sources.source_weights), size=T))
-                self.reference = [pc.repair(sources.source_weights[j])[0] for j in picks]
-            self.phase = "w"
+                if config.s_init == "given":
+                    if start_weights is None or np.shape(start_weights) != (T, *pc.shape):
+                        raise ValueError(f"s_init=given needs start_weights of shape {(T, *pc.shape)}, got "
+                                         f"{None if start_weights is None else np.shape(start_weights)}")
+                    starts = np.asarray(start_weights, dtype=float)
+                else:
+                    picks = (np.arange(T) if config.s_init == "own"
+                             else self.rng.integers(len(sources.source_weights), size=T))
+                    starts = np.asarray(sources.source_weights)[picks]
+                self.reference = [pc.repair(w)[0] for w in starts]
+            self.phase = "s" if config.method == "shaped" and config.latent_generations else "w"
         else:
             self.latent, coefficients = self._initial_basis(sources)
             k = self.latent.shape[2]
@@ -241,14 +265,21 @@ class TransferLearner:
         self._next_phase = self.phase
         if config.s_init == "best" and config.method in ("direct", "matrix", "tensor", "shaped"):
             # One generation that tries every source on every target and starts each target from its best.
-            self._choices = (self._source_policies(sources) if config.method in ("direct", "shaped")
-                             else coefficients)
+            on_w = config.method == "direct" or (config.method == "shaped" and not self._tensor_stage)
+            choices = self._source_policies(sources) if on_w else [contract(self.latent, s) for s in coefficients]
+            self._choices = [list(choices) for _ in range(T)]
+            self._picked = np.asarray(choices if on_w else coefficients)
+            self.phase = "pick"
+        elif config.s_init == "given":
+            # One generation that rolls out each target's given start: its incumbent from the first rollout.
+            self._choices = [[w] for w in self.reference]
+            self._picked = None
             self.phase = "pick"
         self._start_phase()
         if self.phase == "pick" and self._generation_size() > config.budget:
             raise ValueError(f"a budget of {config.budget} rollouts is less than the {self._generation_size()} "
-                             f"rollouts of s_init=best's first generation ({len(self._choices)} sources x {T} "
-                             f"target(s)); give at least that many")
+                             f"rollouts of s_init={config.s_init}'s first generation ({len(self._choices[0])} "
+                             f"start(s) x {T} target(s)); give at least that many")
 
     def _source_policies(self, sources: LatentSkills) -> np.ndarray:
         """direct: the source policies (repaired) a target may start from."""
@@ -261,7 +292,7 @@ class TransferLearner:
     # ------------------------------------------------------------------ bases
     def _initial_basis(self, sources: LatentSkills | None) -> tuple[np.ndarray, np.ndarray | None]:
         cfg = self.config
-        if cfg.method == "tensor":
+        if cfg.method in ("tensor", "shaped"):
             return np.array(sources.latent), np.array(sources.source_task_weights)
         if cfg.method == "matrix":
             scales = self.policy_class.row_scales
@@ -303,7 +334,7 @@ class TransferLearner:
             self.es = [self._new_es(np.zeros(self.policy_class.rows * 2), sigma) for sigma in sigmas]
         elif self.phase == "s":
             if self._es_s is None:
-                self.s_reference = self.task_weights.copy()
+                self.s_reference = None if self.task_weights is None else self.task_weights.copy()  # shaped: none
                 self._es_s = [self._new_es(np.zeros(len(self.s_scale)), cfg.sigma_s) for _ in range(T)]
             self.es = self._es_s
         else:
@@ -372,19 +403,21 @@ class TransferLearner:
             latent = self.l_reference + self.l_scale * x.reshape(self.latent.shape)
             return [(t, contract(latent, self.task_weights[t])) for t in range(len(self.targets))]
         if self.phase == "s":
+            if self.config.method == "shaped" and not self._tensor_stage:  # a step in the latent span, best source
+                return [(es_index, self.reference[es_index] + contract(self.latent, self.s_scale * x))]
             return [(es_index, contract(self.latent, self.s_reference[es_index] + self.s_scale * x))]
         pc = self.policy_class
         if self.config.method == "shaped":
             x = self.shape @ x
         return [(es_index, self.reference[es_index] + pc.row_scales * x.reshape(2, pc.rows).T)]
 
-    def _exploration_shape(self, sources: LatentSkills) -> np.ndarray:
+    def _exploration_shape(self, latent: np.ndarray) -> np.ndarray:
         """shaped (ours): the map B of a search point y to a W step in search units, x = B y, so that
         CMA-ES's initial covariance sigma_w^2 B^2 explores the span of the sources' latent skills (in
         search units) at full scale and its complement at ``complement_scale``: it favours the latent
         skills without being confined to them (y is a W step in every other respect)."""
         pc = self.policy_class
-        latent = np.asarray(sources.latent) / pc.row_scales[:, :, None]  # D x A x K, search units
+        latent = np.asarray(latent) / pc.row_scales[:, :, None]  # D x A x K, search units
         skills = np.stack([latent[:, :, k].T.ravel() for k in range(latent.shape[2])], axis=1)  # (A D) x K
         u, singular, _ = np.linalg.svd(skills, full_matrices=False)
         span = u[:, singular > 1e-9 * singular.max()]
@@ -393,7 +426,7 @@ class TransferLearner:
 
     def _generation_size(self) -> int:
         if self.phase == "pick":
-            return len(self._choices) * len(self.targets)
+            return sum(len(choices) for choices in self._choices)
         if self.phase in ("l", "f"):
             return self.es[0].popsize * len(self.targets)
         return sum(es.popsize for es in self.es)
@@ -487,29 +520,29 @@ class TransferLearner:
 
     def _pick(self, evaluator: Evaluator) -> Progress:
         """s_init = best: every source (its task weights, or its policy for direct) on every target; each
-        target starts from the source with the lowest penalised cost."""
+        target starts from the source with the lowest penalised cost. s_init = given: each target's given
+        start, rolled out once (its first incumbent)."""
         cfg = self.config
         pc = self.policy_class
-        T, P = len(self.targets), len(self._choices)
         jobs, policies = [], []
-        for t in range(T):
-            for choice in self._choices:
-                w = choice if cfg.method in ("direct", "shaped") else contract(self.latent, choice)
-                w, excess = pc.repair(w)
-                policies.append((t, w, excess))
+        for t, choices in enumerate(self._choices):
+            for c, choice in enumerate(choices):
+                w, excess = pc.repair(choice)
+                policies.append((t, c, w, excess))
                 jobs.append(RolloutJob(self.targets[t], w, cfg.policy))
         results = evaluator.evaluate(jobs)
-        fitness = np.zeros((T, P))
+        fitness = np.full((len(self.targets), max(len(c) for c in self._choices)), np.inf)
         costs = []
-        for k, ((t, w, excess), result) in enumerate(zip(policies, results)):
+        for (t, c, w, excess), result in zip(policies, results):
             j, objective = self._record(t, w, result)
             costs.append(j)
-            fitness[t, k % P] = objective + excess + pc.weight_penalty(w, cfg.weight_decay)
+            fitness[t, c] = objective + excess + pc.weight_penalty(w, cfg.weight_decay)
         picks = fitness.argmin(axis=1)
-        if cfg.method in ("direct", "shaped"):
-            self.reference = [self._choices[j].copy() for j in picks]
-        else:
-            self.task_weights = self._choices[picks].copy()
+        on_w = cfg.method == "direct" or (cfg.method == "shaped" and not self._tensor_stage)
+        if self._picked is not None and on_w:  # given: each target keeps its start
+            self.reference = [self._picked[j].copy() for j in picks]
+        elif self._picked is not None:
+            self.task_weights = self._picked[picks].copy()
         mean_cost = self._account(costs)
         progress = Progress(self.generation, "pick", self.rollouts_used, mean_cost,
                             float(self.best_cost.min()), float(self.best_success.mean()),
@@ -526,6 +559,20 @@ class TransferLearner:
             self._ella_round()
             return
         if self.phase in ("w", "f"):
+            return
+        if self._tensor_stage and self.rollouts_used >= self.config.tensor_share * self.config.budget:
+            # Tensor's stage is over: the full W from each task's incumbent, exploring the learned L's span
+            self.shape = self._exploration_shape(self.latent)
+            self.reference = [w.copy() for w in self.best_weights]
+            self._tensor_stage = False
+            self.phase = "w"
+            self._start_phase()
+            return
+        if self.phase == "s" and self.config.method == "shaped" and not self._tensor_stage:
+            if self._phase_generations >= self.config.latent_generations:
+                self.reference = [w.copy() for w in self.best_weights]  # each task's incumbent
+                self.phase = "w"
+                self._start_phase()
             return
         if self.phase == "s" and self._phase_generations >= self.config.s_generations:
             self.task_weights = np.array([self.s_reference[t] + self.s_scale * np.asarray(es.mean)

@@ -9,7 +9,10 @@
   generation; cancel stops after the current generation and saves a checkpoint; sending the same
   goal again (same family, method, seed) resumes from it. Results go to ``runs_dir/RUN_ID/``:
   ``checkpoint.pkl``, ``policies.npz``, ``latent_skills.npz``.
-* Services ``save_latent_skills``, ``load_latent_skills``, ``describe_latent_skills``.
+* Services ``save_latent_skills``, ``load_latent_skills``, ``describe_latent_skills``;
+  ``contextual_policy`` (tbtl_msgs/ContextualPolicy): the zero-shot policy W(c) of a TaskSpec from its
+  family's contextual task weights (``contextual_dir/contextual_FAMILY.npz``, written by
+  ``python -m tbtl_learner.study contextual``), ready for the sim's ``set_policy``.
 * Start-up episodes: with ``episodes_on_start`` > 0 it imitates computed demonstrations of the
   first source variants of ``family`` and runs them over ROS through the EpisodeCommander; with
   ``record_best`` the best one is written as a rosbag2 bag.
@@ -30,7 +33,7 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
-from tbtl_learner.core.artifacts import load_latent_skills, save_latent_skills
+from tbtl_learner.core.artifacts import load_contextual, load_latent_skills, save_latent_skills
 from tbtl_learner.core.demonstrations import imitation_policy
 from tbtl_learner.core.latent_skills import LatentSkills
 from tbtl_learner.core.rollout import InProcessRollout
@@ -40,12 +43,13 @@ from tbtl_learner.ros.bags import write_episode_bag
 from tbtl_learner.ros.commander import EpisodeCommander, EpisodeError
 from tbtl_learner.ros.evaluators import make_evaluator
 from tbtl_msgs.action import Learn
-from tbtl_msgs.msg import LearningProgress
-from tbtl_msgs.srv import DescribeLatentSkills, LoadLatentSkills, SaveLatentSkills
+from tbtl_msgs.msg import LearningProgress, PolicyWeights
+from tbtl_msgs.srv import ContextualPolicy, DescribeLatentSkills, LoadLatentSkills, SaveLatentSkills
+from tbtl_policy.core.network import weights_to_message_fields
 from tbtl_policy.ros.lifecycle import run_node
 from tbtl_sim.core.families import FAMILIES
 from tbtl_sim.core.physics import PhysicsConfig
-from tbtl_sim.core.tasks import source_variants
+from tbtl_sim.core.tasks import TaskVariant, source_variants
 from tbtl_sim.core.worlds import make_world
 from tbtl_sim.ros.parameters import WORLD_PARAMETERS, check_ranges, declare, double, integer, physics_config, text
 
@@ -58,6 +62,8 @@ PARAMETERS = {
     "record_best": text("bag folder for the best start-up episode (\"\" = no bag)", ""),
     "server_timeout": double("s to wait for the sim and policy servers", 30.0, 0.1, 3600.0),
     "runs_dir": text("folder of learning runs (checkpoints, policies, latent skills)", "out/runs"),
+    "contextual_dir": text("folder of contextual task weights contextual_FAMILY.npz (contextual_policy)",
+                           "results/study"),
     "ros_workers": ([""], ParameterDescriptor(
         description="namespaces of the sim+policy pairs the ros evaluator spreads rollouts over "
                     "([\"\"] = the pair in this node's namespace), e.g. [/w0, /w1] (scripts/ros_workers.sh)",
@@ -78,6 +84,7 @@ class LearnerNodeConfig:
     record_best: str
     server_timeout: float
     runs_dir: Path
+    contextual_dir: Path
     ros_workers: tuple[str, ...]  # () = the pair in this node's namespace
     ray_address: str | None
     pool_workers: int | None  # None = one per core
@@ -90,6 +97,7 @@ def learner_config(values: dict) -> LearnerNodeConfig:
     check_ranges(values, PARAMETERS)
     return LearnerNodeConfig(physics_config(values), values["family"], int(values["episodes_on_start"]),
                              values["record_best"], float(values["server_timeout"]), Path(values["runs_dir"]),
+                             Path(values["contextual_dir"]),
                              tuple(name for name in values["ros_workers"] if name), values["ray_address"] or None,
                              int(values["pool_workers"]) or None)
 
@@ -128,6 +136,7 @@ class LearnerNode(Node):
         self.create_service(SaveLatentSkills, "save_latent_skills", self._on_save, callback_group=group)
         self.create_service(LoadLatentSkills, "load_latent_skills", self._on_load, callback_group=group)
         self.create_service(DescribeLatentSkills, "describe_latent_skills", self._on_describe, callback_group=group)
+        self.create_service(ContextualPolicy, "contextual_policy", self._on_contextual_policy, callback_group=group)
         self.done = threading.Event()
         self.worker = threading.Thread(target=self._start_up_episodes, daemon=True)
         self.worker.start()
@@ -185,6 +194,22 @@ class LearnerNode(Node):
             response.success, response.message = False, str(error)
             return response
         response.success, response.message, response.description = True, "loaded", self.skills.describe()
+        return response
+
+    def _on_contextual_policy(self, request, response):
+        spec = request.task
+        path = Path(request.weights_file or self.config.contextual_dir / f"contextual_{spec.family}.npz")
+        response.weights_file = str(path)
+        try:
+            variant = TaskVariant.from_named(spec.family, spec.parameter_names, spec.parameter_values)
+            contextual = load_contextual(path)
+            weights = contextual.weights_for([variant])[0]
+        except ValueError as error:
+            response.success, response.message = False, str(error)
+            return response
+        response.weights = PolicyWeights(**weights_to_message_fields(weights, self.config.physics.control_period))
+        response.regression = contextual.regression
+        response.success, response.message = True, f"zero-shot policy of {variant.family} {variant.named()}"
         return response
 
     def _on_describe(self, request, response):

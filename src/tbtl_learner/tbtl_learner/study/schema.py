@@ -69,13 +69,14 @@ class Scale:
     curriculum_seeds: tuple[int, ...] = (2, 3, 4, 5, 6)
     sweep_budgets: tuple[int, ...] = (500, 4000)  # the budget sweep's budgets besides ``budget``
     sweep_seeds: tuple[int, ...] = (2, 3, 4)
+    contextual_variants: int = 20  # held-out variants per family of the contextual weights' study
 
 
 FULL = Scale()
 QUICK = Scale(name="quick", targets=1, budget=40, seeds=(0,), sources=4, refine_budget=120, fcnn_evaluations=300,
               clone_refine_round=10, clone_refine_cap=20,
               curriculum_targets=2, curriculum_pretrain=240, curriculum_budget=160, curriculum_seeds=(0,),
-              sweep_budgets=(24, 60), sweep_seeds=(0,))
+              sweep_budgets=(24, 60), sweep_seeds=(0,), contextual_variants=2)
 
 
 LABELS = {"scratch": "Scratch", "direct": "Direct", "matrix": "Matrix", "tensor": "Tensor",

@@ -1,0 +1,82 @@
+"""Contextual task weights, measured: zero-shot policies for unseen variants, then fine-tuning from them.
+
+For every family: its contextual weights W(c) are fitted to the study's sources (16 refined policies
+of its source variants; :mod:`tbtl_learner.core.contextual`, the regression chosen by its selection
+rule on the sources alone). The held-out variants are target variants no other experiment uses
+(variants 28 .. 28 + N - 1 of the family's 50; tuning used 0-7, the full scale 8-27). Zero-shot:
+each held-out variant's W(c) rolled out once. Fine-tuning, in groups of ``scale.targets`` variants,
+each group with the study's budget: Shaped (ours) from the zero-shot policies (``s_init="given"``,
+whose first generation is those rollouts) against Tensor (Algorithm 1, s from a random source) of
+the same family's sources. Reported per group: the rollouts until 90% of its tasks succeed (None if
+never). Written to ``<out>/contextual.json`` with the fitted weights (``contextual_<family>.npz``).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tbtl_learner.core.artifacts import save_contextual
+from tbtl_learner.core.contextual import fit_contextual
+from tbtl_learner.core.evaluation import Evaluator, RolloutJob
+from tbtl_learner.core.learning import LearnConfig, TransferLearner
+from tbtl_learner.core.sources import imitation_sources, refined_sources
+from tbtl_learner.study.schema import METHODS, Scale
+from tbtl_sim.core.families import FAMILIES
+from tbtl_sim.core.tasks import source_variants, target_variants
+
+CONTEXTUAL_FILE = "contextual.json"
+HELD_OUT_FIRST = 28  # the first target variant no other experiment uses
+FINE_TUNE = "shaped"  # the study's method label the zero-shot policies are fine-tuned by
+
+
+def first_at(history, share: float = 0.9) -> int | None:
+    """Rollouts used when at least ``share`` of a run's tasks first succeeded (None if never)."""
+    return next((p.rollouts_used for p in history if np.mean(p.task_success) >= share - 1e-9), None)
+
+
+def contextual_study(scale: Scale, evaluator: Evaluator, out: Path, cache: str | Path, log=print) -> dict:
+    started = time.perf_counter()
+    out.mkdir(parents=True, exist_ok=True)
+    families = {}
+    for family in FAMILIES:
+        imitation = imitation_sources(family, scale.sources, cache=cache, log=log)
+        skills = refined_sources(family, imitation, evaluator, scale.refine_budget, cache=cache, log=log)
+        contextual = fit_contextual(family, source_variants(family, scale.sources), np.asarray(skills.source_weights),
+                                    evaluator)
+        save_contextual(contextual, out / f"contextual_{family}.npz")
+        held = target_variants(family)[HELD_OUT_FIRST:HELD_OUT_FIRST + scale.contextual_variants]
+        zero_shot = contextual.weights_for(held)
+        results = evaluator.evaluate([RolloutJob(v, w) for v, w in zip(held, zero_shot)])
+        groups = []
+        method, policy, options = METHODS[FINE_TUNE]
+        for g, start in enumerate(range(0, len(held), scale.targets)):
+            targets = held[start:start + scale.targets]
+            ours = TransferLearner(targets, LearnConfig(method=method, policy=policy, budget=scale.budget, seed=g,
+                                                        **{**options, "s_init": "given"}),
+                                   skills, start_weights=zero_shot[start:start + scale.targets]).run(evaluator)
+            tensor = TransferLearner(targets, LearnConfig(method="tensor", budget=scale.budget, seed=g),
+                                     skills).run(evaluator)
+            groups.append({"variants": [v.named() for v in targets],
+                           "contextual": {"first_90_at": first_at(ours.history), "success": ours.success_rate,
+                                          "total_cost": ours.total_cost},
+                           "tensor": {"first_90_at": first_at(tensor.history), "success": tensor.success_rate,
+                                      "total_cost": tensor.total_cost}})
+        families[family] = {
+            "regression": contextual.regression, "selection": contextual.selection,
+            "held_out": [v.named() for v in held],
+            "zero_shot": [{"success": bool(r.success), "cost": float(r.cost)} for r in results],
+            "zero_shot_success": float(np.mean([r.success for r in results])), "groups": groups}
+        if log:
+            ours_90 = [g["contextual"]["first_90_at"] for g in groups]
+            tensor_90 = [g["tensor"]["first_90_at"] for g in groups]
+            log(f"contextual: {family}: {contextual.regression} regression, zero-shot success "
+                f"{families[family]['zero_shot_success']:.0%} on {len(held)} held-out variants; rollouts to 90% "
+                f"from it {ours_90}, Tensor {tensor_90}")
+    study = {"scale": scale.__dict__, "families": families, "fine_tune": FINE_TUNE, "budget": scale.budget,
+             "wall_s": time.perf_counter() - started}
+    (out / CONTEXTUAL_FILE).write_text(json.dumps(study))
+    return study

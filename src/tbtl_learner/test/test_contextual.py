@@ -1,0 +1,113 @@
+"""Contextual task weights (tbtl_learner.core.contextual): the regressions against hand-built policies."""
+
+import numpy as np
+import pytest
+
+from tbtl_learner.core.artifacts import load_contextual, save_contextual
+from tbtl_learner.core.contextual import fit_contextual, leave_one_out, normalised_parameters
+from tbtl_learner.core.policy_classes import POLICY_CLASSES
+from tbtl_sim.core.episode import EpisodeResult
+from tbtl_sim.core.tasks import TaskVariant, source_variants, target_variants
+
+RBF_PD = POLICY_CLASSES["rbf_pd"]
+
+DIRECTION_X = np.zeros(RBF_PD.shape)
+DIRECTION_X[3:8, 0] = 0.2  # m: a bump of Theta, x actuator
+DIRECTION_Z = np.zeros(RBF_PD.shape)
+DIRECTION_Z[10:14, 1] = -0.1
+
+
+def linear_policy(variant: TaskVariant) -> np.ndarray:
+    """A policy linear in the normalised task parameters (inside the stable gains: no repair)."""
+    c = normalised_parameters("reach", [variant])[0]
+    return RBF_PD.default + c[0] * DIRECTION_X + c[1] * DIRECTION_Z
+
+
+class _MatchEvaluator:
+    """Success iff a job's W is within 1e-3 (max abs) of ``truth(variant)``; cost = that distance."""
+
+    def __init__(self, truth) -> None:
+        self.truth = truth
+        self.jobs = 0
+
+    def evaluate(self, jobs):
+        self.jobs += len(jobs)
+        out = []
+        for j in jobs:
+            miss = float(np.abs(j.weights - self.truth(j.variant)).max())
+            out.append(EpisodeResult(j.variant.family, miss, 0.0, miss, miss < 1e-3, False, miss, miss, 600))
+        return out
+
+
+def test_normalised_parameters_use_the_family_ranges():
+    # reach: target_x in [-0.5, 0.5], target_z in [-0.4, 0.4]
+    c = normalised_parameters("reach", [TaskVariant("reach", (0.0, -0.4)), TaskVariant("reach", (0.25, 0.2))])
+    assert np.allclose(c, [[0.5, 0.0], [0.75, 0.75]])
+
+
+def test_nearest_and_linear_leave_one_out_by_hand():
+    c = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.9, 0.9]])
+    y = np.array([[1.0], [3.0], [5.0], [7.0]])
+    # nearest of (0,0) among the others is (1,0) (distance 1, tie with (0,1): the first); of (0.9,0.9): (1,0)
+    assert np.allclose(leave_one_out("nearest", c, y)[:, 0], [3.0, 7.0, 7.0, 3.0])
+    # an exactly linear y = 1 + 2 c1 + 4 c2 is predicted exactly when left out (no ridge)
+    y = 1 + 2 * c[:, :1] + 4 * c[:, 1:]
+    assert np.allclose(leave_one_out("linear", c, y, ridge=0.0), y)
+
+
+def test_the_kernel_regression_interpolates_its_tasks_and_falls_back_to_the_mean_far_away():
+    c = np.array([[0.1, 0.1], [0.5, 0.9], [0.9, 0.2]])
+    y = np.array([[1.0, 0.0], [0.0, 2.0], [4.0, 4.0]])
+    from tbtl_learner.core.contextual import _predict
+
+    assert np.allclose(_predict("kernel", c, y, c, 1e-9, 0.2), y, atol=1e-6)
+    assert np.allclose(_predict("kernel", c, y, np.array([[50.0, 50.0]]), 1e-9, 0.2), y.mean(axis=0))
+
+
+def test_the_selection_rule_picks_the_regression_that_solves_the_left_out_tasks():
+    """Sources linear in c: only the linear regression predicts a left-out source exactly, so it wins; the rule
+    spends 3 x 16 rollouts; the zero-shot policy of an unseen variant is then the true one."""
+    variants = source_variants("reach", 16)
+    evaluator = _MatchEvaluator(linear_policy)
+    contextual = fit_contextual("reach", variants, np.array([linear_policy(v) for v in variants]), evaluator)
+    assert contextual.regression == "linear" and evaluator.jobs == 48 == contextual.selection["rollouts"]
+    assert contextual.selection["candidates"]["linear"]["loo_success"] == 1.0
+    assert contextual.selection["candidates"]["nearest"]["loo_success"] == 0.0
+    unseen = target_variants("reach", 3)
+    assert np.allclose(contextual.weights_for(unseen), [linear_policy(v) for v in unseen], atol=2e-3)
+
+
+def test_the_nearest_task_wins_where_the_policies_are_not_smooth_in_c():
+    """Each source's policy is its own (not a function a smooth fit recovers); success only at the exact policy
+    of a task's nearest source: the rule picks nearest."""
+    variants = source_variants("reach", 8)
+    rng = np.random.default_rng(0)
+    policies = np.array([RBF_PD.default + 0.05 * rng.standard_normal(RBF_PD.shape)
+                         for _ in variants])
+    policies[:, -2:, :] = RBF_PD.default[-2:, :]  # keep the gains: no repair
+    c = normalised_parameters("reach", variants)
+
+    def nearest_truth(variant):
+        q = normalised_parameters("reach", [variant])[0]
+        d = ((c - q) ** 2).sum(axis=1)
+        d[d < 1e-12] = np.inf  # a source itself: the truth is its nearest other source's policy
+        return policies[int(d.argmin())]
+
+    contextual = fit_contextual("reach", variants, policies, _MatchEvaluator(nearest_truth))
+    assert contextual.regression == "nearest"
+
+
+def test_contextual_weights_save_load_and_refuse_another_family(tmp_path):
+    variants = source_variants("reach", 6)
+    contextual = fit_contextual("reach", variants, np.array([linear_policy(v) for v in variants]),
+                                _MatchEvaluator(linear_policy))
+    path = save_contextual(contextual, tmp_path / "reach_contextual.npz")
+    loaded = load_contextual(path)
+    unseen = target_variants("reach", 2)
+    assert loaded.regression == contextual.regression and loaded.selection == contextual.selection
+    assert np.array_equal(loaded.weights_for(unseen), contextual.weights_for(unseen))
+    with pytest.raises(ValueError, match="a bic variant asked of the reach contextual weights"):
+        loaded.weights_for(target_variants("bic", 1))
+    with pytest.raises(ValueError, match="at least 3 tasks"):
+        fit_contextual("reach", variants[:2], np.array([linear_policy(v) for v in variants[:2]]),
+                       _MatchEvaluator(linear_policy))
