@@ -11,7 +11,7 @@ import rclpy
 from action_msgs.msg import GoalStatus
 from ros_support import command, new_domain_id, node_process, start_policy, start_sim, wait_until
 
-from tbtl_learner.core.artifacts import load_latent_skills, load_policies, save_contextual
+from tbtl_learner.core.artifacts import load_latent_skills, load_library, load_policies, save_contextual
 from tbtl_learner.core.contextual import fit_contextual
 from tbtl_learner.core.evaluation import InProcessEvaluator, RolloutJob
 from tbtl_learner.core.rollout import InProcessRollout
@@ -19,7 +19,7 @@ from tbtl_learner.core.sources import imitation_sources
 from tbtl_learner.ros.commander import EpisodeCommander, GoalSender, call_service, init_context, task_spec
 from tbtl_msgs.action import Learn
 from tbtl_msgs.msg import LearningProgress, TaskSpec
-from tbtl_msgs.srv import ContextualPolicy, DescribeLatentSkills
+from tbtl_msgs.srv import AddToLibrary, ContextualPolicy, DescribeLatentSkills
 from tbtl_policy.core.network import weights_from_message_fields
 from tbtl_sim.core.physics import PhysicsConfig, StringModel
 from tbtl_sim.core.tasks import source_variants, target_variants
@@ -237,3 +237,50 @@ def test_the_contextual_policy_service_gives_a_task_specs_zero_shot_policy_that_
         evaluator.close()
         for process in (learner, policy, sim):
             process.stop()
+
+
+def test_the_learner_node_grows_a_skill_library_and_learns_a_new_family_from_it(tmp_path):
+    """add_to_library after two learn goals of two families (versions 1 and 2 of one library file); then a learn
+    goal of a third family transfers from the library (source_artifact "library") with feedback as any goal."""
+    domain = new_domain_id()
+    library_path = tmp_path / "library.npz"
+    learner = node_process([*command("learner_node", "tbtl_learner.ros.learner_node"), "--ros-args",
+                           "-p", f"runs_dir:={tmp_path / 'runs'}", "-p", f"library_path:={library_path}"],
+                           domain, tmp_path, "learner_node")
+    context = init_context(domain)
+    node = rclpy.create_node("library_test", context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    threading.Thread(target=executor.spin, daemon=True).start()
+    client = GoalSender(node, Learn, "/tbtl/learn")
+    add = node.create_client(AddToLibrary, "/tbtl/add_to_library")
+    try:
+        assert client.wait_for_server(timeout_sec=30.0)
+        refused = call_service(add, AddToLibrary.Request(), timeout=20.0)
+        assert not refused.success and "complete a learn goal first" in refused.message
+        for version, family in enumerate(("reach", "throw"), start=1):
+            goal = Learn.Goal(family=family, method="scratch", target_task_count=2, rollout_budget=32, seed=0)
+            response, _ = send(client, goal)
+            assert response.status == GoalStatus.STATUS_SUCCEEDED, response.result.message
+            added = call_service(add, AddToLibrary.Request(), timeout=20.0)
+            assert added.success, added.message
+            assert (added.version, added.task_count) == (version, 2 * version)
+            assert list(added.families) == sorted(["reach", "throw"][:version])
+            assert added.library_file == str(library_path) and len(added.ranks) == 3
+        library = load_library(library_path)
+        assert library.version == 2 and library.families == ["reach"] * 2 + ["throw"] * 2
+        assert library.history[1]["start"] == "previous version"
+        goal = Learn.Goal(family="bic", method="tensor", source_artifact="library", target_task_count=1,
+                          rollout_budget=30, seed=0)
+        response, feedback = send(client, goal)
+        assert response.status == GoalStatus.STATUS_SUCCEEDED, response.result.message
+        assert response.result.final_progress.rollouts_used == 30 and feedback
+        missing = Learn.Goal(family="bic", method="tensor", source_artifact=f"library:{tmp_path / 'none.npz'}",
+                             target_task_count=1, rollout_budget=30, seed=1)
+        response, _ = send(client, missing)
+        assert response.status == GoalStatus.STATUS_ABORTED and "no artifact at" in response.result.message
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        learner.stop()

@@ -18,6 +18,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/LoadLatentSkills.srv"
   "srv/DescribeLatentSkills.srv"
   "srv/ContextualPolicy.srv"
+  "srv/AddToLibrary.srv"
   "action/RunEpisode.action"
   "action/Learn.action"
   DEPENDENCIES std_msgs builtin_interfaces

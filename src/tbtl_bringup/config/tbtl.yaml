@@ -25,6 +25,7 @@
     record_best: ""              # bag folder for the best one ("" = none)
     server_timeout: 30.0         # s
     runs_dir: out/runs           # learning runs: checkpoints, policies, latent skills
+    library_path: out/library.npz  # the lifelong latent-skill library (add_to_library, source_artifact library)
     contextual_dir: results/study  # contextual_FAMILY.npz of the contextual_policy service
     pool_workers: 0              # processes of the pool evaluator / actors of the ray evaluator (0 = one per core)
     ray_address: ""              # ray evaluator: "" = start Ray locally, else a cluster (ray://head:10001)

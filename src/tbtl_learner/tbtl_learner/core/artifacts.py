@@ -1,9 +1,10 @@
 """Artifacts: ``.npz`` files with arrays and a JSON ``metadata`` entry, written atomically.
 
-Three kinds: ``latent_skills`` (L, the sources' task weights U3 and their policies, with families,
+Four kinds: ``latent_skills`` (L, the sources' task weights U3 and their policies, with families,
 task parameters, D, A, K, ranks, seed and code version), ``policies`` (learned policies
-T x D x A with their metadata) and ``contextual_weights`` (a family's regression W(c),
-:mod:`tbtl_learner.core.contextual`). Loading checks kind, shapes and finiteness and raises
+T x D x A with their metadata), ``contextual_weights`` (a family's regression W(c),
+:mod:`tbtl_learner.core.contextual`) and ``skill_library`` (the lifelong library at one version,
+:mod:`tbtl_learner.core.library`). Loading checks kind, shapes and finiteness and raises
 ``ValueError`` saying what is wrong.
 """
 
@@ -18,7 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from tbtl_learner.core.contextual import REGRESSIONS, ContextualWeights
-from tbtl_learner.core.latent_skills import LatentSkills
+from tbtl_learner.core.latent_skills import LatentSkills, TuckerFactors
+from tbtl_learner.core.library import SkillLibrary, empty_library
 
 FORMAT_VERSION = 1
 
@@ -118,3 +120,34 @@ def load_contextual(path: str | Path) -> ContextualWeights:
     return ContextualWeights(metadata["family"], metadata["regression"], c, y, float(metadata["ridge"]),
                              float(metadata["length_scale"]), metadata.get("policy", "rbf_pd"),
                              metadata.get("selection", {}))
+
+
+def save_library(library: SkillLibrary, path: str | Path) -> Path:
+    """The library at its version (an empty one has no factors)."""
+    factors = {} if library.factors is None else {
+        "core": library.factors.core, "u1": library.factors.factors[0], "u2": library.factors.factors[1],
+        "u3": library.factors.factors[2]}
+    return save_npz(path, {"kind": "skill_library", "version": library.version, "families": library.families,
+                           "parameters": library.parameters, "history": library.history, "policy": library.policy},
+                    policies=library.policies, **factors)
+
+
+def load_library(path: str | Path, missing_ok: bool = False) -> SkillLibrary:
+    """The library saved at ``path`` (``missing_ok``: an empty library where there is no file yet)."""
+    if missing_ok and not Path(path).exists():
+        return empty_library()
+    metadata, arrays = load_npz(path, "skill_library")
+    policies = arrays.get("policies")
+    families = metadata.get("families", [])
+    if policies is None or policies.ndim != 3 or len(policies) != len(families) or not np.isfinite(policies).all():
+        raise ValueError(f"{path}: 'policies' must be a finite P x D x A array, one per task of 'families'")
+    factors = None
+    if families:
+        try:
+            factors = TuckerFactors(arrays["core"], [arrays["u1"], arrays["u2"], arrays["u3"]])
+        except KeyError as error:
+            raise ValueError(f"{path}: missing factor {error}") from None
+        if factors.tensor().shape != (*policies.shape[1:], len(policies)):
+            raise ValueError(f"{path}: the factors do not multiply out to the {len(policies)} policies' shape")
+    return SkillLibrary(policies, list(families), [list(p) for p in metadata.get("parameters", [])], factors,
+                        int(metadata["version"]), list(metadata.get("history", [])), metadata.get("policy", "rbf_pd"))

@@ -107,6 +107,13 @@ class Outcome:
     generations: int
     last_progress: Progress | None
 
+    @property
+    def policies_file(self) -> Path | None:
+        """The learned policies of the run's (last) stage, once it completed."""
+        stages = sorted(self.run_dir.glob("stage*/policies.npz"), key=lambda p: int(p.parent.name[5:].split("_")[0]))
+        path = stages[-1] if stages else self.run_dir / "policies.npz"
+        return None if self.stopped or not path.exists() else path
+
 
 def run_stage(targets, config: LearnConfig, sources: LatentSkills | None, evaluator: Evaluator, run_dir: Path,
               report: Callable[[Progress], None] | None = None,

@@ -3,16 +3,20 @@
 * Action ``learn`` (tbtl_msgs/Learn): learns ``target_task_count`` target variants of ``family`` by
   ``method`` (scratch | direct | matrix | tensor | curriculum) within ``rollout_budget`` rollouts,
   on the ``evaluator`` (inprocess | pool | ray | ros: the sim and policy nodes under this node's
-  namespace, or the pairs named by ``ros_workers``). Sources for direct/matrix/tensor: ``source_artifact`` = a latent-skill file,
-  ``imitation:FAMILY`` (imitation of computed demonstrations), or "" = the tensor loaded with
-  ``load_latent_skills`` / learned last. Feedback and ``learner/progress`` (LearningProgress) every
-  generation; cancel stops after the current generation and saves a checkpoint; sending the same
-  goal again (same family, method, seed) resumes from it. Results go to ``runs_dir/RUN_ID/``:
-  ``checkpoint.pkl``, ``policies.npz``, ``latent_skills.npz``.
+  namespace, or the pairs named by ``ros_workers``). Sources for direct/matrix/tensor:
+  ``source_artifact`` = a latent-skill file, ``imitation:FAMILY`` (imitation of computed
+  demonstrations), ``library`` (the lifelong skill library at ``library_path``) or ``library:FILE``,
+  or "" = the tensor loaded with ``load_latent_skills`` / learned last. Feedback and
+  ``learner/progress`` (LearningProgress) every generation; cancel stops after the current
+  generation and saves a checkpoint; sending the same goal again (same family, method, seed)
+  resumes from it. Results go to ``runs_dir/RUN_ID/``: ``checkpoint.pkl``, ``policies.npz``,
+  ``latent_skills.npz``.
 * Services ``save_latent_skills``, ``load_latent_skills``, ``describe_latent_skills``;
   ``contextual_policy`` (tbtl_msgs/ContextualPolicy): the zero-shot policy W(c) of a TaskSpec from its
   family's contextual task weights (``contextual_dir/contextual_FAMILY.npz``, written by
-  ``python -m tbtl_learner.study contextual``), ready for the sim's ``set_policy``.
+  ``python -m tbtl_learner.study contextual``), ready for the sim's ``set_policy``;
+  ``add_to_library`` (tbtl_msgs/AddToLibrary): a run's learned policies (default: the last completed
+  goal's) added to the lifelong latent-skill library (:mod:`tbtl_learner.core.library`), a new version.
 * Start-up episodes: with ``episodes_on_start`` > 0 it imitates computed demonstrations of the
   first source variants of ``family`` and runs them over ROS through the EpisodeCommander; with
   ``record_best`` the best one is written as a rosbag2 bag.
@@ -33,9 +37,17 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
-from tbtl_learner.core.artifacts import load_contextual, load_latent_skills, save_latent_skills
+from tbtl_learner.core.artifacts import (
+    load_contextual,
+    load_latent_skills,
+    load_library,
+    load_policies,
+    save_latent_skills,
+    save_library,
+)
 from tbtl_learner.core.demonstrations import imitation_policy
 from tbtl_learner.core.latent_skills import LatentSkills
+from tbtl_learner.core.library import add_tasks
 from tbtl_learner.core.rollout import InProcessRollout
 from tbtl_learner.core.runs import LearnRequest, run_learning
 from tbtl_learner.core.sources import imitation_sources
@@ -44,7 +56,7 @@ from tbtl_learner.ros.commander import EpisodeCommander, EpisodeError
 from tbtl_learner.ros.evaluators import make_evaluator
 from tbtl_msgs.action import Learn
 from tbtl_msgs.msg import LearningProgress, PolicyWeights
-from tbtl_msgs.srv import ContextualPolicy, DescribeLatentSkills, LoadLatentSkills, SaveLatentSkills
+from tbtl_msgs.srv import AddToLibrary, ContextualPolicy, DescribeLatentSkills, LoadLatentSkills, SaveLatentSkills
 from tbtl_policy.core.network import weights_to_message_fields
 from tbtl_policy.ros.lifecycle import run_node
 from tbtl_sim.core.families import FAMILIES
@@ -62,6 +74,8 @@ PARAMETERS = {
     "record_best": text("bag folder for the best start-up episode (\"\" = no bag)", ""),
     "server_timeout": double("s to wait for the sim and policy servers", 30.0, 0.1, 3600.0),
     "runs_dir": text("folder of learning runs (checkpoints, policies, latent skills)", "out/runs"),
+    "library_path": text("the lifelong latent-skill library (add_to_library; learn goals with source_artifact "
+                         "library)", "out/library.npz"),
     "contextual_dir": text("folder of contextual task weights contextual_FAMILY.npz (contextual_policy)",
                            "results/study"),
     "ros_workers": ([""], ParameterDescriptor(
@@ -84,6 +98,7 @@ class LearnerNodeConfig:
     record_best: str
     server_timeout: float
     runs_dir: Path
+    library_path: Path
     contextual_dir: Path
     ros_workers: tuple[str, ...]  # () = the pair in this node's namespace
     ray_address: str | None
@@ -97,7 +112,7 @@ def learner_config(values: dict) -> LearnerNodeConfig:
     check_ranges(values, PARAMETERS)
     return LearnerNodeConfig(physics_config(values), values["family"], int(values["episodes_on_start"]),
                              values["record_best"], float(values["server_timeout"]), Path(values["runs_dir"]),
-                             Path(values["contextual_dir"]),
+                             Path(values["library_path"]), Path(values["contextual_dir"]),
                              tuple(name for name in values["ros_workers"] if name), values["ray_address"] or None,
                              int(values["pool_workers"]) or None)
 
@@ -137,6 +152,9 @@ class LearnerNode(Node):
         self.create_service(LoadLatentSkills, "load_latent_skills", self._on_load, callback_group=group)
         self.create_service(DescribeLatentSkills, "describe_latent_skills", self._on_describe, callback_group=group)
         self.create_service(ContextualPolicy, "contextual_policy", self._on_contextual_policy, callback_group=group)
+        self.create_service(AddToLibrary, "add_to_library", self._on_add_to_library, callback_group=group)
+        self._last_policies: Path | None = None  # policies.npz of the last learn goal that completed
+        self._library_lock = threading.Lock()
         self.done = threading.Event()
         self.worker = threading.Thread(target=self._start_up_episodes, daemon=True)
         self.worker.start()
@@ -212,6 +230,31 @@ class LearnerNode(Node):
         response.success, response.message = True, f"zero-shot policy of {variant.family} {variant.named()}"
         return response
 
+    def _on_add_to_library(self, request, response):
+        path = Path(request.library_file or self.config.library_path)
+        response.library_file = str(path)
+        try:
+            policies_file = request.policies_file or self._last_policies
+            if policies_file is None:
+                raise ValueError("no policies to add: give policies_file or complete a learn goal first")
+            weights, meta = load_policies(policies_file)
+            family = meta.get("families", [""])[0]
+            variants = [TaskVariant.from_named(family, list(p), list(p.values())) for p in meta["task_parameters"]]
+            with self._library_lock:
+                library = add_tasks(load_library(path, missing_ok=True), variants, weights, note=str(policies_file))
+                save_library(library, path)
+        except (ValueError, KeyError, OSError) as error:
+            response.success, response.message = False, f"not added: {error}"
+            return response
+        response.success = True
+        response.message = (f"added {len(variants)} {family} tasks from {policies_file}: version {library.version}, "
+                            f"{library.task_count} tasks")
+        response.version, response.task_count = library.version, library.task_count
+        response.families, response.ranks = sorted(set(library.families)), library.ranks
+        response.fit_error = library.fit_error()
+        self.get_logger().info(f"library {path}: {response.message}")
+        return response
+
     def _on_describe(self, request, response):
         response.available = self.skills is not None
         response.description = self.skills.describe() if self.skills is not None else ""
@@ -251,6 +294,7 @@ class LearnerNode(Node):
                                        lambda: self._cancel.is_set() or self._stopping.is_set())
                 if outcome.skills is not None:
                     self.skills = outcome.skills
+                    self._last_policies = outcome.policies_file
                 result.final_progress = progress_message(request, outcome.last_progress, request.family,
                                                          self.get_clock().now().to_msg())
                 result.artifact_path = str(outcome.run_dir)
@@ -290,6 +334,10 @@ class LearnerNode(Node):
             return None
         if request.source_artifact.startswith("imitation:"):
             return imitation_sources(request.source_artifact.split(":", 1)[1], config=self.config.physics)
+        if request.source_artifact == "library" or request.source_artifact.startswith("library:"):
+            path = request.source_artifact.partition(":")[2] or self.config.library_path
+            with self._library_lock:
+                return load_library(path).latent_skills()
         if request.source_artifact:
             return load_latent_skills(request.source_artifact)
         if self.skills is None:

@@ -6,6 +6,7 @@
     python -m tbtl_learner.study catch      [--quick]  # Tensor-keep (ours) on the BIC and casting targets
     python -m tbtl_learner.study arm        [--quick]  # the learned policies on a 7-joint arm, then fine-tuned there
     python -m tbtl_learner.study contextual [--quick]  # contextual task weights: zero-shot on unseen variants, fine-tuned
+    python -m tbtl_learner.study library    [--quick]  # the lifelong skill library: leave one family out
     python -m tbtl_learner.study validate   [--out D]  # a sample of the policies over ROS
     python -m tbtl_learner.study report     [--out D]  # results/REPORT.md and the pictures
     python -m tbtl_learner.study all        [--quick]  # all of the above
@@ -39,6 +40,7 @@ from tbtl_learner.ros.evaluators import make_evaluator
 from tbtl_learner.study.arm import ARM, arm_study
 from tbtl_learner.study.contextual import contextual_study
 from tbtl_learner.study.curriculum import curriculum_study
+from tbtl_learner.study.library import library_study
 from tbtl_learner.study.report import KEEP_IN_FOLDER, write_report
 from tbtl_learner.study.schema import FULL, METHODS, QUICK, TRANSFER_METHODS, Scale
 from tbtl_learner.study.sweep import budget_sweep
@@ -57,9 +59,10 @@ def main(argv: list[str] | None = None) -> int:
         "catch": "Tensor-keep (ours: the ball must stay in the cup) on every source -> BIC and -> casting pair",
         "arm": "the learned policies of every family on the 7-joint KUKA LBR iiwa arm, then fine-tuned on it",
         "contextual": "contextual task weights W(c): zero-shot on 20 held-out variants per family, then fine-tuned",
+        "library": "the lifelong latent-skill library over all four families; transfer to each from the other three",
         "validate": "re-run a sample of the learned policies over ROS (starts a sim and a policy node)",
         "report": "write REPORT.md and the pictures from the JSON results",
-        "all": "transfer, curriculum, sweep, catch, arm, contextual, validate, report",
+        "all": "transfer, curriculum, sweep, catch, arm, contextual, library, validate, report",
     }
     for name, text in commands.items():
         p = sub.add_parser(name, help=text)
@@ -131,6 +134,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.command in ("contextual", "all"):
             study = contextual_study(scale, evaluator, out, args.cache)
             print(f"contextual study in {study['wall_s'] / 60:.1f} min; wrote {out / 'contextual.json'}")
+        if args.command in ("library", "all"):
+            study = library_study(scale, evaluator, out, args.cache)
+            print(f"library study: {len(study['runs'])} runs in {study['wall_s'] / 60:.1f} min; wrote "
+                  f"{out / 'library.json'} and {out / 'library.npz'}")
         if args.command in ("sweep", "all"):
             studies = budget_sweep(scale, evaluator, out, cache=args.cache)
             print(f"budget sweep: {sum(len(s['runs']) for s in studies)} runs at budgets {list(scale.sweep_budgets)}; "

@@ -51,7 +51,7 @@ RUNS_FILE = "transfer.runs.jsonl"
 CLONE_SUCCESS_GAP = 0.10  # competitor sources are refined until within 10 points of RBF+PD's success
 
 
-def _row(source: str, target: str, label: str, seed: int, targets: int, result: LearnResult, wall: float) -> dict:
+def run_row(source: str, target: str, label: str, seed: int, targets: int, result: LearnResult, wall: float) -> dict:
     method, policy, _ = METHODS[label]
     return {
         "source": source, "target": target, "method": label, "learner": method, "policy": policy, "seed": seed,
@@ -169,7 +169,7 @@ def transfer_study(scale: Scale, evaluator: Evaluator, out: Path, families=FAMIL
             began = time.perf_counter()
             result = learn(targets, method, scale.budget, seed, evaluator,
                            None if source is None else sources[(source, policy)], policy=policy, label=label, **options)
-            row = _row(source or "-", target, label, seed, scale.targets, result, time.perf_counter() - began)
+            row = run_row(source or "-", target, label, seed, scale.targets, result, time.perf_counter() - began)
             rows.append(row)
             journal.write(json.dumps(row) + "\n")
             journal.flush()
