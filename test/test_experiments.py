@@ -7,6 +7,7 @@ import os
 import pytest
 from ros_support import new_domain_id
 
+from tbtl_learner.core.artifacts import load_contextual, load_library
 from tbtl_learner.study.cli import main
 from tbtl_learner.study.schema import QUICK, TRANSFER_METHODS, seed_targets
 from tbtl_learner.study.sweep import SWEEP_PAIRS
@@ -52,6 +53,18 @@ def test_quick_study_runs_every_pair_and_method_and_writes_the_report(tmp_path, 
     assert set(arm["families"]) == set(FAMILIES) and all(len(f["policies"]) == QUICK.sources
                                                          for f in arm["families"].values())
     assert arm["fine_tune"]["rollouts"] <= 40
+    contextual = json.loads((tmp_path / "contextual.json").read_text())  # zero-shot W(c), then fine-tuned from it
+    for family, f in contextual["families"].items():
+        assert len(f["zero_shot"]) == QUICK.contextual_variants and f["regression"] in ("nearest", "linear", "kernel")
+        assert f["selection"]["rollouts"] == 3 * QUICK.sources and len(f["groups"]) == QUICK.contextual_variants
+        assert load_contextual(tmp_path / f"contextual_{family}.npz").family == family
+    library = json.loads((tmp_path / "library.json").read_text())  # the lifelong library, leave one family out
+    assert [g["version"] for g in library["growth"]] == [1, 2, 3, 4]
+    assert {r["target"] for r in library["runs"]} == set(FAMILIES) and all(
+        r["source"] == "library" and r["rollouts"] == QUICK.budget for r in library["runs"])
+    assert load_library(tmp_path / "library.npz").task_count == len(FAMILIES) * QUICK.sources
+    for section in ("Contextual task weights (ours)", "Lifelong latent-skill library (ours)", "Leave one family out"):
+        assert section in report
     for family in FAMILIES:  # competitor sources refined by RL in their own class, with what it cost
         assert set(transfer["sources"][family]["clone_refinement"]) == {"ella", "rbf_ella", "fcnn"}
     for name in ("fig4a_learning_curves", "fig4b_success_and_total_cost", "fig5ab_comparison", "fig5cd_curriculum",

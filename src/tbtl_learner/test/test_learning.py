@@ -344,3 +344,17 @@ def test_shaped_with_a_tensor_share_runs_tensor_best_first_then_the_full_w_from_
     assert phases[:4] == ["pick", "s", "s", "l"] and learner.phase == "w"
     assert all(np.array_equal(r, w) for r, w in zip(learner.reference, learner.best_weights))
     assert learner.run(evaluator).rollouts_used == 157
+
+
+def test_shaped_with_a_tensor_offset_searches_the_latent_skills_around_the_exact_best_source():
+    """tensor_offset: the pick rolls out the source policies themselves, and the Tensor stage's policies are
+    L x3 s plus the picked source's part outside the latent skills, so its search starts at the source."""
+    sources = imitation_sources("reach", 4)
+    goal = repair(sources.source_weights[1])[0]
+    learner = TransferLearner(target_variants("reach", 2), LearnConfig(
+        method="shaped", budget=157, seed=0, s_init="best", tensor_share=0.5, tensor_offset=True), sources)
+    learner.step(_DistanceEvaluator(goal))
+    assert learner.phase == "s" and learner.best_cost[0] == 0.0  # the exact source was rolled out and won
+    start = learner._candidate_policies(np.zeros(learner.latent.shape[2]), 0)[0][1]
+    assert np.allclose(start, goal)
+    assert learner.run(_DistanceEvaluator(goal)).rollouts_used == 157

@@ -110,6 +110,7 @@ class LearnConfig:
     complement_scale: float = 0.3  # shaped (ours): exploration outside the latent skills' span, relative to inside
     latent_generations: int = 0  # shaped (ours): generations on a step in the latent span before the full W
     tensor_share: float = 0.0  # shaped (ours): share of the budget spent as Tensor(-best) before the full W
+    tensor_offset: bool = False  # shaped with tensor_share: its Tensor stage keeps the picked source exactly
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -201,6 +202,7 @@ class TransferLearner:
         self.history: list[Progress] = []
         self.latent: np.ndarray | None = None
         self.task_weights: np.ndarray | None = None
+        self.offsets: list[np.ndarray] | None = None  # shaped with tensor_offset: W = L x3 s + offset
         coefficients = None
         # shaped with tensor_share: Tensor's alternation on s and L first, then the full W
         self._tensor_stage = config.method == "shaped" and config.tensor_share > 0
@@ -266,7 +268,8 @@ class TransferLearner:
         if config.s_init == "best" and config.method in ("direct", "matrix", "tensor", "shaped"):
             # One generation that tries every source on every target and starts each target from its best.
             on_w = config.method == "direct" or (config.method == "shaped" and not self._tensor_stage)
-            choices = self._source_policies(sources) if on_w else [contract(self.latent, s) for s in coefficients]
+            exact = on_w or (self._tensor_stage and config.tensor_offset)  # the source policies, not L x3 s
+            choices = self._source_policies(sources) if exact else [contract(self.latent, s) for s in coefficients]
             self._choices = [list(choices) for _ in range(T)]
             self._picked = np.asarray(choices if on_w else coefficients)
             self.phase = "pick"
@@ -401,15 +404,20 @@ class TransferLearner:
             return [(t, tensor[:, :, t]) for t in range(len(self.targets))]
         if self.phase == "l":
             latent = self.l_reference + self.l_scale * x.reshape(self.latent.shape)
-            return [(t, contract(latent, self.task_weights[t])) for t in range(len(self.targets))]
+            return [(t, contract(latent, self.task_weights[t]) + self._offset(t)) for t in range(len(self.targets))]
         if self.phase == "s":
             if self.config.method == "shaped" and not self._tensor_stage:  # a step in the latent span, best source
                 return [(es_index, self.reference[es_index] + contract(self.latent, self.s_scale * x))]
-            return [(es_index, contract(self.latent, self.s_reference[es_index] + self.s_scale * x))]
+            return [(es_index, contract(self.latent, self.s_reference[es_index] + self.s_scale * x)
+                     + self._offset(es_index))]
         pc = self.policy_class
         if self.config.method == "shaped":
             x = self.shape @ x
         return [(es_index, self.reference[es_index] + pc.row_scales * x.reshape(2, pc.rows).T)]
+
+    def _offset(self, t: int) -> np.ndarray | float:
+        """What task t's policy adds to L x3 s: 0, or (tensor_offset) its source's part outside the latent skills."""
+        return 0.0 if self.offsets is None else self.offsets[t]
 
     def _exploration_shape(self, latent: np.ndarray) -> np.ndarray:
         """shaped (ours): the map B of a search point y to a W step in search units, x = B y, so that
@@ -543,6 +551,10 @@ class TransferLearner:
             self.reference = [self._picked[j].copy() for j in picks]
         elif self._picked is not None:
             self.task_weights = self._picked[picks].copy()
+            if self._tensor_stage and cfg.tensor_offset:
+                # W = L x3 s + (W_source - L x3 s_source): at the picked s, the source itself
+                self.offsets = [self._choices[t][j] - contract(self.latent, self.task_weights[t])
+                                for t, j in enumerate(picks)]
         mean_cost = self._account(costs)
         progress = Progress(self.generation, "pick", self.rollouts_used, mean_cost,
                             float(self.best_cost.min()), float(self.best_success.mean()),

@@ -1,7 +1,7 @@
 """The paper's experiments (Secs. 4.2-4.4) at a full and a ``--quick`` scale, with a command line.
 
     python -m tbtl_learner.study transfer   [--quick]  # Sec. 4.2 + 4.3: 16 pairs, every method
-    python -m tbtl_learner.study curriculum [--quick]  # Sec. 4.4: Reach -> Throw -> BIC vs none
+    python -m tbtl_learner.study curriculum [--quick]  # Sec. 4.4: Reach -> Throw -> BIC vs none (--transfer-method shaped: ours)
     python -m tbtl_learner.study sweep      [--quick]  # the paper's methods on 4 pairs at other budgets
     python -m tbtl_learner.study catch      [--quick]  # Tensor-keep (ours) on the BIC and casting targets
     python -m tbtl_learner.study arm        [--quick]  # the learned policies on a 7-joint arm, then fine-tuned there
@@ -39,7 +39,7 @@ from tbtl_learner.core.evaluation import DEFAULT_ENGINE, ENGINES
 from tbtl_learner.ros.evaluators import make_evaluator
 from tbtl_learner.study.arm import ARM, arm_study
 from tbtl_learner.study.contextual import contextual_study
-from tbtl_learner.study.curriculum import curriculum_study
+from tbtl_learner.study.curriculum import curriculum_file, curriculum_study
 from tbtl_learner.study.library import library_study
 from tbtl_learner.study.report import KEEP_IN_FOLDER, write_report
 from tbtl_learner.study.schema import FULL, METHODS, QUICK, TRANSFER_METHODS, Scale
@@ -85,6 +85,9 @@ def main(argv: list[str] | None = None) -> int:
                            help="transfer: only these target families (every source of --families)")
             p.add_argument("--methods", nargs="+", choices=list(METHODS), default=list(TRANSFER_METHODS))
             p.add_argument("--cache", default="out/sources", help="folder of cached source policies (default out/sources)")
+            p.add_argument("--transfer-method", choices=["tensor", "shaped"], default=None,
+                           help="curriculum: how each stage transfers to the next (default tensor, the paper's; "
+                                "all runs both)")
     args = parser.parse_args(argv)
     quick = getattr(args, "quick", False)
     out = Path(args.out or ("out/study-quick" if quick else "results/study"))
@@ -115,9 +118,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"transfer study: {len(study['runs'])} runs in {study['wall_s'] / 60:.1f} min; "
                   f"wrote {out / 'transfer.json'} and {out / 'transfer.csv'}")
         if args.command in ("curriculum", "all"):
-            study = curriculum_study(scale, evaluator, out)
-            print(f"curriculum study: {len(study['runs'])} seeds in {study['wall_s'] / 60:.1f} min; "
-                  f"wrote {out / 'curriculum.json'}")
+            for method in [args.transfer_method] if args.transfer_method else (
+                    ["tensor"] if args.command == "curriculum" else ["tensor", "shaped"]):
+                study = curriculum_study(scale, evaluator, out, transfer_method=method)
+                print(f"curriculum study ({method}): {len(study['runs'])} seeds in {study['wall_s'] / 60:.1f} min; "
+                      f"wrote {out / curriculum_file(method)}")
         if args.command in ("catch", "all"):
             catch = [(s, t) for s in args.families for t in args.families if t in ("bic", "cast")]
             study = transfer_study(scale, evaluator, out / KEEP_IN_FOLDER, tuple(args.families), ("tensor_keep",),

@@ -1,7 +1,8 @@
 """The study's report: each paper claim next to our measurement, with intervals, tests and verdicts.
 
 ``write_report(folder)`` reads what ``python -m tbtl_learner.study`` wrote into ``folder``
-(transfer.json, competitors/, keep_in/, sweep/, curriculum.json, validation.json) and writes
+(transfer.json, competitors/, ours/, keep_in/, sweep/, curriculum.json, arm.json, contextual.json,
+library.json, validation.json) and writes
 ``REPORT.md`` there, with the pictures of :mod:`tbtl_learner.study.pictures`.
 """
 
@@ -13,6 +14,9 @@ from pathlib import Path
 import numpy as np
 
 from tbtl_learner.study.arm import ARM_FILE
+from tbtl_learner.study.contextual import CONTEXTUAL_FILE, HELD_OUT_FIRST
+from tbtl_learner.study.curriculum import curriculum_file
+from tbtl_learner.study.library import LIBRARY_FILE
 from tbtl_learner.study.pictures import (
     arm_pictures,
     bic_trajectory,
@@ -22,7 +26,14 @@ from tbtl_learner.study.pictures import (
     matrix_heatmaps,
 )
 from tbtl_learner.study.schema import COMPETITORS, LABELS, NAMES, OURS, PAPER_METHODS, cost_text, mean_of, pair_rows
-from tbtl_learner.study.statistics import bootstrap_interval, holm, lower_significantly, pair_units, paired_test
+from tbtl_learner.study.statistics import (
+    bootstrap_interval,
+    holm,
+    lower_significantly,
+    pair_units,
+    paired_test,
+    unit_outcomes,
+)
 from tbtl_learner.study.transfer import RUNS_FILE, read_journal
 from tbtl_sim.core.episode import tick_count
 from tbtl_sim.core.physics import PhysicsConfig
@@ -134,7 +145,8 @@ def transfer_section(transfer: dict, methods: list[str], ours: list[str], folder
         lines.append("")
     comparisons = [(a, b) for a, b in (("tensor", "matrix"), ("tensor", "direct"), ("tensor", "scratch"),
                                        ("matrix", "direct"), ("direct", "scratch"),
-                                       *[(o, m) for o in ours for m in ("tensor", "direct")])
+                                       *[(o, m) for o in ours for m in ("tensor", "direct")],
+                                       ("shaped", "matrix"), ("shaped", "scratch"), ("shaped", "tensor_best"))
                    if a in table and b in table]
     tests = {(s, t, a, b): paired_test(units[(s, t, a)], units[(s, t, b)], "cost_per_rollout")
              for s, t in pairs for a, b in comparisons}
@@ -193,6 +205,20 @@ def transfer_section(transfer: dict, methods: list[str], ours: list[str], folder
                      + ", ".join(f"{NAMES[t]} {v:.0%}" for t, v in scratch.items()) + f" | {verdict(holds)} |")
     for m in ours:
         lines.append(f"| (ours) {LABELS[m]} reaches >= 90% success | {success_at_least(m)} of 16 | - |")
+    baselines = [b for b in PAPER_METHODS if b in table]
+    if "shaped" in table and baselines:
+        wins = [all(x) for x in zip(*[significant("shaped", b) for b in baselines])]
+        wins_holm = [all(x) for x in zip(*[significant("shaped", b, True) for b in baselines])]
+        n = success_at_least("shaped")
+        lines += [f"| (ours, issue 14) {LABELS['shaped']} >= 90% success on all 16 pairs | {n} of 16 | "
+                  f"{verdict(n == 16)} |",
+                  f"| (ours, issue 14) {LABELS['shaped']} cost significantly lower than each of "
+                  f"{', '.join(LABELS[b] for b in baselines)} on >= 12 pairs | {sum(wins)} [{sum(wins_holm)}]: "
+                  + ", ".join(f"{NAMES[s]} -> {NAMES[t]}" for (s, t), w in zip(pairs, wins) if w)
+                  + f" | {verdict(sum(wins) >= 12)} |"]
+    if transfer.get("ours_partial"):
+        lines += ["", f"**{LABELS['shaped']} is partial: {transfer['ours_partial']}; its counts are over the units "
+                  "it has.**"]
     catch = [(s, t) for s, t in pairs if t in ("bic", "cast")]
     if catch:
         lines += ["", "Catches that mean it: over the BIC and casting targets, the paper's t_m criterion against "
@@ -292,6 +318,7 @@ def keep_in_section(folder: Path, transfer: dict) -> list[str]:
 
 
 COMPETITORS_FOLDER = "competitors"
+OURS_FOLDER = "ours"  # transfer --methods shaped --out <folder>/ours: our method, run apart, merged as the competitors
 
 
 def merged_studies(main: dict, extra: dict) -> dict:
@@ -372,16 +399,133 @@ def arm_section(folder: Path, pictures: list) -> list[str]:
     return lines
 
 
+def library_section(folder: Path, transfer: dict) -> list[str]:
+    """The lifelong library's growth, and leave-one-family-out transfer against the best single source family."""
+    path = folder / LIBRARY_FILE
+    if not path.exists():
+        return []
+    study = json.loads(path.read_text())
+    method, budget = study["method"], study["scale"]["budget"]
+    lines = ["", "## Lifelong latent-skill library (ours)", "",
+             "One library over the study's sources of every family (16 refined policies each), grown one family at a "
+             "time (`core/library.py`; `python -m tbtl_learner.study library`). Each version's Tucker factorisation "
+             "starts HOOI from the previous version's factors (warm start) and is rotated back towards them; the "
+             "same growth from HOSVD each time is run beside it. Fit: relative error in search units.", "",
+             "| version | added | tasks | ranks (K1, K2, K) | fit (warm start) | HOOI iterations warm / HOSVD | "
+             "fit from HOSVD |", "|---|---|---|---|---|---|---|"]
+    for g in study["growth"]:
+        lines.append(f"| {g['version']} | {', '.join(NAMES[f] for f in g['families_added'])} | {g['tasks']} | "
+                     f"{tuple(g['ranks'])} | {g['fit_error']:.4f} | {g['hooi_iterations']} / {g['hosvd_iterations']} | "
+                     f"{g['hosvd_fit_error']:.4f} |")
+    lines += ["", f"Leave one family out: {LABELS[method]} on each family's targets (the transfer study's seeds, "
+              f"targets and budget of {budget}) from the library of the other three families (48 tasks), against "
+              f"the same method from each single other family in the transfer study; *best single* is the one with "
+              "the lowest mean cost per rollout, picked on these very units (which favours it). Cells: mean over "
+              "(seed, target) units with 95% bootstrap intervals; test: Wilcoxon signed-rank on cost per rollout, "
+              "library minus best single.", "",
+              "| target | library: success | library: cost per rollout | best single source | its success | "
+              "its cost per rollout | library - best single |", "|---|---|---|---|---|---|---|"]
+    for target in transfer["families"]:
+        library_units = {u["key"]: u for r in study["runs"] if r["target"] == target
+                         for u in unit_outcomes(r, budget)}
+        singles = {s: pair_units(transfer, s, target, method) for s in transfer["families"] if s != target}
+        singles = {s: u for s, u in singles.items() if u}
+        if not library_units:
+            continue
+        cells = [_ci_text([u["success"] for u in library_units.values()], True),
+                 _ci_text([u["cost_per_rollout"] for u in library_units.values()], False)]
+        if singles:
+            best = min(singles, key=lambda s: np.mean([u["cost_per_rollout"] for u in singles[s].values()]))
+            test = paired_test(library_units, singles[best], "cost_per_rollout")
+            cells += [NAMES[best], _ci_text([u["success"] for u in singles[best].values()], True),
+                      _ci_text([u["cost_per_rollout"] for u in singles[best].values()], False),
+                      f"{test['mean_difference']:+.1f} ({_p_text(test)}, n={test['n']})"]
+        else:
+            cells += ["(no single-family runs of this method)", "-", "-", "-"]
+        lines.append(f"| {NAMES[target]} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def contextual_section(folder: Path) -> list[str]:
+    """Contextual task weights: zero-shot success on held-out variants, then fine-tuning against Tensor."""
+    path = folder / CONTEXTUAL_FILE
+    if not path.exists():
+        return []
+    study = json.loads(path.read_text())
+    budget = study["budget"]
+    families = study["families"]
+    n = len(next(iter(families.values()))["held_out"])
+    lines = ["", "## Contextual task weights (ours)", "",
+             "W(c), a regression of each family's learned policies (its 16 refined sources) on their task parameters "
+             "(`core/contextual.py`): nearest task, ridge-linear, or Gaussian-kernel ridge, chosen by leave-one-out "
+             "success on the sources themselves (each source's policy predicted from the other 15 and rolled out). "
+             f"Zero-shot: W(c) of {n} held-out target variants per family (variants {HELD_OUT_FIRST}-"
+             f"{HELD_OUT_FIRST + n - 1}, used by no other experiment) rolled out once. Fine-tuning: groups of "
+             f"{study['scale']['targets']} of them, {budget} rollouts each, {LABELS[study['fine_tune']]} from W(c) "
+             "(its first generation is the zero-shot rollouts) against Tensor (Algorithm 1, s from a random source "
+             "of the family); rollouts until 90% of a group's tasks succeed. `python -m tbtl_learner.study "
+             "contextual`.", "",
+             "| family | regression chosen | leave-one-out success of nearest / linear / kernel | zero-shot success | "
+             "zero-shot mean cost | rollouts to 90%: from W(c) | rollouts to 90%: Tensor |",
+             "|---|---|---|---|---|---|---|"]
+
+    def reached(values: list) -> str:
+        hit = sorted(v for v in values if v is not None)
+        median = f"median {np.median(hit):.0f}" if hit else "none"
+        return f"{len(hit)} of {len(values)} groups reach it ({median}; each: {', '.join(str(v) for v in values)})"
+
+    for family, f in families.items():
+        candidates = f["selection"]["candidates"]
+        loo = " / ".join(f"{candidates[r]['loo_success']:.0%}" if r in candidates else "-"
+                         for r in ("nearest", "linear", "kernel"))
+        lines.append(f"| {NAMES[family]} | {f['regression']} | {loo} | "
+                     f"{_ci_text([z['success'] for z in f['zero_shot']], True)} | "
+                     f"{cost_text(np.mean([z['cost'] for z in f['zero_shot']]))} | "
+                     f"{reached([g['contextual']['first_90_at'] for g in f['groups']])} | "
+                     f"{reached([g['tensor']['first_90_at'] for g in f['groups']])} |")
+    lines += ["", "Goals: zero-shot >= 80% on reach and throw and >= 50% on BIC and casting; fine-tuning from W(c) "
+              "reaches 90% in at most a quarter of Tensor's rollouts."]
+    return lines
+
+
+def curriculum_ours_section(folder: Path, curriculum: dict | None) -> list[str]:
+    """The curriculum with ours transferring stage to stage, next to the paper's (Tensor) and no curriculum."""
+    path = folder / curriculum_file("shaped")
+    if not path.exists():
+        return []
+    ours = json.loads(path.read_text())
+    paper = {r["seed"]: r for r in (curriculum or {}).get("runs", [])}
+    runs = ours["runs"]
+    lines = ["", f"### Curriculum with {LABELS['shaped']}", "",
+             f"The same curriculum (Reach -> Throw, {runs[0]['pretrain']} pretraining trials, then {runs[0]['budget']} "
+             f"on BIC; {runs[0]['targets']} targets per family; no demonstrations), each stage transferring to the "
+             f"next by {LABELS['shaped']} instead of Tensor. `python -m tbtl_learner.study curriculum "
+             "--transfer-method shaped`.", "",
+             "| seed | CL (ours) BIC success | CL (ours) first >= 90% at trial | CL (Tensor) first >= 90% at trial | "
+             "NC first >= 90% at trial |", "|---|---|---|---|---|"]
+    for r in runs:
+        p = paper.get(r["seed"], {})
+        lines.append(f"| {r['seed']} | {r['cl_success']:.0%} | {r['cl_first_90_at'] or 'not reached'} | "
+                     f"{p.get('cl_first_90_at') or ('not reached' if p else '-')} | "
+                     f"{p.get('nc_first_90_at') or ('not reached' if p else '-')} |")
+    within = [r["cl_first_90_at"] for r in runs if r["cl_first_90_at"] is not None]
+    total = runs[0]["pretrain"] + runs[0]["budget"]
+    lines += ["", f"Goal: BIC >= 90% within {total:,} trials on >= 4 of 5 seeds: {len(within)} of {len(runs)}; "
+              f"within 5,000 (stretch): {sum(t <= 5000 for t in within)} of {len(runs)}."]
+    return lines
+
+
 def write_report(folder: str | Path) -> Path:
     """REPORT.md and the pictures from ``folder``'s transfer.json (with ``competitors/transfer.json``'s
     methods merged in when it exists), curriculum.json, keep_in/, sweep/ and validation.json."""
     folder = Path(folder)
     transfer = json.loads((folder / "transfer.json").read_text())
-    competitors = folder / COMPETITORS_FOLDER
-    if (competitors / "transfer.json").exists():
-        transfer = merged_studies(transfer, json.loads((competitors / "transfer.json").read_text()))
-    elif (extra := journal_study(competitors, transfer)) is not None:
-        transfer = {**merged_studies(transfer, extra), "competitors_partial": extra["partial"]}
+    for name in (COMPETITORS_FOLDER, OURS_FOLDER):
+        extra_folder = folder / name
+        if (extra_folder / "transfer.json").exists():
+            transfer = merged_studies(transfer, json.loads((extra_folder / "transfer.json").read_text()))
+        elif (extra := journal_study(extra_folder, transfer)) is not None:
+            transfer = {**merged_studies(transfer, extra), f"{name}_partial": extra["partial"]}
     curriculum_path = folder / "curriculum.json"
     curriculum = json.loads(curriculum_path.read_text()) if curriculum_path.exists() else None
     families = transfer["families"]
@@ -484,7 +628,10 @@ def write_report(folder: str | Path) -> Path:
                          f"{cost_text(r['cl_last_stage_cost'])} vs {cost_text(r['nc_cost_same_trials'])} |")
         reached = sum(r["cl_first_90_at"] is not None for r in runs)
         lines += ["", f"Goal: CL reaches >= 90% BIC success within the trials: {reached} of {len(runs)} seeds."]
+    lines += curriculum_ours_section(folder, curriculum)
     lines += arm_section(folder, pictures)
+    lines += contextual_section(folder)
+    lines += library_section(folder, transfer)
     validation_path = folder / "validation.json"
     if validation_path.exists():
         v = json.loads(validation_path.read_text())
