@@ -1,11 +1,12 @@
-"""Main job: learn ball-in-cup by tensor transfer from throwing, over a running ROS 2 system.
+"""Main job: learn ball-in-cup by transfer from throwing (ours, Shaped), over a running ROS 2 system.
 
 1. Sources: the latent skills of the throw family's source policies, loaded from
    ``<out>/sources`` if a previous run left them there, else learned (imitation of computed
    demonstrations) and saved there.
 2. Brings up sim_node, policy_node and learner_node (tbtl_bringup's ``config/tbtl.yaml``) as processes.
-3. Sends the learner's ``learn`` action (family bic, method tensor, the sources' artifact) and
-   prints its feedback every few generations (rollouts, success, ETA). The learner runs the
+3. Sends the learner's ``learn`` action (family bic, method shaped: ours, the study's best; the
+   sources' artifact) and prints its feedback every few generations (rollouts, success, ETA), the
+   zero-shot start first (each target's best source, rolled out before any search). The learner runs the
    rollouts on its ``--evaluator`` (default: the in-process pool; ``ros`` drives every rollout
    over the sim and policy nodes, about 2 episodes/s).
 4. Drives every learned target policy over ROS (reset_task, set_policy, run_episode) and prints
@@ -145,6 +146,12 @@ def record_episode_bag(commander: EpisodeCommander, variant, weights, path: Path
     return {"result": result, "bag": bag_info(path)}
 
 
+def zero_shot_start(history: list, method: str) -> tuple[int, float] | None:
+    """(rollouts, success rate) of a method's first generation when it is the pick of each target's best
+    source (shaped: ``s_init="best"``), i.e. the policies it starts from, before any search."""
+    return (int(history[0][0]), float(history[0][2])) if method == "shaped" and history else None
+
+
 def learning_curve_png(history: list, path: Path, title: str) -> Path:
     data = np.array(history, dtype=float)
     fig = Figure(figsize=(6.5, 3.6), dpi=100)
@@ -169,7 +176,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     parser.add_argument("--source", default="throw", help="source family (default throw)")
     parser.add_argument("--family", default="bic", help="target family (default bic)")
-    parser.add_argument("--method", default="tensor", help="scratch | direct | matrix | tensor (default tensor)")
+    parser.add_argument("--method", default="shaped",
+                        help="scratch | direct | matrix | tensor | shaped (default shaped: ours, README 'Which method')")
     parser.add_argument("--targets", type=int, default=8, help="target variants learned together (default 8)")
     parser.add_argument("--budget", type=int, default=4800, help="rollouts, all targets together (default 4800)")
     parser.add_argument("--seed", type=int, default=0)
@@ -207,6 +215,11 @@ def main(argv: list[str] | None = None) -> int:
         if not result.success:
             raise RuntimeError(f"learning failed: {result.message}")
         print(f"[demo] learned in {learn_wall:.0f} s: {result.message}", flush=True)
+        start = zero_shot_start(history, args.method)
+        if start is not None:
+            print(f"[demo] zero-shot start (each target's best source, before any search): {start[1]:.0%} of "
+                  f"{args.targets} targets solved after {start[0]} rollouts; learned: "
+                  f"{history[-1][2]:.0%}", flush=True)
         nodes.check()
 
         policies, _ = load_policies(Path(result.artifact_path) / "policies.npz")
@@ -245,6 +258,7 @@ def main(argv: list[str] | None = None) -> int:
         summary = {
             "source": args.source, "family": args.family, "method": args.method, "targets": args.targets,
             "budget": args.budget, "seed": args.seed, "evaluator": args.evaluator, "learn_message": result.message,
+            "zero_shot_start": None if start is None else {"rollouts": start[0], "success_rate": start[1]},
             "learn_wall_s": learn_wall, "success_rate_ros": success_ros, "episodes": rows,
             "bag": str(bag_path), "bag_counts": counts, "pictures": [str(p) for p in pictures],
             "wall_s": time.monotonic() - started,

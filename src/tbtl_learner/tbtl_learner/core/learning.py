@@ -72,6 +72,9 @@ from tbtl_sim.core.tasks import TaskVariant
 
 METHODS = ("scratch", "direct", "matrix", "tensor", "latent", "mtl", "pg_ella", "shaped")
 FAILED_COST = 1e6  # the fitness of a rollout that could not be run or scored: counted, never silently scored
+# Shaped (ours) as the study, the learner node and the main job run it: its options, tuned on the held-out
+# seeds 0-1 on all 16 pairs (results/tuning/shaped_latent_seeds_0_1/README.md).
+SHAPED_OPTIONS = {"s_init": "best", "tensor_share": 0.5, "tensor_offset": True, "sigma_w": 0.5}
 
 
 class GaussianSampler:

@@ -21,11 +21,11 @@ import numpy as np
 from tbtl_learner.core.artifacts import atomic_write_bytes, load_latent_skills, save_latent_skills, save_policies
 from tbtl_learner.core.evaluation import EVALUATOR_KINDS, Evaluator
 from tbtl_learner.core.latent_skills import LatentSkills, latent_skills_by_rule
-from tbtl_learner.core.learning import LearnConfig, LearnResult, Progress, TransferLearner
+from tbtl_learner.core.learning import SHAPED_OPTIONS, LearnConfig, LearnResult, Progress, TransferLearner
 from tbtl_sim.core.families import FAMILIES
 from tbtl_sim.core.tasks import TARGET_COUNT, target_variants
 
-RUN_METHODS = ("scratch", "direct", "matrix", "tensor", "curriculum")
+RUN_METHODS = ("scratch", "direct", "matrix", "tensor", "shaped", "curriculum")
 CURRICULUM_PRETRAIN_SHARE = 0.6  # the paper's 6000 of 10000 trials
 
 
@@ -153,7 +153,8 @@ def run_learning(request: LearnRequest, sources: LatentSkills | None, evaluator:
     run_dir = Path(runs_dir) / request.run_id
     check_request(run_dir, request, sources)
     if request.method != "curriculum":
-        config = LearnConfig(method=request.method, budget=request.rollout_budget, seed=request.seed)
+        config = LearnConfig(method=request.method, budget=request.rollout_budget, seed=request.seed,
+                             **(SHAPED_OPTIONS if request.method == "shaped" else {}))
         targets = target_variants(request.family, request.target_task_count)
         learner, stopped = run_stage(targets, config, sources, evaluator, run_dir,
                                      report and (lambda p: report(p, request.family)), should_stop)

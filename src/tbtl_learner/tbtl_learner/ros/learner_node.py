@@ -1,7 +1,7 @@
 """learner_node: learning runs as the ``learn`` action, latent-skill services, start-up episodes.
 
 * Action ``learn`` (tbtl_msgs/Learn): learns ``target_task_count`` target variants of ``family`` by
-  ``method`` (scratch | direct | matrix | tensor | curriculum) within ``rollout_budget`` rollouts,
+  ``method`` (scratch | direct | matrix | tensor | shaped | curriculum) within ``rollout_budget`` rollouts,
   on the ``evaluator`` (inprocess | pool | ray | ros: the sim and policy nodes under this node's
   namespace, or the pairs named by ``ros_workers``). Sources for direct/matrix/tensor:
   ``source_artifact`` = a latent-skill file, ``imitation:FAMILY`` (imitation of computed

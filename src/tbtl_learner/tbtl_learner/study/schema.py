@@ -17,7 +17,7 @@ import numpy as np
 
 from tbtl_learner.core.evaluation import Evaluator
 from tbtl_learner.core.latent_skills import LatentSkills
-from tbtl_learner.core.learning import LearnConfig, LearnResult, TransferLearner
+from tbtl_learner.core.learning import SHAPED_OPTIONS, LearnConfig, LearnResult, TransferLearner
 from tbtl_sim.core.tasks import TARGET_COUNT, target_variants
 
 # label: (learning method, policy class, learner options). The paper's four on RBF+PD; ours:
@@ -26,8 +26,9 @@ from tbtl_sim.core.tasks import TARGET_COUNT, target_variants
 # (Algorithm 1 with the L phases exploring at sigma_l 0.5 instead of 0.2: about the W step of
 # Scratch and Direct's sigma_w 1, which catching tasks need; TASK_NOTES.md item 3), tensor_keep
 # (Algorithm 1 whose fitness adds the catch term once more at the episode's end, so the ball must
-# stay in: LearnConfig.keep_in; reported costs stay the paper's J), shaped (CMA-ES on the full W from
-# each target's best source, its initial covariance favouring the sources' latent skills); the competitors.
+# stay in: LearnConfig.keep_in; reported costs stay the paper's J), shaped (ours, issue 14: Tensor-best
+# around each target's exact best source for half the budget, then CMA-ES on the full W from the
+# incumbents, its initial covariance favouring the learned latent skills; SHAPED_OPTIONS); the competitors.
 METHODS = {
     "scratch": ("scratch", "rbf_pd", {}),
     "direct": ("direct", "rbf_pd", {}),
@@ -36,14 +37,14 @@ METHODS = {
     "tensor_best": ("tensor", "rbf_pd", {"s_init": "best"}),
     "tensor_wide": ("tensor", "rbf_pd", {"sigma_l": 0.5}),
     "tensor_keep": ("tensor", "rbf_pd", {"keep_in": 1.0}),
-    "shaped": ("shaped", "rbf_pd", {"s_init": "best"}),
+    "shaped": ("shaped", "rbf_pd", SHAPED_OPTIONS),
     "ella": ("pg_ella", "ella", {}),
     "rbf_ella": ("pg_ella", "rbf_ella", {}),
     "fcnn": ("matrix", "fcnn", {}),
 }
 PAPER_METHODS = ("scratch", "direct", "matrix", "tensor")
-# The transfer study's; catch runs tensor_keep; shaped (ours, issue 14) is tuned on seeds 0-1 before it joins.
-TRANSFER_METHODS = tuple(m for m in METHODS if m not in ("tensor_keep", "shaped"))
+# The transfer study's; catch runs tensor_keep; shaped (ours, issue 14) joined once tuned on seeds 0-1.
+TRANSFER_METHODS = tuple(m for m in METHODS if m != "tensor_keep")
 OURS = ("tensor_best", "tensor_wide", "tensor_keep", "shaped")
 COMPETITORS = ("ella", "rbf_ella", "fcnn")
 
