@@ -279,31 +279,6 @@ def test_shaped_exploration_favours_the_latent_skills_span():
     assert np.allclose((w - learner.reference[0]) / RBF_PD.row_scales, latent[:, :, 0])
 
 
-def test_shaped_first_steps_in_the_latent_span_from_the_best_source_then_searches_w_from_the_incumbents():
-    """Ours with latent_generations: after the pick, every candidate is the best source plus L x3 ds (a step
-    in the latent skills' span); after that many generations the full-W search starts at each task's
-    incumbent; the budget is still spent to the rollout."""
-    sources = imitation_sources("reach", 4)
-    goal = repair(sources.source_weights[2])[0]
-    learner = TransferLearner(target_variants("reach", 2), LearnConfig(method="shaped", budget=157, seed=0,
-                                                                        s_init="best", latent_generations=2),
-                              sources)
-    evaluator = _DistanceEvaluator(goal)
-    learner.step(evaluator)  # the pick
-    assert learner.phase == "s"
-    picked = [w.copy() for w in learner.reference]
-    latent = np.asarray(sources.latent)
-    skills = np.stack([latent[:, :, k].ravel() for k in range(latent.shape[2])], axis=1)
-    for x in learner.es[0].ask():
-        step = (learner._candidate_policies(np.asarray(x), 0)[0][1] - picked[0]).ravel()
-        assert np.allclose(skills @ np.linalg.lstsq(skills, step, rcond=None)[0], step, atol=1e-9)
-    learner.step(evaluator)
-    learner.step(evaluator)
-    assert learner.phase == "w"
-    assert all(np.array_equal(r, w) for r, w in zip(learner.reference, learner.best_weights))
-    assert learner.run(evaluator).rollouts_used == 157
-
-
 def test_a_given_start_is_rolled_out_first_and_is_each_targets_first_incumbent():
     """s_init=given (e.g. contextual weights): the first generation rolls out each target's start (T rollouts,
     charged) and the search then steps from it."""
@@ -344,17 +319,3 @@ def test_shaped_with_a_tensor_share_runs_tensor_best_first_then_the_full_w_from_
     assert phases[:4] == ["pick", "s", "s", "l"] and learner.phase == "w"
     assert all(np.array_equal(r, w) for r, w in zip(learner.reference, learner.best_weights))
     assert learner.run(evaluator).rollouts_used == 157
-
-
-def test_shaped_with_a_tensor_offset_searches_the_latent_skills_around_the_exact_best_source():
-    """tensor_offset: the pick rolls out the source policies themselves, and the Tensor stage's policies are
-    L x3 s plus the picked source's part outside the latent skills, so its search starts at the source."""
-    sources = imitation_sources("reach", 4)
-    goal = repair(sources.source_weights[1])[0]
-    learner = TransferLearner(target_variants("reach", 2), LearnConfig(
-        method="shaped", budget=157, seed=0, s_init="best", tensor_share=0.5, tensor_offset=True), sources)
-    learner.step(_DistanceEvaluator(goal))
-    assert learner.phase == "s" and learner.best_cost[0] == 0.0  # the exact source was rolled out and won
-    start = learner._candidate_policies(np.zeros(learner.latent.shape[2]), 0)[0][1]
-    assert np.allclose(start, goal)
-    assert learner.run(_DistanceEvaluator(goal)).rollouts_used == 157

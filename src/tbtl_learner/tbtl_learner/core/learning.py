@@ -16,13 +16,12 @@ rollouts, by one of the methods of paper Sec. 4.2:
   solution (its ES mean) is sparse-coded in the shared basis L (L1 around the task's own solution,
   weighted by the ES's curvature) and L is updated in closed form over the sources and the targets
   (:mod:`tbtl_learner.core.ella`); L starts from the sources;
-* ``shaped`` (ours): per task, from the target's best source (``s_init="best"``), first
-  ``latent_generations`` generations of CMA-ES on a step in the span of the sources' latent skills,
-  ``W = W_best + L x3 ds`` (K parameters: quick early gains, the exact source kept), then CMA-ES on
-  the full W (as direct) from the task's incumbent, its initial covariance shaped by the latent
-  skills: steps in their span (search units) at ``sigma_w``, steps outside it at
-  ``complement_scale * sigma_w``, so exploration favours the latent skills without being confined
-  to them;
+* ``shaped`` (ours): first, for ``tensor_share`` of the budget, Tensor (with ``s_init="best"``:
+  Tensor-best), then per task CMA-ES on the full W (as direct) from the task's incumbent, its
+  initial covariance shaped by the latent skills learned so far: steps in their span (search units)
+  at ``sigma_w``, steps outside it at ``complement_scale * sigma_w``, so exploration favours the
+  latent skills without being confined to them (``tensor_share`` 0: the W search at once, from each
+  target's best source); SHAPED_OPTIONS are the tuned options;
 * ``mtl``: constructive multi-task learning of the *source* tasks (Sec. 3.3): the factors G, U1,
   U2, U3 of their Tucker factorisation (initialised by HOSVD) are searched together, every
   candidate multiplied out (Eq. 5) and rolled out on every task, with L1 on U3 and L2 on the
@@ -74,7 +73,7 @@ METHODS = ("scratch", "direct", "matrix", "tensor", "latent", "mtl", "pg_ella", 
 FAILED_COST = 1e6  # the fitness of a rollout that could not be run or scored: counted, never silently scored
 # Shaped (ours) as the study, the learner node and the main job run it: its options, tuned on the held-out
 # seeds 0-1 on all 16 pairs (results/tuning/shaped_latent_seeds_0_1/README.md).
-SHAPED_OPTIONS = {"s_init": "best", "tensor_share": 0.5, "tensor_offset": True, "sigma_w": 0.5}
+SHAPED_OPTIONS = {"s_init": "best", "tensor_share": 0.5, "sigma_w": 0.5}
 
 
 class GaussianSampler:
@@ -111,9 +110,7 @@ class LearnConfig:
     mtl_l2: float = 1e-3  # mtl: weight of |G|^2 + |U1|^2 + |U2|^2
     keep_in: float = 0.0  # ours: weight of the catch term at the episode's end in the fitness (0: the paper's cost)
     complement_scale: float = 0.3  # shaped (ours): exploration outside the latent skills' span, relative to inside
-    latent_generations: int = 0  # shaped (ours): generations on a step in the latent span before the full W
     tensor_share: float = 0.0  # shaped (ours): share of the budget spent as Tensor(-best) before the full W
-    tensor_offset: bool = False  # shaped with tensor_share: its Tensor stage keeps the picked source exactly
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -130,8 +127,9 @@ class LearnConfig:
                              f"not {self.method}")
         if not 0.0 <= self.tensor_share < 1.0:
             raise ValueError(f"tensor_share must be in [0, 1), got {self.tensor_share}")
-        if self.latent_generations < 0:
-            raise ValueError(f"latent_generations must be >= 0, got {self.latent_generations}")
+        if self.s_init == "given" and self.tensor_share > 0:
+            raise ValueError("s_init=given starts the W search from given policies; it takes no Tensor stage "
+                             f"(tensor_share {self.tensor_share})")
         if not self.complement_scale > 0:
             raise ValueError(f"complement_scale must be > 0, got {self.complement_scale}")
         for name in ("sigma_w", "sigma_s", "sigma_l"):
@@ -205,7 +203,6 @@ class TransferLearner:
         self.history: list[Progress] = []
         self.latent: np.ndarray | None = None
         self.task_weights: np.ndarray | None = None
-        self.offsets: list[np.ndarray] | None = None  # shaped with tensor_offset: W = L x3 s + offset
         coefficients = None
         # shaped with tensor_share: Tensor's alternation on s and L first, then the full W
         self._tensor_stage = config.method == "shaped" and config.tensor_share > 0
@@ -234,8 +231,6 @@ class TransferLearner:
         elif config.method in ("scratch", "direct") or (config.method == "shaped" and not self._tensor_stage):
             if config.method == "shaped":
                 self.shape = self._exploration_shape(sources.latent)
-                self.latent = np.array(sources.latent)
-                self.s_scale = np.maximum(np.asarray(sources.source_task_weights).std(axis=0), 1e-6)
             if config.method == "scratch":
                 self.reference = [pc.default.copy() for _ in range(T)]
             else:
@@ -252,7 +247,7 @@ class TransferLearner:
                              else self.rng.integers(len(sources.source_weights), size=T))
                     starts = np.asarray(sources.source_weights)[picks]
                 self.reference = [pc.repair(w)[0] for w in starts]
-            self.phase = "s" if config.method == "shaped" and config.latent_generations else "w"
+            self.phase = "w"
         else:
             self.latent, coefficients = self._initial_basis(sources)
             k = self.latent.shape[2]
@@ -271,8 +266,7 @@ class TransferLearner:
         if config.s_init == "best" and config.method in ("direct", "matrix", "tensor", "shaped"):
             # One generation that tries every source on every target and starts each target from its best.
             on_w = config.method == "direct" or (config.method == "shaped" and not self._tensor_stage)
-            exact = on_w or (self._tensor_stage and config.tensor_offset)  # the source policies, not L x3 s
-            choices = self._source_policies(sources) if exact else [contract(self.latent, s) for s in coefficients]
+            choices = self._source_policies(sources) if on_w else [contract(self.latent, s) for s in coefficients]
             self._choices = [list(choices) for _ in range(T)]
             self._picked = np.asarray(choices if on_w else coefficients)
             self.phase = "pick"
@@ -340,7 +334,7 @@ class TransferLearner:
             self.es = [self._new_es(np.zeros(self.policy_class.rows * 2), sigma) for sigma in sigmas]
         elif self.phase == "s":
             if self._es_s is None:
-                self.s_reference = None if self.task_weights is None else self.task_weights.copy()  # shaped: none
+                self.s_reference = self.task_weights.copy()
                 self._es_s = [self._new_es(np.zeros(len(self.s_scale)), cfg.sigma_s) for _ in range(T)]
             self.es = self._es_s
         else:
@@ -407,20 +401,13 @@ class TransferLearner:
             return [(t, tensor[:, :, t]) for t in range(len(self.targets))]
         if self.phase == "l":
             latent = self.l_reference + self.l_scale * x.reshape(self.latent.shape)
-            return [(t, contract(latent, self.task_weights[t]) + self._offset(t)) for t in range(len(self.targets))]
+            return [(t, contract(latent, self.task_weights[t])) for t in range(len(self.targets))]
         if self.phase == "s":
-            if self.config.method == "shaped" and not self._tensor_stage:  # a step in the latent span, best source
-                return [(es_index, self.reference[es_index] + contract(self.latent, self.s_scale * x))]
-            return [(es_index, contract(self.latent, self.s_reference[es_index] + self.s_scale * x)
-                     + self._offset(es_index))]
+            return [(es_index, contract(self.latent, self.s_reference[es_index] + self.s_scale * x))]
         pc = self.policy_class
         if self.config.method == "shaped":
             x = self.shape @ x
         return [(es_index, self.reference[es_index] + pc.row_scales * x.reshape(2, pc.rows).T)]
-
-    def _offset(self, t: int) -> np.ndarray | float:
-        """What task t's policy adds to L x3 s: 0, or (tensor_offset) its source's part outside the latent skills."""
-        return 0.0 if self.offsets is None else self.offsets[t]
 
     def _exploration_shape(self, latent: np.ndarray) -> np.ndarray:
         """shaped (ours): the map B of a search point y to a W step in search units, x = B y, so that
@@ -554,10 +541,6 @@ class TransferLearner:
             self.reference = [self._picked[j].copy() for j in picks]
         elif self._picked is not None:
             self.task_weights = self._picked[picks].copy()
-            if self._tensor_stage and cfg.tensor_offset:
-                # W = L x3 s + (W_source - L x3 s_source): at the picked s, the source itself
-                self.offsets = [self._choices[t][j] - contract(self.latent, self.task_weights[t])
-                                for t, j in enumerate(picks)]
         mean_cost = self._account(costs)
         progress = Progress(self.generation, "pick", self.rollouts_used, mean_cost,
                             float(self.best_cost.min()), float(self.best_success.mean()),
@@ -582,12 +565,6 @@ class TransferLearner:
             self._tensor_stage = False
             self.phase = "w"
             self._start_phase()
-            return
-        if self.phase == "s" and self.config.method == "shaped" and not self._tensor_stage:
-            if self._phase_generations >= self.config.latent_generations:
-                self.reference = [w.copy() for w in self.best_weights]  # each task's incumbent
-                self.phase = "w"
-                self._start_phase()
             return
         if self.phase == "s" and self._phase_generations >= self.config.s_generations:
             self.task_weights = np.array([self.s_reference[t] + self.s_scale * np.asarray(es.mean)

@@ -5,8 +5,9 @@ of its source variants; :mod:`tbtl_learner.core.contextual`, the regression chos
 rule on the sources alone). The held-out variants are target variants no other experiment uses
 (variants 28 .. 28 + N - 1 of the family's 50; tuning used 0-7, the full scale 8-27). Zero-shot:
 each held-out variant's W(c) rolled out once. Fine-tuning, in groups of ``scale.targets`` variants,
-each group with the study's budget: Shaped (ours) from the zero-shot policies (``s_init="given"``,
-whose first generation is those rollouts) against Tensor (Algorithm 1, s from a random source) of
+each group with the study's budget: Shaped's W search (ours, ``tensor_share`` 0) from the zero-shot
+policies (``s_init="given"``, whose first generation is those rollouts) against Tensor (Algorithm 1,
+s from a random source) of
 the same family's sources. Reported per group: the rollouts until 90% of its tasks succeed (None if
 never). Written to ``<out>/contextual.json`` with the fitted weights (``contextual_<family>.npz``).
 """
@@ -22,15 +23,16 @@ import numpy as np
 from tbtl_learner.core.artifacts import save_contextual
 from tbtl_learner.core.contextual import fit_contextual
 from tbtl_learner.core.evaluation import Evaluator, RolloutJob
-from tbtl_learner.core.learning import LearnConfig, TransferLearner
+from tbtl_learner.core.learning import SHAPED_OPTIONS, LearnConfig, TransferLearner
 from tbtl_learner.core.sources import imitation_sources, refined_sources
-from tbtl_learner.study.schema import METHODS, Scale
+from tbtl_learner.study.schema import Scale
 from tbtl_sim.core.families import FAMILIES
 from tbtl_sim.core.tasks import source_variants, target_variants
 
 CONTEXTUAL_FILE = "contextual.json"
 HELD_OUT_FIRST = 28  # the first target variant no other experiment uses
-FINE_TUNE = "shaped"  # the study's method label the zero-shot policies are fine-tuned by
+FINE_TUNE = "shaped"  # the zero-shot policies are fine-tuned by Shaped's W search (no Tensor stage: a W start)
+FINE_TUNE_OPTIONS = {**SHAPED_OPTIONS, "s_init": "given", "tensor_share": 0.0}
 
 
 def first_at(history, share: float = 0.9) -> int | None:
@@ -52,11 +54,10 @@ def contextual_study(scale: Scale, evaluator: Evaluator, out: Path, cache: str |
         zero_shot = contextual.weights_for(held)
         results = evaluator.evaluate([RolloutJob(v, w) for v, w in zip(held, zero_shot)])
         groups = []
-        method, policy, options = METHODS[FINE_TUNE]
         for g, start in enumerate(range(0, len(held), scale.targets)):
             targets = held[start:start + scale.targets]
-            ours = TransferLearner(targets, LearnConfig(method=method, policy=policy, budget=scale.budget, seed=g,
-                                                        **{**options, "s_init": "given"}),
+            ours = TransferLearner(targets, LearnConfig(method=FINE_TUNE, budget=scale.budget, seed=g,
+                                                        **FINE_TUNE_OPTIONS),
                                    skills, start_weights=zero_shot[start:start + scale.targets]).run(evaluator)
             tensor = TransferLearner(targets, LearnConfig(method="tensor", budget=scale.budget, seed=g),
                                      skills).run(evaluator)
@@ -76,7 +77,8 @@ def contextual_study(scale: Scale, evaluator: Evaluator, out: Path, cache: str |
             log(f"contextual: {family}: {contextual.regression} regression, zero-shot success "
                 f"{families[family]['zero_shot_success']:.0%} on {len(held)} held-out variants; rollouts to 90% "
                 f"from it {ours_90}, Tensor {tensor_90}")
-    study = {"scale": scale.__dict__, "families": families, "fine_tune": FINE_TUNE, "budget": scale.budget,
+    study = {"scale": scale.__dict__, "families": families, "fine_tune": FINE_TUNE,
+             "fine_tune_options": FINE_TUNE_OPTIONS, "budget": scale.budget,
              "wall_s": time.perf_counter() - started}
     (out / CONTEXTUAL_FILE).write_text(json.dumps(study))
     return study

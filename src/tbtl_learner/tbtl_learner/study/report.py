@@ -461,9 +461,10 @@ def contextual_section(folder: Path) -> list[str]:
              "success on the sources themselves (each source's policy predicted from the other 15 and rolled out). "
              f"Zero-shot: W(c) of {n} held-out target variants per family (variants {HELD_OUT_FIRST}-"
              f"{HELD_OUT_FIRST + n - 1}, used by no other experiment) rolled out once. Fine-tuning: groups of "
-             f"{study['scale']['targets']} of them, {budget} rollouts each, {LABELS[study['fine_tune']]} from W(c) "
-             "(its first generation is the zero-shot rollouts) against Tensor (Algorithm 1, s from a random source "
-             "of the family); rollouts until 90% of a group's tasks succeed. `python -m tbtl_learner.study "
+             f"{study['scale']['targets']} of them, {budget} rollouts each, {LABELS[study['fine_tune']]}'s W search "
+             "(no Tensor stage) from W(c) (its first generation is the zero-shot rollouts) against Tensor "
+             "(Algorithm 1, s from a random source of the family); rollouts until 90% of a group's tasks succeed. "
+             "`python -m tbtl_learner.study "
              "contextual`.", "",
              "| family | regression chosen | leave-one-out success of nearest / linear / kernel | zero-shot success | "
              "zero-shot mean cost | rollouts to 90%: from W(c) | rollouts to 90%: Tensor |",
