@@ -7,8 +7,12 @@ import itertools
 import os
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
 
 from tbtl_learner.ros.processes import NodeProcess, command  # noqa: F401 - command: the tests' way to name a program
 
@@ -40,6 +44,25 @@ def start_policy(domain_id: int, log_dir: Path, *params: str, name: str = "polic
     args = [*command("policy_node", "tbtl_policy.ros.policy_node"), "--ros-args", "-p", "use_sim_time:=true",
             *(x for p in params for x in ("-p", p))]
     return node_process(args, domain_id, log_dir, name)
+
+
+def start_learner(domain_id: int, log_dir: Path, *params: str, name: str = "learner_node") -> NodeProcess:
+    args = [*command("learner_node", "tbtl_learner.ros.learner_node"), "--ros-args", *(x for p in params for x in ("-p", p))]
+    return node_process(args, domain_id, log_dir, name)
+
+
+@contextlib.contextmanager
+def spinning_node(name: str, context):
+    """A client node, spun by an executor thread of its own while the block runs."""
+    node = rclpy.create_node(name, context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    threading.Thread(target=executor.spin, daemon=True).start()
+    try:
+        yield node
+    finally:
+        executor.shutdown()
+        node.destroy_node()
 
 
 @contextlib.contextmanager

@@ -9,7 +9,16 @@ import numpy as np
 import pytest
 import rclpy
 from action_msgs.msg import GoalStatus
-from ros_support import command, new_domain_id, node_process, start_policy, start_sim, wait_until
+from ros_support import (
+    command,
+    new_domain_id,
+    node_process,
+    spinning_node,
+    start_learner,
+    start_policy,
+    start_sim,
+    wait_until,
+)
 
 from tbtl_learner.core.artifacts import load_latent_skills, load_library, load_policies, save_contextual
 from tbtl_learner.core.contextual import fit_contextual
@@ -200,39 +209,33 @@ def test_the_contextual_policy_service_gives_a_task_specs_zero_shot_policy_that_
     save_contextual(contextual, tmp_path / "contextual" / "contextual_reach.npz")
     domain = new_domain_id()
     sim, policy = start_sim(domain, tmp_path), start_policy(domain, tmp_path)
-    learner = node_process([*command("learner_node", "tbtl_learner.ros.learner_node"), "--ros-args",
-                           "-p", f"contextual_dir:={tmp_path / 'contextual'}"], domain, tmp_path, "learner_node")
+    learner = start_learner(domain, tmp_path, f"contextual_dir:={tmp_path / 'contextual'}")
     context = init_context(domain)
-    node = rclpy.create_node("contextual_test", context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    threading.Thread(target=executor.spin, daemon=True).start()
-    client = node.create_client(ContextualPolicy, "/tbtl/contextual_policy")
     commander = EpisodeCommander(context=context)
     try:
-        variant = target_variants("reach", 30)[29]
-        response = call_service(client, ContextualPolicy.Request(task=task_spec(variant)), timeout=30.0)
-        assert response.success, response.message
-        assert response.regression == contextual.regression
-        assert response.weights_file == str(tmp_path / "contextual" / "contextual_reach.npz")
-        weights = weights_from_message_fields(**{f: getattr(response.weights, f) for f in FIELDS}).weights
-        assert np.allclose(weights, contextual.weights_for([variant])[0])
-        commander.wait_for_servers(30.0)
-        commander.reset_task(variant)
-        commander.set_policy(weights)
-        over_ros = commander.run_episode()
-        in_process = evaluator.evaluate([RolloutJob(variant, weights)])[0]
-        assert over_ros.success == in_process.success and abs(over_ros.cost - in_process.cost) < 1e-6
-        refused = call_service(client, ContextualPolicy.Request(task=TaskSpec(
-            family="reach", parameter_names=["target_x", "target_z"], parameter_values=[0.9, 0.0])), timeout=10.0)
-        assert not refused.success and "outside its range" in refused.message
-        missing = call_service(client, ContextualPolicy.Request(task=task_spec(target_variants("bic", 1)[0])),
-                               timeout=10.0)
-        assert not missing.success and "no artifact at" in missing.message and "contextual_bic.npz" in missing.message
+        with spinning_node("contextual_test", context) as node:
+            client = node.create_client(ContextualPolicy, "/tbtl/contextual_policy")
+            variant = target_variants("reach", 30)[29]
+            response = call_service(client, ContextualPolicy.Request(task=task_spec(variant)), timeout=30.0)
+            assert response.success, response.message
+            assert response.regression == contextual.regression
+            assert response.weights_file == str(tmp_path / "contextual" / "contextual_reach.npz")
+            weights = weights_from_message_fields(**{f: getattr(response.weights, f) for f in FIELDS}).weights
+            assert np.allclose(weights, contextual.weights_for([variant])[0])
+            commander.wait_for_servers(30.0)
+            commander.reset_task(variant)
+            commander.set_policy(weights)
+            over_ros = commander.run_episode()
+            in_process = evaluator.evaluate([RolloutJob(variant, weights)])[0]
+            assert over_ros.success == in_process.success and abs(over_ros.cost - in_process.cost) < 1e-6
+            refused = call_service(client, ContextualPolicy.Request(task=TaskSpec(
+                family="reach", parameter_names=["target_x", "target_z"], parameter_values=[0.9, 0.0])), timeout=10.0)
+            assert not refused.success and "outside its range" in refused.message
+            missing = call_service(client, ContextualPolicy.Request(task=task_spec(target_variants("bic", 1)[0])),
+                                   timeout=10.0)
+            assert not missing.success and "no artifact at" in missing.message and "contextual_bic.npz" in missing.message
     finally:
         commander.close()
-        executor.shutdown()
-        node.destroy_node()
         rclpy.try_shutdown(context=context)
         evaluator.close()
         for process in (learner, policy, sim):
@@ -244,43 +247,36 @@ def test_the_learner_node_grows_a_skill_library_and_learns_a_new_family_from_it(
     goal of a third family transfers from the library (source_artifact "library") with feedback as any goal."""
     domain = new_domain_id()
     library_path = tmp_path / "library.npz"
-    learner = node_process([*command("learner_node", "tbtl_learner.ros.learner_node"), "--ros-args",
-                           "-p", f"runs_dir:={tmp_path / 'runs'}", "-p", f"library_path:={library_path}"],
-                           domain, tmp_path, "learner_node")
+    learner = start_learner(domain, tmp_path, f"runs_dir:={tmp_path / 'runs'}", f"library_path:={library_path}")
     context = init_context(domain)
-    node = rclpy.create_node("library_test", context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    threading.Thread(target=executor.spin, daemon=True).start()
-    client = GoalSender(node, Learn, "/tbtl/learn")
-    add = node.create_client(AddToLibrary, "/tbtl/add_to_library")
     try:
-        assert client.wait_for_server(timeout_sec=30.0)
-        refused = call_service(add, AddToLibrary.Request(), timeout=20.0)
-        assert not refused.success and "complete a learn goal first" in refused.message
-        for version, family in enumerate(("reach", "throw"), start=1):
-            goal = Learn.Goal(family=family, method="scratch", target_task_count=2, rollout_budget=32, seed=0)
-            response, _ = send(client, goal)
+        with spinning_node("library_test", context) as node:
+            client = GoalSender(node, Learn, "/tbtl/learn")
+            add = node.create_client(AddToLibrary, "/tbtl/add_to_library")
+            assert client.wait_for_server(timeout_sec=30.0)
+            refused = call_service(add, AddToLibrary.Request(), timeout=20.0)
+            assert not refused.success and "complete a learn goal first" in refused.message
+            for version, family in enumerate(("reach", "throw"), start=1):
+                goal = Learn.Goal(family=family, method="scratch", target_task_count=2, rollout_budget=32, seed=0)
+                response, _ = send(client, goal)
+                assert response.status == GoalStatus.STATUS_SUCCEEDED, response.result.message
+                added = call_service(add, AddToLibrary.Request(), timeout=20.0)
+                assert added.success, added.message
+                assert (added.version, added.task_count) == (version, 2 * version)
+                assert list(added.families) == sorted(["reach", "throw"][:version])
+                assert added.library_file == str(library_path) and len(added.ranks) == 3
+            library = load_library(library_path)
+            assert library.version == 2 and library.families == ["reach"] * 2 + ["throw"] * 2
+            assert library.history[1]["start"] == "previous version"
+            goal = Learn.Goal(family="bic", method="shaped", source_artifact="library", target_task_count=1,
+                              rollout_budget=30, seed=0)
+            response, feedback = send(client, goal)
             assert response.status == GoalStatus.STATUS_SUCCEEDED, response.result.message
-            added = call_service(add, AddToLibrary.Request(), timeout=20.0)
-            assert added.success, added.message
-            assert (added.version, added.task_count) == (version, 2 * version)
-            assert list(added.families) == sorted(["reach", "throw"][:version])
-            assert added.library_file == str(library_path) and len(added.ranks) == 3
-        library = load_library(library_path)
-        assert library.version == 2 and library.families == ["reach"] * 2 + ["throw"] * 2
-        assert library.history[1]["start"] == "previous version"
-        goal = Learn.Goal(family="bic", method="tensor", source_artifact="library", target_task_count=1,
-                          rollout_budget=30, seed=0)
-        response, feedback = send(client, goal)
-        assert response.status == GoalStatus.STATUS_SUCCEEDED, response.result.message
-        assert response.result.final_progress.rollouts_used == 30 and feedback
-        missing = Learn.Goal(family="bic", method="tensor", source_artifact=f"library:{tmp_path / 'none.npz'}",
-                             target_task_count=1, rollout_budget=30, seed=1)
-        response, _ = send(client, missing)
-        assert response.status == GoalStatus.STATUS_ABORTED and "no artifact at" in response.result.message
+            assert response.result.final_progress.rollouts_used == 30 and feedback
+            missing = Learn.Goal(family="bic", method="tensor", source_artifact=f"library:{tmp_path / 'none.npz'}",
+                                 target_task_count=1, rollout_budget=30, seed=1)
+            response, _ = send(client, missing)
+            assert response.status == GoalStatus.STATUS_ABORTED and "no artifact at" in response.result.message
     finally:
-        executor.shutdown()
-        node.destroy_node()
         rclpy.try_shutdown(context=context)
         learner.stop()
