@@ -54,6 +54,7 @@ from tbtl_learner.core.sources import imitation_sources
 from tbtl_learner.ros.bags import write_episode_bag
 from tbtl_learner.ros.commander import EpisodeCommander, EpisodeError
 from tbtl_learner.ros.evaluators import make_evaluator
+from tbtl_learner.ros.ros_evaluator import EvaluationInterrupted
 from tbtl_msgs.action import Learn
 from tbtl_msgs.msg import LearningProgress, PolicyWeights
 from tbtl_msgs.srv import AddToLibrary, ContextualPolicy, DescribeLatentSkills, LoadLatentSkills, SaveLatentSkills
@@ -154,6 +155,7 @@ class LearnerNode(Node):
         self.create_service(ContextualPolicy, "contextual_policy", self._on_contextual_policy, callback_group=group)
         self.create_service(AddToLibrary, "add_to_library", self._on_add_to_library, callback_group=group)
         self._last_policies: Path | None = None  # policies.npz of the last learn goal that completed
+        self._running_evaluator = None  # the evaluator of the running learn goal
         self._library_lock = threading.Lock()
         self.done = threading.Event()
         self.worker = threading.Thread(target=self._start_up_episodes, daemon=True)
@@ -282,7 +284,7 @@ class LearnerNode(Node):
             evaluator = None
             try:
                 sources = self._sources(request)
-                evaluator = self._evaluator(request.evaluator)
+                evaluator = self._running_evaluator = self._evaluator(request.evaluator)
                 runs_dir = self.config.runs_dir
 
                 def report(progress, stage_family: str) -> None:
@@ -312,11 +314,18 @@ class LearnerNode(Node):
                     goal_handle.canceled()
                 else:
                     goal_handle.abort()
+            except EvaluationInterrupted:
+                result.success = False
+                result.message = ("learner node stopping during a generation (its rollouts over ROS were cut); the "
+                                  "checkpoint of the generation before stands; send the same goal to resume")
+                self.get_logger().info(f"learn {request.run_id}: {result.message}")
+                goal_handle.abort()
             except (ValueError, EpisodeError, OSError) as error:
                 result.success, result.message = False, str(error)
                 self.get_logger().error(f"learn failed: {error}")
                 goal_handle.abort()
             finally:
+                self._running_evaluator = None
                 if evaluator is not None:
                     evaluator.close()
         finally:
@@ -358,7 +367,10 @@ class LearnerNode(Node):
         """End a running learn goal after its current generation (checkpointed; its goal is aborted with
         "learner node stopping") and wait for it; whether one was running."""
         self._stopping.set()
-        self.commander.interrupt()  # start-up episodes (and learning over ROS) stop waiting for the pair
+        self.commander.interrupt()  # start-up episodes stop waiting for the pair
+        evaluator = self._running_evaluator
+        if evaluator is not None and hasattr(evaluator, "interrupt"):
+            evaluator.interrupt()  # rollouts over ROS end at once; the generation is not checkpointed
         was_running = self._learning.locked()
         if self._learning.acquire(timeout=timeout):
             self._learning.release()

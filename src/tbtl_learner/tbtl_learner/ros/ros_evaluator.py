@@ -5,6 +5,10 @@ sim+policy pair, on this machine or any other on the DDS domain; ``scripts/ros_w
 starts N of them) the jobs of a batch are spread over the pairs: one thread per pair takes the
 next job as soon as its pair is free. Each pair is deterministic, so which pair ran a job does not
 change its result (tested against the in-process evaluator).
+
+:meth:`RosEvaluator.interrupt` (the learner node stopping) ends every wait for a pair at once and
+makes ``evaluate`` raise :class:`EvaluationInterrupted` rather than return failed rollouts, so a
+learner never checkpoints a generation whose rollouts were cut.
 """
 
 from __future__ import annotations
@@ -20,6 +24,10 @@ from tbtl_learner.ros.commander import EpisodeCommander, EpisodeError
 from tbtl_sim.core.episode import EpisodeResult
 from tbtl_sim.core.physics import PhysicsConfig
 from tbtl_sim.core.tasks import EPISODE_DURATION
+
+
+class EvaluationInterrupted(EpisodeError):
+    """The evaluator was interrupted: the batch's results are incomplete and must not be used."""
 
 
 class RosEvaluator:
@@ -55,6 +63,13 @@ class RosEvaluator:
         self.retries = retries
         self.episode_timeout = episode_timeout
         self.failures = 0  # episodes given up on
+        self.interrupted = threading.Event()
+
+    def interrupt(self) -> None:
+        """Stop: the running and every later episode ends at once; ``evaluate`` raises EvaluationInterrupted."""
+        self.interrupted.set()
+        for commander in self.commanders:
+            commander.interrupt()
 
     def _run(self, job: RolloutJob, commander: EpisodeCommander) -> EpisodeResult:
         error = None
@@ -68,6 +83,8 @@ class RosEvaluator:
                 commander.set_policy(job.weights)
                 return commander.run_episode(self.duration, timeout=self.episode_timeout)
             except EpisodeError as caught:
+                if self.interrupted.is_set():
+                    raise EvaluationInterrupted(f"rollouts over ROS interrupted: {caught}") from None
                 error = caught
         with self._lock:
             self.failures += 1
@@ -83,6 +100,8 @@ class RosEvaluator:
         other = sorted({job.policy for job in jobs} - {"rbf_pd"})
         if other:
             raise ValueError(f"the policy node runs RBF+PD policies only; {other} run in-process or in a pool")
+        if self.interrupted.is_set():
+            raise EvaluationInterrupted("the ROS evaluator was interrupted (stopping)")
         if len(self.commanders) == 1:
             return [self._run(job, self.commanders[0]) for job in jobs]
         todo: queue.SimpleQueue = queue.SimpleQueue()
@@ -91,18 +110,23 @@ class RosEvaluator:
         results: list[EpisodeResult | None] = [None] * len(jobs)
 
         def work(commander: EpisodeCommander) -> None:
-            while True:
+            while not self.interrupted.is_set():
                 try:
                     index, job = todo.get_nowait()
                 except queue.Empty:
                     return
-                results[index] = self._run(job, commander)
+                try:
+                    results[index] = self._run(job, commander)
+                except EvaluationInterrupted:
+                    return
 
         threads = [threading.Thread(target=work, args=(c,), daemon=True) for c in self.commanders]
         for thread in threads:
             thread.start()
         for thread in threads:
             thread.join()
+        if self.interrupted.is_set():
+            raise EvaluationInterrupted("rollouts over ROS interrupted (stopping): the batch is incomplete")
         return results
 
     def close(self) -> None:
