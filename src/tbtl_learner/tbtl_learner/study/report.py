@@ -424,7 +424,18 @@ def library_section(folder: Path, transfer: dict) -> list[str]:
               "(seed, target) units with 95% bootstrap intervals; test: Wilcoxon signed-rank on cost per rollout, "
               "library minus best single.", "",
               "| target | library: success | library: cost per rollout | best single source | its success | "
-              "its cost per rollout | library - best single |", "|---|---|---|---|---|---|---|"]
+              "its cost per rollout | library - best single | success after the pick (zero-shot start): library / "
+              "best single | success at half the budget: library / best single |",
+              "|---|---|---|---|---|---|---|---|---|"]
+
+    def success_at(rows: list[dict], rollouts: int | None) -> str:
+        """Mean over runs of the incumbents' success after the first generation (None) or at ``rollouts``."""
+        values = []
+        for r in rows:
+            curve = r["curve"][:1] if rollouts is None else [c for c in r["curve"] if c[0] <= rollouts]
+            values.append(curve[-1][2] if curve else 0.0)
+        return f"{np.mean(values):.0%}" if values else "-"
+
     for target in transfer["families"]:
         library_units = {u["key"]: u for r in study["runs"] if r["target"] == target
                          for u in unit_outcomes(r, budget)}
@@ -434,14 +445,19 @@ def library_section(folder: Path, transfer: dict) -> list[str]:
             continue
         cells = [_ci_text([u["success"] for u in library_units.values()], True),
                  _ci_text([u["cost_per_rollout"] for u in library_units.values()], False)]
+        library_rows = [r for r in study["runs"] if r["target"] == target]
         if singles:
             best = min(singles, key=lambda s: np.mean([u["cost_per_rollout"] for u in singles[s].values()]))
             test = paired_test(library_units, singles[best], "cost_per_rollout")
+            single_rows = pair_rows(transfer, best, target, method)
             cells += [NAMES[best], _ci_text([u["success"] for u in singles[best].values()], True),
                       _ci_text([u["cost_per_rollout"] for u in singles[best].values()], False),
-                      f"{test['mean_difference']:+.1f} ({_p_text(test)}, n={test['n']})"]
+                      f"{test['mean_difference']:+.1f} ({_p_text(test)}, n={test['n']})",
+                      f"{success_at(library_rows, None)} / {success_at(single_rows, None)}",
+                      f"{success_at(library_rows, budget // 2)} / {success_at(single_rows, budget // 2)}"]
         else:
-            cells += ["(no single-family runs of this method)", "-", "-", "-"]
+            cells += ["(no single-family runs of this method)", "-", "-", "-", success_at(library_rows, None),
+                      success_at(library_rows, budget // 2)]
         lines.append(f"| {NAMES[target]} | " + " | ".join(cells) + " |")
     return lines
 
