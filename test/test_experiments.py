@@ -40,6 +40,8 @@ def test_quick_study_runs_every_pair_and_method_and_writes_the_report(tmp_path, 
     assert len(rows) == 16 * len(TRANSFER_METHODS)
     curriculum = json.loads((tmp_path / "curriculum.json").read_text())
     assert curriculum["runs"][0]["curve_cl"] and curriculum["runs"][0]["curve_nc"]
+    ours = json.loads((tmp_path / "curriculum_shaped.json").read_text())  # the curriculum with ours: no NC again
+    assert ours["transfer_method"] == "shaped" and ours["runs"][0]["curve_cl"] and "curve_nc" not in ours["runs"][0]
     validation = json.loads((tmp_path / "validation.json").read_text())
     assert validation["count"] == 2 and validation["equal"] == 2  # over ROS == in-process, bit for bit
     report = (tmp_path / "REPORT.md").read_text()
@@ -63,7 +65,8 @@ def test_quick_study_runs_every_pair_and_method_and_writes_the_report(tmp_path, 
     assert {r["target"] for r in library["runs"]} == set(FAMILIES) and all(
         r["source"] == "library" and r["rollouts"] == QUICK.budget for r in library["runs"])
     assert load_library(tmp_path / "library.npz").task_count == len(FAMILIES) * QUICK.sources
-    for section in ("Contextual task weights (ours)", "Lifelong latent-skill library (ours)", "Leave one family out"):
+    for section in ("Contextual task weights (ours)", "Lifelong latent-skill library (ours)", "Leave one family out",
+                    "Curriculum with Shaped (ours)", "(ours, issue 14) Shaped (ours) >= 90% success on all 16 pairs"):
         assert section in report
     for family in FAMILIES:  # competitor sources refined by RL in their own class, with what it cost
         assert set(transfer["sources"][family]["clone_refinement"]) == {"ella", "rbf_ella", "fcnn"}
