@@ -319,3 +319,13 @@ def test_shaped_with_a_tensor_share_runs_tensor_best_first_then_the_full_w_from_
     assert phases[:4] == ["pick", "s", "s", "l"] and learner.phase == "w"
     assert all(np.array_equal(r, w) for r, w in zip(learner.reference, learner.best_weights))
     assert learner.run(evaluator).rollouts_used == 157
+
+
+def test_a_checkpoint_of_an_older_learner_is_refused_with_the_reason(tmp_path):
+    """A checkpoint pickled before the learner had Shaped's Tensor stage lacks its state: refused by name (it
+    raised AttributeError in the middle of a resumed run)."""
+    learner = TransferLearner(target_variants("reach", 1), LearnConfig(method="scratch", budget=20))
+    del learner._tensor_stage
+    learner.save(tmp_path / "old.pkl")
+    with pytest.raises(ValueError, match="checkpoint of an older tbtl"):
+        TransferLearner.load(tmp_path / "old.pkl")

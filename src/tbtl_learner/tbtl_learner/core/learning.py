@@ -606,4 +606,7 @@ class TransferLearner:
             learner = pickle.load(f)
         if not isinstance(learner, TransferLearner):
             raise ValueError(f"{path} is not a TransferLearner checkpoint")
+        if not hasattr(learner, "_tensor_stage"):
+            raise ValueError(f"{path} is a checkpoint of an older tbtl (before Shaped's Tensor stage); it cannot "
+                             "resume here: remove it to start the run again")
         return learner
