@@ -17,7 +17,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rclpy
-from ros_support import command, new_domain_id, node_process, start_policy, start_sim, wait_until
+from ros_support import (
+    command,
+    new_domain_id,
+    node_process,
+    spinning_node,
+    start_learner,
+    start_policy,
+    start_sim,
+    wait_until,
+)
 
 from tbtl_learner.ros.commander import EpisodeCommander, EpisodeError, init_context
 from tbtl_sim.core.tasks import TaskVariant
@@ -151,55 +160,48 @@ def test_sigint_while_learning_over_ros_ends_at_once_without_checkpointing_the_c
     sim, policy = start_sim(domain, tmp_path), start_policy(domain, tmp_path)
     runs = tmp_path / "runs"
     context = init_context(domain)
-    node = rclpy.create_node("ros_learn_stopper", context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    threading.Thread(target=executor.spin, daemon=True).start()
-    client = GoalSender(node, Learn, "/tbtl/learn")
     # 2 targets: a generation of 32 rollouts over ROS, about 15 s at the lockstep rate
     goal = Learn.Goal(family="reach", method="scratch", target_task_count=2, rollout_budget=10_000, seed=3,
                       evaluator="ros")
     try:
-        learner = node_process([*command("learner_node", "tbtl_learner.ros.learner_node"), "--ros-args",
-                                "-p", f"runs_dir:={runs}"], domain, tmp_path, "learner_ros_0")
-        try:
-            assert client.wait_for_server(30.0)
-            generations = []
-            handle = client.send(goal, lambda m: generations.append(m.feedback.progress.generation), 20.0)
-            assert handle.accepted
-            result = handle.get_result_async()
-            time.sleep(4.0)  # a few rollouts of generation 0 ran
-            assert not generations, "the first generation ended too early for this test"
-            learner.send(signal.SIGINT)
-            stopped = time.monotonic()
-            code = learner.proc.wait(30)
-            took = time.monotonic() - stopped
-            wait_until(result.done, 10.0, "the stopped goal's result")
-        finally:
-            learner.stop()
-        log = learner.log()
-        assert code == 0 and took < 6.0, (code, took, log)  # the generation's other ~25 rollouts were not waited for
-        trouble = [line for line in log.splitlines() if any(sign in line for sign in SIGNS_OF_TROUBLE)]
-        assert not trouble, trouble
-        answer = result.result()
-        assert answer.status == GoalStatus.STATUS_ABORTED
-        assert "stopping during a generation" in answer.result.message, answer.result.message
-        assert not (runs / "reach__scratch__3" / "checkpoint.pkl").exists()  # nothing of the cut generation kept
-        learner = node_process([*command("learner_node", "tbtl_learner.ros.learner_node"), "--ros-args",
-                                "-p", f"runs_dir:={runs}"], domain, tmp_path, "learner_ros_1")
-        try:  # the pair still serves, and the run starts at its first generation
-            assert client.wait_for_server(30.0)
-            generations = []
-            handle = client.send(goal, lambda m: generations.append(m.feedback.progress.generation), 20.0)
-            wait_until(lambda: generations, 60.0, "the first generation over ROS")
-            assert generations[0] == 1  # generations count from 1
-            handle.cancel_goal_async()
-            wait_until(handle.get_result_async().done, 60.0, "the canceled goal's result")
-        finally:
-            learner.stop()
+        with spinning_node("ros_learn_stopper", context) as node:
+            client = GoalSender(node, Learn, "/tbtl/learn")
+            learner = start_learner(domain, tmp_path, f"runs_dir:={runs}", name="learner_ros_0")
+            try:
+                assert client.wait_for_server(30.0)
+                generations = []
+                handle = client.send(goal, lambda m: generations.append(m.feedback.progress.generation), 20.0)
+                assert handle.accepted
+                result = handle.get_result_async()
+                time.sleep(4.0)  # a few rollouts of generation 0 ran
+                assert not generations, "the first generation ended too early for this test"
+                learner.send(signal.SIGINT)
+                stopped = time.monotonic()
+                code = learner.proc.wait(30)
+                took = time.monotonic() - stopped
+                wait_until(result.done, 10.0, "the stopped goal's result")
+            finally:
+                learner.stop()
+            log = learner.log()
+            assert code == 0 and took < 6.0, (code, took, log)  # the generation's other rollouts not waited for
+            trouble = [line for line in log.splitlines() if any(sign in line for sign in SIGNS_OF_TROUBLE)]
+            assert not trouble, trouble
+            answer = result.result()
+            assert answer.status == GoalStatus.STATUS_ABORTED
+            assert "stopping during a generation" in answer.result.message, answer.result.message
+            assert not (runs / "reach__scratch__3" / "checkpoint.pkl").exists()  # nothing of the cut generation kept
+            learner = start_learner(domain, tmp_path, f"runs_dir:={runs}", name="learner_ros_1")
+            try:  # the pair still serves, and the run starts at its first generation
+                assert client.wait_for_server(30.0)
+                generations = []
+                handle = client.send(goal, lambda m: generations.append(m.feedback.progress.generation), 20.0)
+                wait_until(lambda: generations, 60.0, "the first generation over ROS")
+                assert generations[0] == 1  # generations count from 1
+                handle.cancel_goal_async()
+                wait_until(handle.get_result_async().done, 60.0, "the canceled goal's result")
+            finally:
+                learner.stop()
     finally:
-        executor.shutdown(timeout_sec=1.0)
-        node.destroy_node()
         rclpy.try_shutdown(context=context)
         policy.stop()
         sim.stop()
