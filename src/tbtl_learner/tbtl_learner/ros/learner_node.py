@@ -67,6 +67,7 @@ from tbtl_sim.core.worlds import make_world
 from tbtl_sim.ros.parameters import WORLD_PARAMETERS, check_ranges, declare, double, integer, physics_config, text
 
 STOP_TIMEOUT = 60.0  # s (wall): on stop, how long to wait for a running generation to end
+START_UP_STOP_TIMEOUT = 2.0  # s (wall): on stop, how long to wait for the start-up episodes' thread
 
 PARAMETERS = {
     **WORLD_PARAMETERS,
@@ -174,6 +175,8 @@ class LearnerNode(Node):
                 if self._stopping.is_set():
                     break
                 weights = imitation_policy(variant, world, seed=i)
+                if self._stopping.is_set():  # stopped during the fit: the node may be gone, touch no ROS
+                    break
                 result = self.commander.run(variant, weights)
                 self.get_logger().info(
                     f"episode {i + 1}/{count} {self.config.family} {variant.named()}: "
@@ -183,7 +186,7 @@ class LearnerNode(Node):
                     best = (result.cost, variant, weights)
             world.close()
             path = self.config.record_best
-            if path and best is not None:
+            if path and best is not None and not self._stopping.is_set():
                 rollout = InProcessRollout(self.config.physics)
                 episode = rollout(best[1], best[2])  # deterministic: the same trajectory as over ROS
                 counts = write_episode_bag(episode, best[1], path, rollout.control_period)
@@ -383,7 +386,9 @@ class LearnerNode(Node):
 
 def _stop(node: LearnerNode) -> bool:
     interrupted = node.stop_learning()
-    node.worker.join(timeout=STOP_TIMEOUT)  # start-up episodes end at their next episode
+    # A start-up episode ends at once (its commander is interrupted); an imitation fit in progress (up to
+    # tens of seconds under load) is not waited for: its thread touches no ROS after it (a daemon thread).
+    node.worker.join(timeout=START_UP_STOP_TIMEOUT)
     return interrupted
 
 

@@ -7,13 +7,24 @@ stops in order: its own work first (``stop_work``; when that interrupted somethi
 keeps spinning ``RESULT_GRACE`` s so the interrupted goal's result reaches its client), then the
 executor's threads, the node, and rclpy. Before ``rclpy.init`` the DDS profile is applied
 (:mod:`tbtl_policy.ros.network`).
+
+A service answer sent before the client's response reader was discovered is dropped by
+rmw_fastrtps, and rclpy says so with a RuntimeWarning ("failed to send response (timeout)") that
+reads like a fault; tbtl's clients resend (``commander.call_service``), so the runner logs it as
+one info line that says what happened instead.
+
+``kill -USR1 PID`` makes any tbtl node print every thread's stack to stderr (faulthandler), and
+``scripts/children.sh`` does so before it has to SIGKILL a node that did not stop: a hang leaves
+its stacks in the log.
 """
 
 from __future__ import annotations
 
+import faulthandler
 import signal
 import threading
 import time
+import warnings
 from collections.abc import Callable
 
 import rclpy
@@ -27,6 +38,20 @@ from tbtl_policy.ros.network import apply_network_profile
 RESULT_GRACE = 0.5  # s (wall): on stop, how long the executor keeps spinning after interrupted work
 
 
+def _undelivered_answers_as_info(logger) -> None:
+    """Route rclpy's "failed to send response" RuntimeWarning to ``logger`` as an explained info line."""
+    show = warnings.showwarning
+
+    def showwarning(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, RuntimeWarning) and "send response" in str(message):
+            logger.info("a service answer was not delivered: the client's response reader was not discovered "
+                        "yet (the client resends)")
+            return
+        show(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = showwarning
+
+
 def run_node(program: str, make_node: Callable[[], Node], make_executor: Callable[[], Executor],
              stop_work: Callable[[Node], bool], args=None) -> None:
     """Run ``make_node()`` on ``make_executor()`` until SIGINT or SIGTERM, then stop in order (module
@@ -37,6 +62,7 @@ def run_node(program: str, make_node: Callable[[], Node], make_executor: Callabl
     except ValueError as error:
         print(f"{program}: {error}", flush=True)
         raise SystemExit(2) from None
+    faulthandler.register(signal.SIGUSR1, all_threads=True)  # kill -USR1: every thread's stack to stderr
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -44,6 +70,7 @@ def run_node(program: str, make_node: Callable[[], Node], make_executor: Callabl
     node = executor = spinner = None
     try:
         node = make_node()
+        _undelivered_answers_as_info(node.get_logger())
         executor = make_executor()
         executor.add_node(node)
         spinner = threading.Thread(target=executor.spin, name=f"{program}_executor", daemon=True)
