@@ -64,9 +64,12 @@ def run_node(program: str, make_node: Callable[[], Node], make_executor: Callabl
         raise SystemExit(2) from None
     faulthandler.register(signal.SIGUSR1, all_threads=True)  # kill -USR1: every thread's stack to stderr
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
+    # The handler only appends to a list: a handler that took a lock (Event.set) deadlocked the node when
+    # a second signal arrived while the first one's set() held that lock (Ctrl-C to a process group
+    # and the bring-up's own SIGINT, 1 stop in about 70; found by the SIGUSR1 stacks).
+    signals: list[int] = []
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+        signal.signal(sig, lambda signum, _frame: signals.append(signum))
     node = executor = spinner = None
     try:
         node = make_node()
@@ -75,8 +78,8 @@ def run_node(program: str, make_node: Callable[[], Node], make_executor: Callabl
         executor.add_node(node)
         spinner = threading.Thread(target=executor.spin, name=f"{program}_executor", daemon=True)
         spinner.start()
-        while not stop.wait(0.2) and spinner.is_alive():
-            pass
+        while not signals and spinner.is_alive():
+            time.sleep(0.05)
         if stop_work(node):
             time.sleep(RESULT_GRACE)  # the executor still spins: the interrupted goal's result reaches its client
     except (ValueError, ParameterException) as error:
