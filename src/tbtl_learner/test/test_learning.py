@@ -321,11 +321,79 @@ def test_shaped_with_a_tensor_share_runs_tensor_best_first_then_the_full_w_from_
     assert learner.run(evaluator).rollouts_used == 157
 
 
+class _PerTargetDistanceEvaluator(_DistanceEvaluator):
+    """Cost = squared distance of W to a goal policy per target variant (keyed by its parameters), all of it
+    task cost, or (``effort_only`` variants) all of it action cost: a task on which no policy earns anything."""
+
+    def __init__(self, goals: dict, effort_only: tuple = ()) -> None:
+        self.goals, self.effort_only = goals, effort_only
+
+    def evaluate(self, jobs):
+        from tbtl_sim.core.episode import EpisodeResult
+
+        results = []
+        for j in jobs:
+            cost = float(((j.weights - self.goals[j.variant.parameters]) ** 2).sum())
+            effort = j.variant.parameters in self.effort_only
+            results.append(EpisodeResult(j.variant.family, cost, cost if effort else 0.0, 0.0 if effort else cost,
+                                         False, False, float("nan"), float("nan"), 600))
+        return results
+
+
+def test_shaped_guard_searches_a_target_the_default_policy_wins_from_it_beside_the_tensor_stage():
+    """Ours with guard: the default policy joins the pick (one more rollout per target); the target it wins
+    leaves the Tensor stage and is searched in W from the default from the next generation on, while the
+    other target runs Tensor-best's s and L phases; after the stage the guarded target keeps its search
+    (and its start), the other starts from its incumbent; the budget is spent to the rollout. The default
+    must do the task better, not only cost less: on a task where no policy earns a task reward (all action
+    cost) it is not taken."""
+    sources = imitation_sources("reach", 4)
+    targets = target_variants("reach", 2)
+    source_goal = repair(sources.source_weights[1])[0]
+    evaluator = _PerTargetDistanceEvaluator({targets[0].parameters: source_goal, targets[1].parameters: RBF_PD.default})
+    effort = _PerTargetDistanceEvaluator({t.parameters: RBF_PD.default for t in targets}, (targets[0].parameters,))
+    config = LearnConfig(method="shaped", budget=400, seed=0, s_init="best", tensor_share=0.5, s_generations=2,
+                         l_generations=1, guard=True, sigma_w=0.5)
+    effortless = TransferLearner(targets, config, sources)
+    effortless.step(effort)
+    assert effortless.from_default.tolist() == [False, True]  # target 0: the default only spends less
+    learner = TransferLearner(targets, config, sources)
+    progress = learner.step(evaluator)
+    assert progress.phase == "pick" and progress.rollouts_used == (4 + 1) * 2
+    assert learner.from_default.tolist() == [False, True] and learner._s_tasks == [0]
+    own = learner._own_es[1]
+    s_popsize = learner.es[0].popsize
+    progress = learner.step(evaluator)  # an s generation of target 0 and a W generation of target 1
+    assert progress.phase == "s" and progress.rollouts_used == 10 + s_popsize + own.popsize
+    assert learner.task_rollouts.tolist() == [5 + s_popsize, 5 + own.popsize]
+    while learner._tensor_stage:
+        learner.step(evaluator)
+    assert learner.phase == "w" and learner.es[1] is own  # the guarded target's search goes on
+    assert np.array_equal(learner.reference[1], RBF_PD.default)
+    assert np.array_equal(learner.reference[0], learner.best_weights[0])
+    result = learner.run(evaluator)
+    assert result.rollouts_used == 400 and result.from_default.tolist() == [False, True]
+    with pytest.raises(ValueError, match="guard is an option of shaped with s_init=best"):
+        LearnConfig(method="tensor", s_init="best", guard=True)
+
+
+def test_shaped_guard_with_every_target_won_by_the_default_has_no_tensor_stage():
+    sources = imitation_sources("reach", 4)
+    targets = target_variants("reach", 2)
+    evaluator = _PerTargetDistanceEvaluator({t.parameters: RBF_PD.default for t in targets})
+    learner = TransferLearner(targets, LearnConfig(method="shaped", budget=200, seed=0, s_init="best",
+                                                   tensor_share=0.5, guard=True), sources)
+    learner.step(evaluator)
+    assert learner.from_default.all() and not learner._tensor_stage and learner.phase == "w"
+    assert all(np.array_equal(r, RBF_PD.default) for r in learner.reference)
+    assert {p.phase for p in learner.run(evaluator).history[1:]} == {"w"}
+
+
 def test_a_checkpoint_of_an_older_learner_is_refused_with_the_reason(tmp_path):
-    """A checkpoint pickled before the learner had Shaped's Tensor stage lacks its state: refused by name (it
+    """A checkpoint pickled before the learner had Shaped's guard lacks its state: refused by name (it
     raised AttributeError in the middle of a resumed run)."""
     learner = TransferLearner(target_variants("reach", 1), LearnConfig(method="scratch", budget=20))
-    del learner._tensor_stage
+    del learner._own_es
     learner.save(tmp_path / "old.pkl")
     with pytest.raises(ValueError, match="checkpoint of an older tbtl"):
         TransferLearner.load(tmp_path / "old.pkl")

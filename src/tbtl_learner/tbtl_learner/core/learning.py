@@ -21,7 +21,9 @@ rollouts, by one of the methods of paper Sec. 4.2:
   initial covariance shaped by the latent skills learned so far: steps in their span (search units)
   at ``sigma_w``, steps outside it at ``complement_scale * sigma_w``, so exploration favours the
   latent skills without being confined to them (``tensor_share`` 0: the W search at once, from each
-  target's best source); SHAPED_OPTIONS are the tuned options;
+  target's best source); with ``guard`` the default policy (Scratch's start) joins the pick, and a
+  target on which it beats every source is searched by that W search from it from the start, no
+  transfer (a guard against negative transfer); SHAPED_OPTIONS are the tuned options;
 * ``mtl``: constructive multi-task learning of the *source* tasks (Sec. 3.3): the factors G, U1,
   U2, U3 of their Tucker factorisation (initialised by HOSVD) are searched together, every
   candidate multiplied out (Eq. 5) and rolled out on every task, with L1 on U3 and L2 on the
@@ -72,8 +74,10 @@ from tbtl_sim.core.tasks import TaskVariant
 METHODS = ("scratch", "direct", "matrix", "tensor", "latent", "mtl", "pg_ella", "shaped")
 FAILED_COST = 1e6  # the fitness of a rollout that could not be run or scored: counted, never silently scored
 # Shaped (ours) as the study, the learner node and the main job run it: its options, tuned on the held-out
-# seeds 0-1 on all 16 pairs (results/tuning/shaped_latent_seeds_0_1/README.md).
-SHAPED_OPTIONS = {"s_init": "best", "tensor_share": 0.5, "sigma_w": 0.5}
+# seeds 0-1 on all 16 pairs (results/tuning/shaped_latent_seeds_0_1/README.md; the guard:
+# results/tuning/shaped_guard_seeds_0_1/README.md).
+SHAPED_OPTIONS = {"s_init": "best", "tensor_share": 0.5, "sigma_w": 0.5, "guard": True}
+SCRATCH_SIGMA_W = 1.0  # the default sigma0 on W, in row-scale units (Scratch's, Direct's)
 
 
 class GaussianSampler:
@@ -95,7 +99,7 @@ class LearnConfig:
     budget: int = 2000  # rollouts, all tasks together
     seed: int = 0
     rank: int = 8  # K, latent skills (matrix: singular vectors)
-    sigma_w: float = 1.0  # CMA-ES sigma0 on W (scratch, direct), in row-scale units
+    sigma_w: float = SCRATCH_SIGMA_W  # CMA-ES sigma0 on W (scratch, direct), in row-scale units
     sigma_s: float = 0.5  # sigma0 on s, in units of the sources' spread of task weights
     sigma_l: float = 0.2  # sigma0 on the basis L, in units of row_scales / rms(s)
     s_generations: int = 6  # generations of a phase on s
@@ -111,6 +115,7 @@ class LearnConfig:
     keep_in: float = 0.0  # ours: weight of the catch term at the episode's end in the fitness (0: the paper's cost)
     complement_scale: float = 0.3  # shaped (ours): exploration outside the latent skills' span, relative to inside
     tensor_share: float = 0.0  # shaped (ours): share of the budget spent as Tensor(-best) before the full W
+    guard: bool = False  # shaped (ours): the default policy joins the pick; a target it wins is searched from it in W
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -130,6 +135,9 @@ class LearnConfig:
         if self.s_init == "given" and self.tensor_share > 0:
             raise ValueError("s_init=given starts the W search from given policies; it takes no Tensor stage "
                              f"(tensor_share {self.tensor_share})")
+        if self.guard and (self.method != "shaped" or self.s_init != "best"):
+            raise ValueError(f"guard is an option of shaped with s_init=best (the pick), not {self.method} with "
+                             f"s_init={self.s_init}")
         if not self.complement_scale > 0:
             raise ValueError(f"complement_scale must be > 0, got {self.complement_scale}")
         for name in ("sigma_w", "sigma_s", "sigma_l"):
@@ -164,6 +172,7 @@ class LearnResult:
     in_cup_at_end: np.ndarray | None = None  # (T,) bool: the catch families' ball inside the cup when each best episode ended
     task_total_cost: np.ndarray | None = None  # (T,) the part of total_cost spent on each task's rollouts
     task_rollouts: np.ndarray | None = None  # (T,) the rollouts of each task (they sum to rollouts_used)
+    from_default: np.ndarray | None = None  # (T,) bool: shaped with guard: the targets searched from the default policy
 
     @property
     def success_rate(self) -> float:
@@ -206,6 +215,11 @@ class TransferLearner:
         coefficients = None
         # shaped with tensor_share: Tensor's alternation on s and L first, then the full W
         self._tensor_stage = config.method == "shaped" and config.tensor_share > 0
+        # shaped with guard: the targets the default policy won at the pick, each with its own W search from
+        # it (self._own_es) that runs beside the Tensor stage of the others
+        self.from_default = np.zeros(T, dtype=bool)
+        self._own_es: dict[int, cma.CMAEvolutionStrategy] = {}
+        self._s_tasks = list(range(T))  # the tasks of the Tensor stage's s and L phases
         if config.method == "mtl":
             if len(sources.source_weights) != T:
                 raise ValueError(f"mtl learns the sources' own {len(sources.source_weights)} tasks; got {T} targets")
@@ -267,7 +281,7 @@ class TransferLearner:
             # One generation that tries every source on every target and starts each target from its best.
             on_w = config.method == "direct" or (config.method == "shaped" and not self._tensor_stage)
             choices = self._source_policies(sources) if on_w else [contract(self.latent, s) for s in coefficients]
-            self._choices = [list(choices) for _ in range(T)]
+            self._choices = [list(choices) + ([pc.default.copy()] if config.guard else []) for _ in range(T)]
             self._picked = np.asarray(choices if on_w else coefficients)
             self.phase = "pick"
         elif config.s_init == "given":
@@ -329,13 +343,14 @@ class TransferLearner:
             self.es = []
         elif self.phase == "f":
             self.es = [self._new_es(np.zeros(self.f_reference.size), cfg.sigma_f, diagonal=True)]
-        elif self.phase == "w":
+        elif self.phase == "w":  # a guarded target's W search goes on
             sigmas = self._ella_sigma if cfg.method == "pg_ella" else [cfg.sigma_w] * T
-            self.es = [self._new_es(np.zeros(self.policy_class.rows * 2), sigma) for sigma in sigmas]
+            self.es = [self._own_es[t] if t in self._own_es else self._new_es(np.zeros(self.policy_class.rows * 2), sigma)
+                       for t, sigma in enumerate(sigmas)]
         elif self.phase == "s":
             if self._es_s is None:
                 self.s_reference = self.task_weights.copy()
-                self._es_s = [self._new_es(np.zeros(len(self.s_scale)), cfg.sigma_s) for _ in range(T)]
+                self._es_s = [self._new_es(np.zeros(len(self.s_scale)), cfg.sigma_s) for _ in self._s_tasks]
             self.es = self._es_s
         else:
             if self._es_l is None:
@@ -399,15 +414,28 @@ class TransferLearner:
         if self.phase == "f":
             tensor = self.factors_of(x).tensor() * self.policy_class.row_scales[:, :, None]  # Eq. (5), a slice per task
             return [(t, tensor[:, :, t]) for t in range(len(self.targets))]
+        if es_index >= len(self.es):  # a guarded target's W search beside the Tensor stage
+            return [self._w_candidate(sorted(self._own_es)[es_index - len(self.es)], x)]
         if self.phase == "l":
             latent = self.l_reference + self.l_scale * x.reshape(self.latent.shape)
-            return [(t, contract(latent, self.task_weights[t])) for t in range(len(self.targets))]
+            return [(t, contract(latent, self.task_weights[t])) for t in self._s_tasks]
         if self.phase == "s":
-            return [(es_index, contract(self.latent, self.s_reference[es_index] + self.s_scale * x))]
+            t = self._s_tasks[es_index]
+            return [(t, contract(self.latent, self.s_reference[t] + self.s_scale * x))]
+        return [self._w_candidate(es_index, x)]
+
+    def _w_candidate(self, t: int, x: np.ndarray) -> tuple[int, np.ndarray]:
+        """Task t's W for a point x of its W search (shaped: x mapped through its exploration shape)."""
         pc = self.policy_class
         if self.config.method == "shaped":
-            x = self.shape @ x
-        return [(es_index, self.reference[es_index] + pc.row_scales * x.reshape(2, pc.rows).T)]
+            x = (self._own_shape if t in self._own_es else self.shape) @ x
+        return t, self.reference[t] + pc.row_scales * x.reshape(2, pc.rows).T
+
+    def _searches(self) -> list[cma.CMAEvolutionStrategy]:
+        """This generation's ES: the phase's, then (beside the Tensor stage) each guarded target's W search."""
+        if self.phase in ("s", "l"):
+            return self.es + [self._own_es[t] for t in sorted(self._own_es)]
+        return self.es
 
     def _exploration_shape(self, latent: np.ndarray) -> np.ndarray:
         """shaped (ours): the map B of a search point y to a W step in search units, x = B y, so that
@@ -425,9 +453,10 @@ class TransferLearner:
     def _generation_size(self) -> int:
         if self.phase == "pick":
             return sum(len(choices) for choices in self._choices)
+        beside = sum(es.popsize for es in self._searches()[len(self.es):])
         if self.phase in ("l", "f"):
-            return self.es[0].popsize * len(self.targets)
-        return sum(es.popsize for es in self.es)
+            return self.es[0].popsize * len(self._s_tasks if self.phase == "l" else self.targets) + beside
+        return sum(es.popsize for es in self.es) + beside
 
     @property
     def finished(self) -> bool:
@@ -442,7 +471,8 @@ class TransferLearner:
         pc = self.policy_class
         if self.phase == "pick":
             return self._pick(evaluator)
-        asked = [es.ask() for es in self.es]
+        searches = self._searches()
+        asked = [es.ask() for es in searches]
         jobs, owners = [], []  # owners: (es index, candidate index, task)
         fitness_offsets: dict[tuple[int, int], float] = {}
         for e, candidates in enumerate(asked):
@@ -471,7 +501,7 @@ class TransferLearner:
             costs.append(j)
             fitness[e][c] += objective + excess + pc.weight_penalty(w, cfg.weight_decay)
         if not last:
-            for es, candidates, f in zip(self.es, asked, fitness):
+            for es, candidates, f in zip(searches, asked, fitness):
                 es.tell(candidates, f.tolist())
         mean_cost = self._account(costs)
         self._phase_generations += 1
@@ -530,17 +560,28 @@ class TransferLearner:
                 jobs.append(RolloutJob(self.targets[t], w, cfg.policy))
         results = evaluator.evaluate(jobs)
         fitness = np.full((len(self.targets), max(len(c) for c in self._choices)), np.inf)
+        task_costs = np.full_like(fitness, np.inf)
         costs = []
         for (t, c, w, excess), result in zip(policies, results):
             j, objective = self._record(t, w, result)
             costs.append(j)
             fitness[t, c] = objective + excess + pc.weight_penalty(w, cfg.weight_decay)
+            if j is not None:
+                task_costs[t, c] = float(result.task_cost)
+        if cfg.guard:  # the last choice is the default policy: taken where it does the task better than every source
+            # (its task cost, not only its fitness: where no source earns any catch reward, the default's lower
+            # action cost alone would win, and the sources' reconstructions are still the better start)
+            self.from_default = (fitness[:, -1] < fitness[:, :-1].min(axis=1)) & (
+                task_costs[:, -1] < task_costs[:, :-1].min(axis=1))
+            fitness[:, -1] = np.inf
         picks = fitness.argmin(axis=1)
         on_w = cfg.method == "direct" or (cfg.method == "shaped" and not self._tensor_stage)
         if self._picked is not None and on_w:  # given: each target keeps its start
-            self.reference = [self._picked[j].copy() for j in picks]
+            self.reference = [pc.default.copy() if d else self._picked[j].copy() for j, d in zip(picks, self.from_default)]
         elif self._picked is not None:
             self.task_weights = self._picked[picks].copy()
+            if self.from_default.any():
+                self._guard_tensor_stage()
         mean_cost = self._account(costs)
         progress = Progress(self.generation, "pick", self.rollouts_used, mean_cost,
                             float(self.best_cost.min()), float(self.best_success.mean()),
@@ -549,6 +590,20 @@ class TransferLearner:
         self.phase = self._next_phase
         self._start_phase()
         return progress
+
+    def _guard_tensor_stage(self) -> None:
+        """shaped with guard: the targets the default won leave the Tensor stage; each gets its own W search
+        from the default, shaped by the sources' latent skills, beside the stage (all of them: no stage)."""
+        pc = self.policy_class
+        self.reference = [pc.default.copy() for _ in self.targets]
+        self._own_shape = self._exploration_shape(self.latent)
+        self._s_tasks = [int(t) for t in np.flatnonzero(~self.from_default)]
+        self._own_es = {int(t): self._new_es(np.zeros(pc.rows * 2), self.config.sigma_w)
+                        for t in np.flatnonzero(self.from_default)}
+        if not self._s_tasks:
+            self._tensor_stage = False
+            self.shape = self._own_shape
+            self._next_phase = "w"
 
     def _maybe_switch_phase(self) -> None:
         """Algorithm 1's alternation: the phase's block is handed over at its ES mean (PG-ELLA: a round ends)."""
@@ -561,14 +616,15 @@ class TransferLearner:
         if self._tensor_stage and self.rollouts_used >= self.config.tensor_share * self.config.budget:
             # Tensor's stage is over: the full W from each task's incumbent, exploring the learned L's span
             self.shape = self._exploration_shape(self.latent)
-            self.reference = [w.copy() for w in self.best_weights]
+            self.reference = [self.policy_class.default.copy() if d else w.copy()
+                              for w, d in zip(self.best_weights, self.from_default)]
             self._tensor_stage = False
             self.phase = "w"
             self._start_phase()
             return
         if self.phase == "s" and self._phase_generations >= self.config.s_generations:
-            self.task_weights = np.array([self.s_reference[t] + self.s_scale * np.asarray(es.mean)
-                                          for t, es in enumerate(self.es)])
+            for t, es in zip(self._s_tasks, self.es):
+                self.task_weights[t] = self.s_reference[t] + self.s_scale * np.asarray(es.mean)
             self.phase = "l"
             self._start_phase()
         elif self.phase == "l" and self._phase_generations >= self.config.l_generations:
@@ -581,7 +637,8 @@ class TransferLearner:
         return LearnResult(np.array(self.best_weights), self.best_cost.copy(), self.best_success.copy(),
                            self.total_cost, self.rollouts_used, list(self.history),
                            None if self.latent is None else self.latent.copy(), self.failed_rollouts,
-                           self.best_in_cup.copy(), self.task_total_cost.copy(), self.task_rollouts.copy())
+                           self.best_in_cup.copy(), self.task_total_cost.copy(), self.task_rollouts.copy(),
+                           self.from_default.copy())
 
     def run(self, evaluator: Evaluator, checkpoint: str | Path | None = None, on_progress=None,
             should_stop=None) -> LearnResult:
@@ -606,7 +663,7 @@ class TransferLearner:
             learner = pickle.load(f)
         if not isinstance(learner, TransferLearner):
             raise ValueError(f"{path} is not a TransferLearner checkpoint")
-        if not hasattr(learner, "_tensor_stage"):
-            raise ValueError(f"{path} is a checkpoint of an older tbtl (before Shaped's Tensor stage); it cannot "
+        if not hasattr(learner, "_own_es"):
+            raise ValueError(f"{path} is a checkpoint of an older tbtl (before Shaped's guard); it cannot "
                              "resume here: remove it to start the run again")
         return learner

@@ -32,7 +32,7 @@ from tbtl_sim.core.tasks import source_variants, target_variants
 CONTEXTUAL_FILE = "contextual.json"
 HELD_OUT_FIRST = 28  # the first target variant no other experiment uses
 FINE_TUNE = "shaped"  # the zero-shot policies are fine-tuned by Shaped's W search (no Tensor stage: a W start)
-FINE_TUNE_OPTIONS = {**SHAPED_OPTIONS, "s_init": "given", "tensor_share": 0.0}
+FINE_TUNE_OPTIONS = {**SHAPED_OPTIONS, "s_init": "given", "tensor_share": 0.0, "guard": False}
 
 
 def first_at(history, share: float = 0.9) -> int | None:

@@ -22,7 +22,7 @@ import numpy as np
 from tbtl_learner.core.artifacts import save_library
 from tbtl_learner.core.evaluation import Evaluator
 from tbtl_learner.core.library import SkillLibrary, add_tasks, empty_library
-from tbtl_learner.core.sources import imitation_sources, refined_sources
+from tbtl_learner.core.sources import imitation_sources, refined_sources, source_fingerprint
 from tbtl_learner.study.schema import METHODS, Scale, StudyProgress, learn, seed_targets
 from tbtl_learner.study.transfer import run_row
 from tbtl_sim.core.families import FAMILIES
@@ -57,7 +57,9 @@ def library_study(scale: Scale, evaluator: Evaluator, out: Path, cache: str | Pa
     growth = [{**warm, "hosvd_iterations": cold["hooi_iterations"], "hosvd_fit_error": cold["fit_error"]}
               for warm, cold in zip(whole.history, hosvd.history)]
     journal = out / "library.runs.jsonl"
-    key = json.dumps({"scale": scale.__dict__, "method": method}, sort_keys=True)
+    # The journal resumes only the same study: same scale, method and options, and sources of the same code.
+    key = json.dumps({"scale": scale.__dict__, "method": method, "options": METHODS[method][2],
+                      "fingerprints": {f: source_fingerprint(f) for f in FAMILIES}}, sort_keys=True)
     done = {}
     if journal.exists():
         lines = journal.read_text().splitlines()

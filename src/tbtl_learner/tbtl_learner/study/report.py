@@ -216,6 +216,15 @@ def transfer_section(transfer: dict, methods: list[str], ours: list[str], folder
                   f"{', '.join(LABELS[b] for b in baselines)} on >= 12 pairs | {sum(wins)} [{sum(wins_holm)}]: "
                   + ", ".join(f"{NAMES[s]} -> {NAMES[t]}" for (s, t), w in zip(pairs, wins) if w)
                   + f" | {verdict(sum(wins) >= 12)} |"]
+    guarded = {(r["source"], r["target"]): 0 for r in transfer["runs"] if r["method"] == "shaped"}
+    for r in transfer["runs"]:
+        if r["method"] == "shaped":
+            guarded[(r["source"], r["target"])] += sum(r.get("from_default", []))
+    if any(guarded.values()):
+        lines += ["", f"{LABELS['shaped']}'s guard against negative transfer (the default policy joins the pick; a "
+                  "target on which it does the task better than every source is searched from it) took the default "
+                  "on: " + ", ".join(f"{NAMES[s]} -> {NAMES[t]} {n} of {len(units[(s, t, 'shaped')])} units"
+                                      for (s, t), n in guarded.items() if n) + "."]
     if transfer.get("ours_partial"):
         lines += ["", f"**{LABELS['shaped']} is partial: {transfer['ours_partial']}; its counts are over the units "
                   "it has.**"]

@@ -60,6 +60,8 @@ def run_row(source: str, target: str, label: str, seed: int, targets: int, resul
         "final_success": result.success.tolist(), "final_in_cup": result.in_cup_at_end.tolist(),
         "task_total_cost": result.task_total_cost.tolist(), "task_rollouts": result.task_rollouts.tolist(),
         "failed_rollouts": result.failed_rollouts,
+        **({"from_default": result.from_default.tolist()}
+           if result.from_default is not None and result.from_default.any() else {}),
         "curve": [(p.rollouts_used, p.mean_cost, p.success_rate) for p in result.history],
         "task_success_curve": [(p.rollouts_used, [bool(v) for v in p.task_success]) for p in result.history],
         **({"weights": np.round(result.weights, 6).tolist()} if label.startswith("tensor") else {}),
