@@ -22,6 +22,7 @@ import numpy as np
 
 from tbtl_learner.core.rollout import BATCH_SIZE, BatchedRollout, InProcessRollout
 from tbtl_sim.core.episode import EpisodeResult
+from tbtl_sim.core.families import family
 from tbtl_sim.core.physics import PhysicsConfig
 from tbtl_sim.core.tasks import EPISODE_DURATION, TaskVariant
 
@@ -46,10 +47,12 @@ class Evaluator(Protocol):
         """Release worlds, processes or connections."""
 
 
-ENGINES = ("sequential", "batched")  # one episode at a time (the reference) | many of a family in one world
-# The reference stays the default: the batched engine gave the study no speed-up at full scale and its
-# contact-heavy episodes (ball-in-cup, casting) are not always the sequential engine's to the bit (README).
-DEFAULT_ENGINE = "sequential"
+# sequential: one episode at a time (the reference) | batched: many of a family in one world | auto: batched
+# for the families where it gives the sequential engine's bits (SkillFamily.batch_exact: reach, throw), the
+# reference for the others (ball-in-cup and casting: learned catches keep the ball against the moving cup,
+# and a shared world changes the last bits of those contacts; README, "Benchmarks")
+ENGINES = ("sequential", "batched", "auto")
+DEFAULT_ENGINE = "auto"
 
 
 def check_engine(engine: str) -> str:
@@ -59,21 +62,25 @@ def check_engine(engine: str) -> str:
 
 
 class JobRunner:
-    """Runs jobs in this process with ``engine``: ``sequential`` (one pybullet world, one episode at a time)
-    or ``batched`` (``tbtl_learner.core.rollout.BatchedRollout`` for the policy classes that have a batch
-    controller, the others sequentially)."""
+    """Runs jobs in this process with ``engine``: ``sequential`` (one pybullet world, one episode at a time),
+    ``batched`` (``tbtl_learner.core.rollout.BatchedRollout`` for the policy classes that have a batch
+    controller, the others sequentially) or ``auto`` (batched for the families with ``batch_exact``)."""
 
     def __init__(self, config: PhysicsConfig | None = None, duration: float = EPISODE_DURATION,
                  engine: str = DEFAULT_ENGINE, batch_size: int = BATCH_SIZE) -> None:
         self.engine, self.duration = check_engine(engine), duration
         self.rollout = InProcessRollout(config)
-        self.batched = BatchedRollout(config, batch_size) if engine == "batched" else None
+        self.batched = BatchedRollout(config, batch_size) if engine != "sequential" else None
+
+    def _batches(self, job: RolloutJob) -> bool:
+        return self.batched is not None and self.batched.supports(job.policy) and (
+            self.engine == "batched" or family(job.variant.family).batch_exact)
 
     def run(self, jobs: Sequence[RolloutJob]) -> list[EpisodeResult]:
         results: list[EpisodeResult | None] = [None] * len(jobs)
         batches: dict[str, list[int]] = {}
         for i, job in enumerate(jobs):
-            if self.batched is not None and self.batched.supports(job.policy):
+            if self._batches(job):
                 batches.setdefault(job.policy, []).append(i)
             else:
                 results[i] = self.rollout(job.variant, job.weights, duration=self.duration, policy=job.policy).result
@@ -155,9 +162,9 @@ class ProcessPoolEvaluator:
         return f"process pool ({self.workers} workers, {self.engine} engine)"
 
     def evaluate(self, jobs: Sequence[RolloutJob]) -> list[EpisodeResult]:
-        """Contiguous chunks of the jobs, 4 per worker (sequential) or 2 (batched: chunks hold whole batches)."""
+        """Contiguous chunks of the jobs, 4 per worker (sequential) or 2 (batched, auto: chunks hold whole batches)."""
         jobs = list(jobs)
-        pieces = self.workers * (2 if self.engine == "batched" else 4)
+        pieces = self.workers * (4 if self.engine == "sequential" else 2)
         size = max(1, -(-len(jobs) // pieces))
         chunks = [jobs[i:i + size] for i in range(0, len(jobs), size)]
         return [result for chunk in self.pool.map(_run_jobs, chunks, chunksize=1) for result in chunk]

@@ -105,6 +105,9 @@ class SkillFamily:
     release_time: float | None = None  # s, a held ball is released then (throw)
     demonstration: str = ""  # procedure of tbtl_learner.core.demonstrations that demonstrates it
     swing_start: tuple[tuple[float, float], ...] = ()  # m: via points the optimised demonstration starts from
+    # The batched engine (tbtl_sim.core.batch) gives this family's episodes the sequential engine's bits, learned
+    # policies included (measured at study scale, README "Benchmarks"), so the evaluators' default engine batches it.
+    batch_exact: bool = False
 
     @property
     def reward_radius(self) -> float:
@@ -146,6 +149,7 @@ class Reach(SkillFamily):
     b: float = 0.0025  # (5 cm)^2: a tick closer than 5 cm earns a negative cost
     success_radius: float = 0.02
     demonstration: str = "minimum_jerk"
+    batch_exact: bool = True  # no ball: the same arithmetic
 
     def scene(self, values: dict[str, float]) -> SceneSpec:
         return SceneSpec()
@@ -240,6 +244,7 @@ class Throw(CatchFamily):
     cup: CupGeometry | None = BASKET
     release_time: float | None = 0.8
     demonstration: str = "ballistic"
+    batch_exact: bool = True  # its contacts are with the fixed basket and the ground only
     _cup_label = "basket"
 
     def scene(self, values: dict[str, float]) -> SceneSpec:
