@@ -2,17 +2,19 @@
 """Benchmark of the ROS path, measured side by side in one run (the machines are noisy).
 
 1. Lockstep episodes per second over ROS (sim_node + policy_node, default rates, 600 ticks),
-   next to the bare DDS round-trip bound for the same number of steps: an echo process that
-   answers each ArmState (sensor-data QoS) with an AccelStamped (reliable), driven the way the
-   sim node drives its ticks. Also the in-process rate of the same episode.
+   with the policy node on each of its executors (``executor``: events, single_threaded), the
+   runs alternating, next to the bare DDS round-trip bound for the same number of steps: an echo
+   process that answers each ArmState (sensor-data QoS) with an AccelStamped (reliable), driven
+   the way the sim node drives its ticks, the echo spun by each executor too. Also the in-process
+   rate of the same episode.
 2. Scaling over ROS worker namespaces: the same batch of episodes through the RosEvaluator on one
    sim+policy pair and on two (/w0, /w1).
-3. The policy node's period jitter at fixed rates on the wall clock (default 100 and 500 Hz): a
+3. The policy node's period jitter (on each executor) at fixed rates on the wall clock (default 100 and 500 Hz): a
    fake arm process publishes ArmState at 1 kHz, and the intervals between commands are measured
    where they are received, in a process that does nothing else (so DDS delivery jitter is
    included: an upper bound on the node's own jitter).
 
-Run: ``. scripts/setup.sh && python scripts/bench_ros.py [--episodes N] [--jitter-seconds S]``.
+Run: ``. scripts/setup.sh && python scripts/bench_ros.py [--episodes N] [--repeats R] [--jitter-seconds S]``.
 """
 
 from __future__ import annotations
@@ -36,13 +38,17 @@ from tbtl_learner.core.rollout import InProcessRollout
 from tbtl_learner.ros.commander import EpisodeCommander, init_context
 from tbtl_learner.ros.processes import NodeProcess
 from tbtl_msgs.msg import ArmState
+from tbtl_policy.ros.policy_node import EXECUTORS
 from tbtl_sim.core.physics import ArmWorld
 from tbtl_sim.core.tasks import source_variants
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 ECHO = """
+import sys
 import rclpy
 from geometry_msgs.msg import AccelStamped
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from tbtl_msgs.msg import ArmState
 rclpy.init()
@@ -53,8 +59,11 @@ def answer(state):
     cmd.header.stamp = state.header.stamp
     pub.publish(cmd)
 node.create_subscription(ArmState, "/bench/state", answer, qos_profile_sensor_data)
+executor = EventsExecutor() if sys.argv[1] == "events" else SingleThreadedExecutor()
+executor.add_node(node)
 try:
-    rclpy.spin(node)
+    while True:
+        executor.spin_once(timeout_sec=0.05)
 except KeyboardInterrupt:
     pass
 """
@@ -96,6 +105,24 @@ def stop(procs: list[NodeProcess]) -> None:
         p.stop()
 
 
+def lockstep_rate(env: dict, context, variant, weights: np.ndarray, episodes: int, executor: str
+                  ) -> tuple[float, set[float]]:
+    """Lockstep episodes/s over ROS (sim_node + policy_node on ``executor``) and the episodes' costs."""
+    nodes = [spawn([sys.executable, "-m", "tbtl_sim.ros.sim_node", "--ros-args", "-p", "family:=bic"], env),
+             spawn([sys.executable, "-m", "tbtl_policy.ros.policy_node", "--ros-args", "-p", "use_sim_time:=true",
+                    "-p", f"executor:={executor}"], env)]
+    commander = EpisodeCommander(context=context)
+    try:
+        commander.wait_for_servers(30.0)
+        commander.run(variant, weights)  # warm-up
+        t = time.perf_counter()
+        costs = {commander.run(variant, weights).cost for _ in range(episodes)}
+        return episodes / (time.perf_counter() - t), costs
+    finally:
+        commander.close()
+        stop(nodes)
+
+
 def round_trip_bound(context, steps: int, repeats: int) -> float:
     """Seconds per `steps` bare state->command round trips (median over `repeats`)."""
     node = rclpy.create_node("bench_driver", context=context)
@@ -130,10 +157,11 @@ def round_trip_bound(context, steps: int, repeats: int) -> float:
     return float(np.median(times))
 
 
-def jitter(env: dict, context, seconds: float, rate: float, weights: np.ndarray) -> dict:
-    namespace = f"/jitter{int(rate)}"
+def jitter(env: dict, context, seconds: float, rate: float, weights: np.ndarray, executor: str) -> dict:
+    namespace = f"/jitter{int(rate)}_{executor}"
     log = Path(tempfile.mkdtemp()) / "policy_node.log"
     policy = spawn([sys.executable, "-m", "tbtl_policy.ros.policy_node", "--ros-args", "-p", f"control_rate:={rate}",
+                    "-p", f"executor:={executor}",
                     "-r", f"__ns:={namespace}"], env, log)
     arm = spawn([sys.executable, "-c", FAKE_ARM, namespace], env)
     node = rclpy.create_node("bench_receiver", context=context)
@@ -197,6 +225,7 @@ def worker_scaling(env: dict, context, variant, weights: np.ndarray, episodes: i
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=10)
+    parser.add_argument("--repeats", type=int, default=3, help="lockstep and bound runs per executor, alternating")
     parser.add_argument("--jitter-seconds", type=float, default=10.0)
     parser.add_argument("--jitter-rates", type=float, nargs="+", default=[100.0, 500.0])
     parser.add_argument("--domain", type=int, default=90 + os.getpid() % 10)
@@ -215,47 +244,51 @@ def main() -> int:
         rollout(variant, weights)
     in_process = args.episodes / (time.perf_counter() - t)
 
-    print(f"[bench] lockstep episodes over ROS: {args.episodes} bic episodes of {steps} ticks", flush=True)
-    nodes = [spawn([sys.executable, "-m", "tbtl_sim.ros.sim_node", "--ros-args", "-p", "family:=bic"], env),
-             spawn([sys.executable, "-m", "tbtl_policy.ros.policy_node", "--ros-args", "-p", "use_sim_time:=true"], env)]
-    commander = EpisodeCommander(context=context)
-    try:
-        commander.wait_for_servers(30.0)
-        commander.run(variant, weights)  # warm-up
-        t = time.perf_counter()
-        costs = [commander.run(variant, weights).cost for _ in range(args.episodes)]
-        over_ros = args.episodes / (time.perf_counter() - t)
-    finally:
-        commander.close()
-        stop(nodes)
-    assert len(set(costs)) == 1, "lockstep episodes must be deterministic"
-
-    print(f"[bench] bare DDS round trips: {steps} per 'episode'", flush=True)
-    echo = spawn([sys.executable, "-c", ECHO], env)
-    try:
-        bound_seconds = round_trip_bound(context, steps, max(3, args.episodes // 2))
-    finally:
-        stop([echo])
-    bound = 1.0 / bound_seconds
+    over_ros: dict[str, list[float]] = {name: [] for name in EXECUTORS}
+    bounds: dict[str, list[float]] = {name: [] for name in EXECUTORS}
+    costs = set()
+    for repeat in range(args.repeats):
+        for name in EXECUTORS:
+            print(f"[bench] lockstep over ROS, policy node executor {name} (repeat {repeat + 1}/{args.repeats}): "
+                  f"{args.episodes} bic episodes of {steps} ticks", flush=True)
+            rate, episode_costs = lockstep_rate(env, context, variant, weights, args.episodes, name)
+            over_ros[name].append(rate)
+            costs |= episode_costs
+            print(f"[bench] bare DDS round trips, echo executor {name}: {steps} per 'episode'", flush=True)
+            echo = spawn([sys.executable, "-c", ECHO, name], env)
+            try:
+                bounds[name].append(1.0 / round_trip_bound(context, steps, max(3, args.episodes // 2)))
+            finally:
+                stop([echo])
+    assert len(costs) == 1, "lockstep episodes must be deterministic, and equal on every executor"
 
     print(f"[bench] ROS worker namespaces: {2 * args.episodes} episodes on 1 and on 2 pairs", flush=True)
     scaling = worker_scaling(env, context, variant, weights, 2 * args.episodes)
 
     jitters = {}
     for rate in args.jitter_rates:
-        print(f"[bench] policy node jitter at {rate:g} Hz on wall time for {args.jitter_seconds:g} s", flush=True)
-        jitters[rate] = jitter(env, context, args.jitter_seconds, rate, weights)
+        for name in EXECUTORS:
+            print(f"[bench] policy node ({name}) jitter at {rate:g} Hz on wall time for {args.jitter_seconds:g} s",
+                  flush=True)
+            jitters[(rate, name)] = jitter(env, context, args.jitter_seconds, rate, weights, name)
     rclpy.try_shutdown(context=context)
 
-    print("\n== ROS lockstep throughput ==")
+    print("\n== ROS lockstep throughput (medians over the repeats; each repeat ran every executor in turn) ==")
     print(f"in-process:                 {in_process:7.1f} episodes/s")
-    print(f"over ROS (lockstep):        {over_ros:7.2f} episodes/s  ({1e3 / (over_ros * steps):.3f} ms per tick)")
-    print(f"bare DDS round-trip bound:  {bound:7.2f} episodes/s  ({1e3 * bound_seconds / steps:.3f} ms per tick)")
-    print(f"ratio over ROS / bound:     {over_ros / bound:7.2f}")
+    bound = max(float(np.median(b)) for b in bounds.values())
+    for name in EXECUTORS:
+        rate, own_bound = float(np.median(over_ros[name])), float(np.median(bounds[name]))
+        print(f"policy node {name + ':':17s} {rate:7.2f} episodes/s  ({1e3 / (rate * steps):.3f} ms per tick; "
+              f"runs {', '.join(f'{r:.2f}' for r in over_ros[name])})")
+        print(f"  bare DDS bound, echo {name + ':':17s} {own_bound:7.2f} episodes/s  "
+              f"({1e3 / (own_bound * steps):.3f} ms per tick); ratio {rate / own_bound:.2f}, "
+              f"to the faster bound {rate / bound:.2f}")
+    fast, slow = (float(np.median(over_ros[name])) for name in EXECUTORS)
+    print(f"{EXECUTORS[0]} / {EXECUTORS[1]}: {fast / slow:.2f}x")
     print("\n== ROS worker namespaces (RosEvaluator) ==")
     print(f"1 pair: {scaling[1]:.2f} episodes/s, 2 pairs: {scaling[2]:.2f} episodes/s, scaling {scaling[2] / scaling[1]:.2f}x")
-    for rate, j in jitters.items():
-        print(f"\n== policy node period at {rate:g} Hz, wall clock ==")
+    for (rate, name), j in jitters.items():
+        print(f"\n== policy node ({name}) period at {rate:g} Hz, wall clock ==")
         print(f"the node's own rate loop (its log): {j['node_own']}")
         print(f"commands received: {j['commands']}, median period {j['period_ms_p50']:.3f} ms")
         print(f"at the receiver, |period - {1e3 / rate:g} ms|: p50 {j['deviation_ms_p50']:.3f} ms, "

@@ -396,7 +396,7 @@ def main(args=None) -> None:
     """Run the node until SIGINT or SIGTERM, then stop in order: a running learn goal ends after its
     generation with its checkpoint written and its result sent, the executor's threads finish, the
     node goes, then rclpy (:func:`tbtl_policy.ros.lifecycle.run_node`)."""
-    run_node("learner_node", LearnerNode, lambda: MultiThreadedExecutor(num_threads=4), _stop, args)
+    run_node("learner_node", LearnerNode, lambda _node: MultiThreadedExecutor(num_threads=4), _stop, args)
 
 
 if __name__ == "__main__":

@@ -13,6 +13,11 @@ rmw_fastrtps, and rclpy says so with a RuntimeWarning ("failed to send response 
 reads like a fault; tbtl's clients resend (``commander.call_service``), so the runner logs it as
 one info line that says what happened instead.
 
+The executor spins in a thread of its own while the main thread waits for a signal, except rclpy's
+``EventsExecutor`` (experimental in rclpy 7.1.6), which the main thread spins itself, one
+``spin_once`` at a time: its ``spin()`` in another thread holds the GIL, and the process starves
+(measured: a 8 s sleep of the main thread took minutes, and a service beside it never answered).
+
 ``kill -USR1 PID`` makes any tbtl node print every thread's stack to stderr (faulthandler), and
 ``scripts/children.sh`` does so before it has to SIGKILL a node that did not stop: a hang leaves
 its stacks in the log.
@@ -52,9 +57,9 @@ def _undelivered_answers_as_info(logger) -> None:
     warnings.showwarning = showwarning
 
 
-def run_node(program: str, make_node: Callable[[], Node], make_executor: Callable[[], Executor],
+def run_node(program: str, make_node: Callable[[], Node], make_executor: Callable[[Node], Executor],
              stop_work: Callable[[Node], bool], args=None) -> None:
-    """Run ``make_node()`` on ``make_executor()`` until SIGINT or SIGTERM, then stop in order (module
+    """Run ``make_node()`` on ``make_executor(node)`` until SIGINT or SIGTERM, then stop in order (module
     docstring); ``stop_work(node)`` says whether it interrupted something. Bad parameters or a bad
     ``TBTL_DDS_INTERFACE`` end the program with the reason and exit code 2."""
     try:
@@ -74,14 +79,22 @@ def run_node(program: str, make_node: Callable[[], Node], make_executor: Callabl
     try:
         node = make_node()
         _undelivered_answers_as_info(node.get_logger())
-        executor = make_executor()
+        executor = make_executor(node)
         executor.add_node(node)
-        spinner = threading.Thread(target=executor.spin, name=f"{program}_executor", daemon=True)
-        spinner.start()
-        while not signals and spinner.is_alive():
-            time.sleep(0.05)
-        if stop_work(node):
-            time.sleep(RESULT_GRACE)  # the executor still spins: the interrupted goal's result reaches its client
+        if not isinstance(executor, Executor):  # the C++ EventsExecutor: spun here (module docstring)
+            while not signals:
+                executor.spin_once(timeout_sec=0.05)
+            if stop_work(node):
+                grace_ends = time.monotonic() + RESULT_GRACE
+                while time.monotonic() < grace_ends:
+                    executor.spin_once(timeout_sec=0.05)
+        else:
+            spinner = threading.Thread(target=executor.spin, name=f"{program}_executor", daemon=True)
+            spinner.start()
+            while not signals and spinner.is_alive():
+                time.sleep(0.05)
+            if stop_work(node):
+                time.sleep(RESULT_GRACE)  # the executor still spins: the interrupted goal's result reaches its client
     except (ValueError, ParameterException) as error:
         print(f"{program}: invalid parameters: {error}", flush=True)
         raise SystemExit(2) from None

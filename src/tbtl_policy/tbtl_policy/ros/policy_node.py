@@ -15,6 +15,11 @@ its period statistics when it stops) and the command for a due tick is computed 
 state no older than half a period. The policy's time
 input is ``ArmState.episode_time``.
 
+Executor (parameter ``executor``): rclpy's EventsExecutor by default, spun by the node's main thread
+(:mod:`tbtl_policy.ros.lifecycle`), or the SingleThreadedExecutor; ``scripts/bench_ros.py``
+measures both side by side: with the first the lockstep is faster and the wall-clock rate loop
+steadier (README, "Benchmarks").
+
 Command-path safety: no command is ever published without valid weights or outside an episode;
 a non-finite action is dropped (and logged); the action is clamped to ``max_acceleration``.
 """
@@ -31,6 +36,7 @@ import numpy as np
 from geometry_msgs.msg import AccelStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
@@ -59,6 +65,7 @@ class PolicyNodeConfig:
     max_acceleration: float  # m/s^2
     weights: np.ndarray | None  # W (28 x 2) from weights_file, or None
     spin_margin: float  # s
+    executor: str = "events"  # EXECUTORS
 
     @property
     def control_period(self) -> float:
@@ -70,10 +77,16 @@ def policy_config(values: dict) -> PolicyNodeConfig:
     rate = float(values["control_rate"])
     if not (1.0 <= rate <= 2000.0):
         raise ValueError(f"control_rate must be in [1, 2000] Hz, got {rate}")
+    executor = str(values["executor"])
+    if executor not in EXECUTORS:
+        raise ValueError(f"executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
     weights = None
     if values["weights_file"]:
         weights = load_weights_file(values["weights_file"], int(values["weights_index"]))
-    return PolicyNodeConfig(rate, float(values["max_acceleration"]), weights, float(values["spin_margin"]))
+    return PolicyNodeConfig(rate, float(values["max_acceleration"]), weights, float(values["spin_margin"]), executor)
+
+
+EXECUTORS = ("events", "single_threaded")  # rclpy's EventsExecutor (experimental) | SingleThreadedExecutor
 
 
 PARAMETERS = {
@@ -86,6 +99,11 @@ PARAMETERS = {
         type=ParameterType.PARAMETER_STRING)),
     "spin_margin": _double("s, wall clock: how long before a tick the rate thread stops sleeping and spins",
                            0.0005, 0.0, 0.01),
+    "executor": ("events", ParameterDescriptor(
+        description="the rclpy executor: events (EventsExecutor, spun by the main thread; the faster lockstep and "
+                    "the steadier rate loop, scripts/bench_ros.py) or single_threaded (SingleThreadedExecutor)",
+        read_only=True,
+        type=ParameterType.PARAMETER_STRING)),
     "weights_index": (0, ParameterDescriptor(
         description="which policy of a T x 28 x 2 weights_file to run", read_only=True,
         type=ParameterType.PARAMETER_INTEGER)),
@@ -251,6 +269,10 @@ class PolicyNode(Node):
         self.commands_published += 1
 
 
+def _executor(node: PolicyNode):
+    return EventsExecutor() if node.config.executor == "events" else SingleThreadedExecutor()
+
+
 def _stop(node: PolicyNode) -> bool:
     node.stop_rate_loop()  # no command is published after this
     return False
@@ -259,7 +281,7 @@ def _stop(node: PolicyNode) -> bool:
 def main(args=None) -> None:
     """Run the node until SIGINT or SIGTERM, then stop in order: the rate thread, the executor, the node,
     then rclpy (:func:`tbtl_policy.ros.lifecycle.run_node`)."""
-    run_node("policy_node", PolicyNode, SingleThreadedExecutor, _stop, args)
+    run_node("policy_node", PolicyNode, _executor, _stop, args)
 
 
 if __name__ == "__main__":

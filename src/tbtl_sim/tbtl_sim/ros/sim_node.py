@@ -452,7 +452,7 @@ def main(args=None) -> None:
     """Run the node until SIGINT or SIGTERM, then stop in order: the running episode ends (its goal
     aborted with the reason), the executor's threads finish, the node and its pybullet world go, then
     rclpy (:func:`tbtl_policy.ros.lifecycle.run_node`)."""
-    run_node("sim_node", SimNode, lambda: MultiThreadedExecutor(num_threads=4), SimNode.stop_episodes, args)
+    run_node("sim_node", SimNode, lambda _node: MultiThreadedExecutor(num_threads=4), SimNode.stop_episodes, args)
 
 
 if __name__ == "__main__":
