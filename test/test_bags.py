@@ -1,6 +1,7 @@
 """Bags: a recorded rollout reads back with its QoS and distribution; clear errors for bad folders and a full
 disk; ``tbtl record`` adds late topics and ``tbtl bag play`` republishes with the recorded QoS."""
 
+import select
 import shutil
 import signal
 import subprocess
@@ -69,7 +70,11 @@ def test_record_adds_late_topics_and_play_republishes_with_the_recorded_qos(tmp_
     recorder = subprocess.Popen([*command("tbtl", "tbtl_learner.tools.cli"), "record", "-o", str(bag), "--wait", "0.5"],
                                 env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        time.sleep(2.0)  # the recorder runs with nothing to record yet
+        # The recorder is up and took its first topic list (nothing yet) before the publishers exist: a fixed
+        # 2 s sleep was too short on a loaded machine, and the recorder then found both topics at its start.
+        assert select.select([recorder.stdout], [], [], 60.0)[0], "the recorder printed nothing in 60 s"
+        first = recorder.stdout.readline()
+        assert "recording nothing yet" in first, first
         late = node.create_publisher(ArmState, "/tbtl/late_states", qos_profile_sensor_data)
         reliable = node.create_publisher(ArmState, "/tbtl/late_reliable", QoSProfile(depth=50))
         wait_until(lambda: late.get_subscription_count() and reliable.get_subscription_count(), 30.0,
@@ -81,7 +86,8 @@ def test_record_adds_late_topics_and_play_republishes_with_the_recorded_qos(tmp_
             time.sleep(0.005)
         time.sleep(0.5)
         recorder.send_signal(signal.SIGINT)
-        output, _ = recorder.communicate(timeout=20)
+        rest, _ = recorder.communicate(timeout=20)
+        output = first + rest
     finally:
         if recorder.poll() is None:
             recorder.kill()
