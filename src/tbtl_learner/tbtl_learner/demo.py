@@ -6,7 +6,7 @@
 2. Brings up sim_node, policy_node and learner_node (tbtl_bringup's ``config/tbtl.yaml``) as processes.
 3. Sends the learner's ``learn`` action (family bic, method shaped: ours, the study's best; the
    sources' artifact) and prints its feedback every few generations (rollouts, success, ETA), the
-   zero-shot start first (each target's best source, rolled out before any search). The learner runs the
+   zero-shot start first (each target's best source or the default policy, rolled out before any search). The learner runs the
    rollouts on its ``--evaluator`` (default: the in-process pool; ``ros`` drives every rollout
    over the sim and policy nodes, about 2 episodes/s).
 4. Drives every learned target policy over ROS (reset_task, set_policy, run_episode) and prints
@@ -217,8 +217,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[demo] learned in {learn_wall:.0f} s: {result.message}", flush=True)
         start = zero_shot_start(history, args.method)
         if start is not None:
-            print(f"[demo] zero-shot start (each target's best source, before any search): {start[1]:.0%} of "
-                  f"{args.targets} targets solved after {start[0]} rollouts; learned: "
+            print(f"[demo] zero-shot start (each target's best source or the default policy, before any search): "
+                  f"{start[1]:.0%} of {args.targets} targets solved after {start[0]} rollouts; learned: "
                   f"{history[-1][2]:.0%}", flush=True)
         nodes.check()
 
