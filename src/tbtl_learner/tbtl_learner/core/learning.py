@@ -22,8 +22,8 @@ rollouts, by one of the methods of paper Sec. 4.2:
   at ``sigma_w``, steps outside it at ``complement_scale * sigma_w``, so exploration favours the
   latent skills without being confined to them (``tensor_share`` 0: the W search at once, from each
   target's best source); with ``guard`` the default policy (Scratch's start) joins the pick, and a
-  target on which it beats every source is searched by that W search from it from the start, no
-  transfer (a guard against negative transfer); SHAPED_OPTIONS are the tuned options;
+  target on which it does the task better than every source is searched by that W search from it
+  from the next generation on, no transfer (a guard against negative transfer); SHAPED_OPTIONS are the tuned options;
 * ``mtl``: constructive multi-task learning of the *source* tasks (Sec. 3.3): the factors G, U1,
   U2, U3 of their Tucker factorisation (initialised by HOSVD) are searched together, every
   candidate multiplied out (Eq. 5) and rolled out on every task, with L1 on U3 and L2 on the
@@ -77,7 +77,6 @@ FAILED_COST = 1e6  # the fitness of a rollout that could not be run or scored: c
 # seeds 0-1 on all 16 pairs (results/tuning/shaped_latent_seeds_0_1/README.md; the guard:
 # results/tuning/shaped_guard_seeds_0_1/README.md).
 SHAPED_OPTIONS = {"s_init": "best", "tensor_share": 0.5, "sigma_w": 0.5, "guard": True}
-SCRATCH_SIGMA_W = 1.0  # the default sigma0 on W, in row-scale units (Scratch's, Direct's)
 
 
 class GaussianSampler:
@@ -99,7 +98,7 @@ class LearnConfig:
     budget: int = 2000  # rollouts, all tasks together
     seed: int = 0
     rank: int = 8  # K, latent skills (matrix: singular vectors)
-    sigma_w: float = SCRATCH_SIGMA_W  # CMA-ES sigma0 on W (scratch, direct), in row-scale units
+    sigma_w: float = 1.0  # CMA-ES sigma0 on W (scratch, direct), in row-scale units
     sigma_s: float = 0.5  # sigma0 on s, in units of the sources' spread of task weights
     sigma_l: float = 0.2  # sigma0 on the basis L, in units of row_scales / rms(s)
     s_generations: int = 6  # generations of a phase on s
