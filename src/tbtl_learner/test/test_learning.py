@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tbtl_learner.core.evaluation import InProcessEvaluator, ProcessPoolEvaluator, RolloutJob
-from tbtl_learner.core.learning import LearnConfig, TransferLearner, assign_starts
+from tbtl_learner.core.learning import LearnConfig, TransferLearner
 from tbtl_learner.core.policy_classes import KP_RANGE, POLICY_CLASSES
 from tbtl_learner.core.sources import imitation_sources
 from tbtl_sim.core.tasks import target_variants
@@ -387,35 +387,6 @@ def test_shaped_guard_with_every_target_won_by_the_default_has_no_tensor_stage()
     assert learner.from_default.all() and not learner._tensor_stage and learner.phase == "w"
     assert all(np.array_equal(r, RBF_PD.default) for r in learner.reference)
     assert {p.phase for p in learner.run(evaluator).history[1:]} == {"w"}
-
-
-def test_distinct_starts_assign_the_targets_different_sources_of_least_summed_cost():
-    """Hand-computed: both targets do best from source 0; apart, 2 + 1 beats 1 + 5."""
-    fitness = np.array([[1.0, 2.0, 10.0], [1.0, 5.0, 10.0]])
-    assert assign_starts(fitness, np.array([True, True])).tolist() == [1, 0]
-    assert assign_starts(fitness, np.array([True, False])).tolist() == [0, 0]  # target 1 is not searched
-    three = assign_starts(np.array([[1.0, 9.0], [1.0, 9.0], [1.0, 9.0]]), np.ones(3, dtype=bool))
-    assert sorted(three.tolist()) == [0, 0, 1]  # 3 targets, 2 sources: each source serves at most 2
-    assert assign_starts(np.array([[np.inf, 3.0], [2.0, np.nan]]), np.ones(2, dtype=bool)).tolist() == [1, 0]
-
-
-def test_shaped_with_distinct_starts_starts_two_targets_from_different_sources():
-    """Both targets' best source is source 1 (the goal of both); with distinct_starts one of them starts from
-    another source, without it both start from source 1; a guarded target takes no source."""
-    sources = imitation_sources("reach", 4)
-    targets = target_variants("reach", 2)
-    goal = repair(sources.source_weights[1])[0]
-    evaluator = _PerTargetDistanceEvaluator({t.parameters: goal for t in targets})
-    starts = {}
-    for distinct in (False, True):
-        learner = TransferLearner(targets, LearnConfig(method="shaped", budget=200, seed=0, s_init="best",
-                                                       tensor_share=0.5, distinct_starts=distinct), sources)
-        learner.step(evaluator)
-        starts[distinct] = [int(np.abs(sources.source_task_weights - s).sum(axis=1).argmin()) for s in learner.task_weights]
-    assert starts[False] == [1, 1]
-    assert sorted(starts[True]) != [1, 1] and 1 in starts[True]
-    with pytest.raises(ValueError, match="distinct_starts is an option of the pick"):
-        LearnConfig(method="tensor", distinct_starts=True)
 
 
 def test_a_checkpoint_of_an_older_learner_is_refused_with_the_reason(tmp_path):

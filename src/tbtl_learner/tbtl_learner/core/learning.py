@@ -23,10 +23,7 @@ rollouts, by one of the methods of paper Sec. 4.2:
   latent skills without being confined to them (``tensor_share`` 0: the W search at once, from each
   target's best source); with ``guard`` the default policy (Scratch's start) joins the pick, and a
   target on which it does the task better than every source is searched by that W search from it
-  from the next generation on, no transfer (a guard against negative transfer); with ``distinct_starts``
-  the pick gives the targets different sources (an assignment, :func:`assign_starts`): across families one
-  source is often the best for most targets, and targets that all search around one policy give the shared
-  latent skills no variety to learn from; SHAPED_OPTIONS are the tuned options;
+  from the next generation on, no transfer (a guard against negative transfer); SHAPED_OPTIONS are the tuned options;
 * ``mtl``: constructive multi-task learning of the *source* tasks (Sec. 3.3): the factors G, U1,
   U2, U3 of their Tucker factorisation (initialised by HOSVD) are searched together, every
   candidate multiplied out (Eq. 5) and rolled out on every task, with L1 on U3 and L2 on the
@@ -66,7 +63,6 @@ from pathlib import Path
 
 import cma
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from tbtl_learner.core.artifacts import atomic_write_bytes
 from tbtl_learner.core.ella import initial_basis, sparse_code, update_basis
@@ -81,21 +77,6 @@ FAILED_COST = 1e6  # the fitness of a rollout that could not be run or scored: c
 # seeds 0-1 on all 16 pairs (results/tuning/shaped_latent_seeds_0_1/README.md; the guard:
 # results/tuning/shaped_guard_seeds_0_1/README.md).
 SHAPED_OPTIONS = {"s_init": "best", "tensor_share": 0.5, "sigma_w": 0.5, "guard": True}
-
-
-def assign_starts(fitness: np.ndarray, searched: np.ndarray) -> np.ndarray:
-    """The pick with distinct starts (ours): the ``searched`` targets (rows of ``fitness``, the T x P penalised
-    costs of every source on every target) get different sources, the assignment of least summed cost
-    (scipy's ``linear_sum_assignment``); with more targets than sources each source serves at most
-    ceil(T / P) of them. The other targets take their best source."""
-    fitness = np.nan_to_num(np.asarray(fitness, dtype=float), nan=1e300, posinf=1e300)
-    picks = fitness.argmin(axis=1)
-    rows = np.flatnonzero(searched)
-    if len(rows):
-        sources = fitness.shape[1]
-        assigned_rows, columns = linear_sum_assignment(np.tile(fitness[rows], (1, -(-len(rows) // sources))))
-        picks[rows[assigned_rows]] = columns % sources
-    return picks
 
 
 class GaussianSampler:
@@ -134,7 +115,6 @@ class LearnConfig:
     complement_scale: float = 0.3  # shaped (ours): exploration outside the latent skills' span, relative to inside
     tensor_share: float = 0.0  # shaped (ours): share of the budget spent as Tensor(-best) before the full W
     guard: bool = False  # shaped (ours): the default policy joins the pick; a target it wins is searched from it in W
-    distinct_starts: bool = False  # s_init=best: the pick assigns the targets different sources (:func:`assign_starts`)
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -154,8 +134,6 @@ class LearnConfig:
         if self.s_init == "given" and self.tensor_share > 0:
             raise ValueError("s_init=given starts the W search from given policies; it takes no Tensor stage "
                              f"(tensor_share {self.tensor_share})")
-        if self.distinct_starts and self.s_init != "best":
-            raise ValueError(f"distinct_starts is an option of the pick (s_init=best), not of s_init={self.s_init}")
         if self.guard and (self.method != "shaped" or self.s_init != "best"):
             raise ValueError(f"guard is an option of shaped with s_init=best (the pick), not {self.method} with "
                              f"s_init={self.s_init}")
@@ -596,8 +574,6 @@ class TransferLearner:
                 task_costs[:, -1] < task_costs[:, :-1].min(axis=1))
             fitness[:, -1] = np.inf
         picks = fitness.argmin(axis=1)
-        if cfg.distinct_starts:  # across families the best source is often one for most targets (module docstring)
-            picks = assign_starts(fitness[:, :len(self._picked)], ~self.from_default)
         on_w = cfg.method == "direct" or (cfg.method == "shaped" and not self._tensor_stage)
         if self._picked is not None and on_w:  # given: each target keeps its start
             self.reference = [pc.default.copy() if d else self._picked[j].copy() for j, d in zip(picks, self.from_default)]
