@@ -1,0 +1,38 @@
+"""The curriculum (Reach -> Throw -> BIC, no demonstrations) by each candidate transfer method, on seeds the
+curriculum study does not use (it runs seeds 2-6): 0, 1, 7, 8.
+
+Run (after ``. scripts/setup.sh``): ``python results/tuning/curriculum_seeds_0_1_7_8/tune.py [VARIANT ...]``;
+it keeps a journal (runs.jsonl here) and resumes from it.
+"""
+
+import json
+import sys
+from pathlib import Path
+
+from tbtl_learner.ros.evaluators import make_evaluator
+from tbtl_learner.study.curriculum import curriculum
+from tbtl_learner.study.schema import FULL
+
+HERE = Path(__file__).parent
+VARIANTS = ("shaped", "tensor_best", "tensor")  # study method labels (schema.METHODS)
+SEEDS = (0, 1, 7, 8)
+
+if __name__ == "__main__":
+    journal = HERE / "runs.jsonl"
+    done = {(r["variant"], r["seed"]) for r in map(json.loads, journal.open())} if journal.exists() else set()
+    evaluator = make_evaluator("pool", 2)
+    try:
+        for seed in SEEDS:  # seed by seed, so that the variants compare early
+            for variant in sys.argv[1:] or VARIANTS:
+                if (variant, seed) in done:
+                    continue
+                run = curriculum(target_count=FULL.curriculum_targets, pretrain=FULL.curriculum_pretrain,
+                                 budget=FULL.curriculum_budget, seed=seed, evaluator=evaluator, log=None,
+                                 transfer_method=variant, baseline=False)
+                row = {"variant": variant, **run}
+                with journal.open("a") as f:
+                    f.write(json.dumps(row) + "\n")
+                print(variant, seed, f"CL {run['cl_success']:.0%}, first >= 90% at {run['cl_first_90_at']}, "
+                      f"{run['wall_s'] / 60:.1f} min", flush=True)
+    finally:
+        evaluator.close()
