@@ -423,6 +423,35 @@ def test_sim_killed_the_ros_evaluator_retries_and_counts_the_failure(tmp_path):
         sim.stop()
 
 
+def test_a_lockstep_command_too_late_makes_the_ros_evaluator_run_the_episode_again(tmp_path):
+    """A loaded machine (CI) once delayed one tick's command past the watchdog: the sim braked there and
+    the rollout's cost differed from the in-process one. Such an episode is now refused and run again,
+    and scored as failed if it never runs undisturbed (here: a 1 ms watchdog no DDS round trip meets)."""
+    domain = new_domain_id()
+    sim = start_sim(domain, tmp_path, "watchdog_timeout:=0.001", "max_consecutive_timeouts:=1000000")
+    policy = start_policy(domain, tmp_path)
+    client = Client(domain)
+    commander = EpisodeCommander(context=client.context)
+    evaluator = RosEvaluator(context=client.context, server_timeout=20.0, retries=1, episode_timeout=60.0)
+    variant = target_variants("reach", 1)[0]
+    w = np.zeros((28, 2))
+    w[26], w[27] = 400.0, 40.0
+    try:
+        commander.wait_for_servers(20.0)
+        disturbed = commander.run(variant, w)  # as the evaluator took it before: finite, braked at the late ticks
+        assert disturbed.ticks == 600 and disturbed.command_timeouts > 0 and math.isfinite(disturbed.cost)
+        failed = evaluator.evaluate([RolloutJob(variant, w)])[0]
+        assert "episode failed after 2 attempts" in failed.fault and "too late" in failed.fault, failed.fault
+        assert math.isnan(failed.cost) and not failed.success and evaluator.failures == 1
+    finally:
+        evaluator.close()
+        commander.close()
+        client.close()
+        policy.stop()
+        sim.stop()
+    assert "ticks got no command within watchdog_timeout" in sim.log_path.read_text()
+
+
 @pytest.fixture
 def fake_sim():
     """An in-process stand-in for the sim's servers under /tbtl (a node the test gives servers to,

@@ -12,5 +12,7 @@ bool heights_matched       # false when the descending ball never reached the cu
 float64 match_time         # s, t_m (NaN when heights never matched; reach: NaN)
 float64 miss_distance      # m, |x_ball - x_cup| at t_m (reach: closest approach to the target); NaN if undefined
 uint32 ticks               # control ticks run
-uint32 command_timeouts    # ticks at which no command arrived in time (zero acceleration applied)
+uint32 command_timeouts    # ticks without a valid command (none in time, or a non-finite one): braked
+uint32 late_commands       # lockstep: ticks whose command had not arrived within watchdog_timeout (wall);
+                           # such an episode depends on the machine's load, not on the policy alone
 string fault               # empty when none; otherwise why the episode is not trustworthy

@@ -222,9 +222,12 @@ class EpisodeCommander:
             raise EpisodeError(f"set_policy refused: {response.message}")
 
     def run_episode(self, duration: float = 0.0, timeout: float | None = None,
-                    feedback: Callable[[RunEpisode.Feedback], None] | None = None) -> EpisodeResult:
+                    feedback: Callable[[RunEpisode.Feedback], None] | None = None,
+                    refuse_late: bool = False) -> EpisodeResult:
         """Run the current task with the current policy (``duration`` 0 = the sim's default);
-        ``timeout`` (wall s) defaults to 30 s + 3 x the duration."""
+        ``timeout`` (wall s) defaults to 30 s + 3 x the duration. With ``refuse_late`` an episode in
+        which a lockstep command came too late (the result's ``late_commands``) raises ``EpisodeError``:
+        its cost is not the policy's alone."""
         wait = timeout if timeout is not None else 30.0 + 3.0 * (duration or 5.0)
         callback = (lambda msg: feedback(msg.feedback)) if feedback else None
         handle = self._run.send(RunEpisode.Goal(duration=float(duration)), callback, 10.0, "run_episode goal",
@@ -234,7 +237,11 @@ class EpisodeCommander:
         response = _wait(handle.get_result_async(), wait, "run_episode result", self.interrupted)
         if not response.result.accepted_task:
             raise EpisodeError(f"run_episode refused: {response.result.result.fault}")
-        result = from_result_message(response.result.result)
+        message = response.result.result
+        if refuse_late and message.late_commands:
+            raise EpisodeError(f"{message.late_commands} of {message.ticks} ticks got their command too late "
+                               "(lockstep watchdog_timeout; an overloaded machine or a stalled policy node)")
+        result = from_result_message(message)
         if response.status not in (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_ABORTED,
                                    GoalStatus.STATUS_CANCELED):
             raise EpisodeError(f"run_episode ended with status {response.status}")

@@ -34,7 +34,8 @@ class RosEvaluator:
     """Runs jobs over ROS on the sim+policy pairs under ``namespace`` (a name or a list of names;
     lockstep sim nodes).
 
-    An episode that cannot be run (a server gone, a timeout) is retried up to ``retries`` times on
+    An episode that cannot be run (a server gone, a timeout) or that was disturbed (a lockstep
+    command too late: its cost would depend on the machine's load) is retried up to ``retries`` times on
     the same pair, waiting up to ``server_timeout`` for the servers to come back each time; if it
     still fails its result carries the fault and a NaN cost, which the learners count as a failed
     rollout. ``episodes_per_pair`` counts what each pair ran."""
@@ -81,11 +82,12 @@ class RosEvaluator:
                     commander.wait_for_servers(self.server_timeout)
                 commander.reset_task(job.variant)
                 commander.set_policy(job.weights)
-                return commander.run_episode(self.duration, timeout=self.episode_timeout)
+                return commander.run_episode(self.duration, timeout=self.episode_timeout, refuse_late=True)
             except EpisodeError as caught:
                 if self.interrupted.is_set():
                     raise EvaluationInterrupted(f"rollouts over ROS interrupted: {caught}") from None
                 error = caught
+                commander.node.get_logger().warn(f"episode attempt {attempt + 1} of {self.retries + 1}: {caught}")
         with self._lock:
             self.failures += 1
         nan = float("nan")

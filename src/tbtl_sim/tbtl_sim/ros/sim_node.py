@@ -28,7 +28,9 @@ for the tick's command; realtime: age of the latest command), or one that is not
 numbers, is counted as a timeout, and the end-effector is braked to rest for that tick (at most
 ``max_acceleration``). After ``max_consecutive_timeouts`` timeouts in a row the episode ends with
 a fault. The rule is :class:`tbtl_sim.core.episode.EpisodeRecorder`'s, so the in-process runner
-applies it alike.
+applies it alike. In lockstep a command that arrives too late is the machine's doing, not the
+policy's: the result counts those ticks in ``late_commands`` (the learner's ROS evaluator runs such
+an episode again).
 
 Parameters: ``PARAMETERS`` (the world's are shared with the learner node:
 :mod:`tbtl_sim.ros.parameters`), validated by :func:`sim_config` at start-up and on every change.
@@ -291,6 +293,7 @@ class SimNode(Node):
                 "no tick was run")
             self.get_logger().error(fault)
         next_wall = time.monotonic()
+        late = 0  # lockstep: ticks whose command did not arrive within watchdog_timeout
         while not recorder.done and not fault:
             if goal_handle.is_cancel_requested:
                 fault = "canceled"
@@ -301,6 +304,7 @@ class SimNode(Node):
             k = recorder.tick
             if lockstep:
                 command = self._lockstep_command(k, recorder.times[k])
+                late += command is None and not self._stopping.is_set()
             else:
                 self._publish_tick(k, recorder.times[k])
                 next_wall += physics.control_period
@@ -324,6 +328,10 @@ class SimNode(Node):
         self._publish_tick(recorder.tick, recorder.times[recorder.tick], in_episode=False)
         episode = recorder.finish(fault)
         result.result = to_result_message(episode.result, stamp(self._now_ns()))
+        result.result.late_commands = late
+        if late:
+            self.get_logger().warn(f"lockstep: {late} of {episode.result.ticks} ticks got no command within "
+                                   f"watchdog_timeout {self.config.watchdog_timeout:g} s; the episode was braked there")
         result.accepted_task = True
         if fault == "canceled":
             goal_handle.canceled()
