@@ -13,7 +13,7 @@
     feedback_every: 12           # ticks (>= 1)
     marker_every: 4              # ticks (0 = no markers)
     idle_rate: 10.0              # Hz
-    arm_timeout: 5.0             # s (wall), realtime: wait this long for the policy's first command
+    arm_timeout: 5.0             # s (wall): wait this long for the policy's first command
 /tbtl/policy_node:
   ros__parameters:
     use_sim_time: true           # follow the lockstep simulator's /clock (false for a real arm)

@@ -12,10 +12,11 @@ publishes ``joint_states`` (sensor_msgs/JointState, with every ArmState) and the
 
 Modes:
 * ``lockstep`` (learning): the world advances one tick only when the command stamped with the
-  current tick's time has arrived. Sim time (``/clock``) advances one control period per tick in an
-  episode, so nodes with ``use_sim_time`` follow the ticks, and between episodes it follows the wall
-  clock in whole control periods (published at ``idle_rate``), so the idle state is live. The cost
-  equals the in-process cost for the same task and weights.
+  current tick's time has arrived (tick 0 waits up to ``arm_timeout``, later ticks
+  ``watchdog_timeout``). Sim time (``/clock``) advances one control period per tick in an episode,
+  so nodes with ``use_sim_time`` follow the ticks, and between episodes it follows the wall clock in
+  whole control periods (published at ``idle_rate``), so the idle state is live. The cost equals the
+  in-process cost for the same task and weights.
 * ``realtime`` (a live demo): ticks on the wall clock; each tick uses the latest command. An
   episode starts once the policy is armed: the start state is published every control period
   until a command answers it (at most ``arm_timeout`` s; else the episode ends at once with a fault).
@@ -110,8 +111,8 @@ PARAMETERS = {
     "marker_every": integer("ticks between scene markers while someone subscribes (0 = never)", 4, 0, 1_000_000,
                             read_only=False),
     "idle_rate": double("Hz (wall), arm_state rate between episodes", 10.0, 0.1, 1000.0),
-    "arm_timeout": double("s (wall), realtime: how long an episode waits for the policy's first command (the "
-                          "policy is armed when it answers the start state)", 5.0, 0.01, 600.0),
+    "arm_timeout": double("s (wall), how long an episode waits for the policy's first command (the policy is "
+                          "armed when it answers the start state; lockstep: tick 0's command)", 5.0, 0.01, 600.0),
 }
 MUTABLE = {name for name, (_, descriptor) in PARAMETERS.items() if not descriptor.read_only}
 
@@ -367,10 +368,11 @@ class SimNode(Node):
         return now
 
     def _lockstep_command(self, k: int, episode_time: float) -> np.ndarray | None:
-        """Publish tick k and wait (wall time) for the command stamped with it."""
+        """Publish tick k and wait (wall time) for the command stamped with it: ``watchdog_timeout``, and
+        ``arm_timeout`` for tick 0 (right after start-up the policy may not yet have discovered the state)."""
         now = self._publish_tick(k, episode_time)
         start = time.monotonic()
-        deadline = start + self.config.watchdog_timeout
+        deadline = start + (self.config.arm_timeout if k == 0 else self.config.watchdog_timeout)
         resend = start + STATE_RESEND_PERIOD
         while self._command is None:
             current = time.monotonic()
