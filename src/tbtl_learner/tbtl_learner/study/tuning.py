@@ -1,0 +1,66 @@
+"""Tuning records: a method's variants on the held-out tuning seeds, at the study's per-run scale.
+
+A record is a folder under ``results/tuning`` with a ``tune.py`` that names its variants (a method and
+LearnConfig options each), pairs and seeds and calls :func:`tune`, and a README with the command, the
+decision and its numbers. :func:`tune` keeps the folder's journal (``runs.jsonl``, one row per run) and
+resumes from it, so a record stopped half-way goes on where it stopped. The study's seeds
+(``FULL.seeds``) are refused: tuning on them would make the study's tests meaningless.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Iterable
+from pathlib import Path
+
+from tbtl_learner.ros.evaluators import make_evaluator
+from tbtl_learner.study.schema import FULL, Scale, learn, seed_targets
+from tbtl_learner.study.transfer import study_sources
+from tbtl_sim.core.families import FAMILIES
+
+ALL_PAIRS = tuple((source, target) for target in FAMILIES for source in FAMILIES)
+
+
+def tune(folder: Path, variants: dict[str, tuple[str, dict]], seeds: Iterable[int],
+         pairs: Iterable[tuple[str, str]] = ALL_PAIRS, workers: int = 2, cache: Path = Path("out/sources"),
+         log=print) -> list[dict]:
+    """Run every (variant, pair, seed) not yet in ``folder/runs.jsonl``, in that order, and journal it;
+    return every row of the journal. Scratch runs once per target (its source is ``-``)."""
+    seeds = tuple(seeds)
+    held_in = sorted(set(seeds) & set(FULL.seeds))
+    if held_in:
+        raise ValueError(f"seeds {held_in} are the study's (FULL.seeds {FULL.seeds}); tune on others")
+    scale = Scale(**{**FULL.__dict__, "seeds": seeds})
+    journal = Path(folder) / "runs.jsonl"
+    rows = [json.loads(line) for line in journal.open()] if journal.exists() else []
+    done = {(r["variant"], r["source"], r["target"], r["seed"]) for r in rows}
+    pairs = tuple(pairs)
+    todo = [(variant, method, options, source, target, seed)
+            for variant, (method, options) in variants.items()
+            for source, target in sorted({("-" if method == "scratch" else s, t) for s, t in pairs},
+                                         key=lambda pair: (pair[1], pair[0]))
+            for seed in seeds if (variant, "-" if method == "scratch" else source, target, seed) not in done]
+    if not todo:
+        return rows
+    log(f"tuning: {len(todo)} runs to do, {len(rows)} in {journal}")
+    evaluator = make_evaluator("pool", workers)
+    try:
+        sources, _ = study_sources(scale, evaluator, FAMILIES, ("shaped",), cache, log=log)
+        for variant, method, options, source, target, seed in todo:
+            started = time.monotonic()
+            r = learn(seed_targets(target, scale.targets, seed), method, scale.budget, seed, evaluator,
+                      None if method == "scratch" else sources[(source, "rbf_pd")], **options)
+            row = {"variant": variant, "source": source, "target": target, "seed": seed,
+                   "success_rate": r.success_rate, "total_cost": r.total_cost,
+                   "rollouts": r.rollouts_used, "wall_s": time.monotonic() - started,
+                   "task_total_cost": r.task_total_cost.tolist(), "task_rollouts": r.task_rollouts.tolist(),
+                   "final_success": r.success.tolist(),
+                   "from_default": None if r.from_default is None else r.from_default.tolist()}
+            with journal.open("a") as f:
+                f.write(json.dumps(row) + "\n")
+            log(json.dumps(row))
+            rows.append(row)
+    finally:
+        evaluator.close()
+    return rows

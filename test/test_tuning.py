@@ -1,0 +1,26 @@
+"""Tuning records (tbtl_learner.study.tuning): held-out seeds only, and a finished journal runs nothing."""
+
+import json
+
+import pytest
+
+from tbtl_learner.study import tuning
+
+
+def test_the_study_seeds_are_refused(tmp_path):
+    with pytest.raises(ValueError, match=r"seeds \[2\] are the study's"):
+        tuning.tune(tmp_path, {"scratch": ("scratch", {})}, seeds=(0, 2))
+
+
+def test_a_finished_journal_is_returned_without_running_anything(tmp_path, monkeypatch):
+    def no_evaluator(*args, **kwargs):
+        raise AssertionError("a finished record started an evaluator")
+
+    monkeypatch.setattr(tuning, "make_evaluator", no_evaluator)
+    rows = [{"variant": "scratch", "source": "-", "target": "throw", "seed": s, "success_rate": 0.5} for s in (0, 1)]
+    rows += [{"variant": "wide", "source": "reach", "target": "throw", "seed": s, "success_rate": 0.0} for s in (0, 1)]
+    (tmp_path / "runs.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    variants = {"scratch": ("scratch", {}), "wide": ("shaped", {"sigma_l": 0.5})}
+    assert tuning.tune(tmp_path, variants, seeds=(0, 1), pairs=[("reach", "throw")]) == rows
+    with pytest.raises(AssertionError, match="started an evaluator"):  # one unit missing: it would run
+        tuning.tune(tmp_path, variants, seeds=(0, 1), pairs=[("reach", "throw"), ("bic", "throw")])
