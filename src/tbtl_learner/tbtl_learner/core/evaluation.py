@@ -48,9 +48,10 @@ class Evaluator(Protocol):
 
 
 # sequential: one episode at a time (the reference) | batched: many of a family in one world | auto: batched
-# for the families where it gives the sequential engine's bits (SkillFamily.batch_exact: reach, throw), the
-# reference for the others (ball-in-cup and casting: learned catches keep the ball against the moving cup,
-# and a shared world changes the last bits of those contacts; README, "Benchmarks")
+# for the families where it gives the sequential engine's bits and is faster (SkillFamily.auto_batched: reach),
+# the reference for the others (throw: exact but slower batched; ball-in-cup and casting: learned catches keep
+# the ball against the moving cup, and a shared world changes the last bits of those contacts; README,
+# "Benchmarks")
 ENGINES = ("sequential", "batched", "auto")
 DEFAULT_ENGINE = "auto"
 
@@ -64,7 +65,7 @@ def check_engine(engine: str) -> str:
 class JobRunner:
     """Runs jobs in this process with ``engine``: ``sequential`` (one pybullet world, one episode at a time),
     ``batched`` (``tbtl_learner.core.rollout.BatchedRollout`` for the policy classes that have a batch
-    controller, the others sequentially) or ``auto`` (batched for the families with ``batch_exact``)."""
+    controller, the others sequentially) or ``auto`` (batched for the families with ``auto_batched``)."""
 
     def __init__(self, config: PhysicsConfig | None = None, duration: float = EPISODE_DURATION,
                  engine: str = DEFAULT_ENGINE, batch_size: int = BATCH_SIZE) -> None:
@@ -74,7 +75,7 @@ class JobRunner:
 
     def _batches(self, job: RolloutJob) -> bool:
         return self.batched is not None and self.batched.supports(job.policy) and (
-            self.engine == "batched" or family(job.variant.family).batch_exact)
+            self.engine == "batched" or family(job.variant.family).auto_batched)
 
     def run(self, jobs: Sequence[RolloutJob]) -> list[EpisodeResult]:
         results: list[EpisodeResult | None] = [None] * len(jobs)

@@ -105,9 +105,10 @@ class SkillFamily:
     release_time: float | None = None  # s, a held ball is released then (throw)
     demonstration: str = ""  # procedure of tbtl_learner.core.demonstrations that demonstrates it
     swing_start: tuple[tuple[float, float], ...] = ()  # m: via points the optimised demonstration starts from
-    # The batched engine (tbtl_sim.core.batch) gives this family's episodes the sequential engine's bits, learned
-    # policies included (measured at study scale, README "Benchmarks"), so the evaluators' default engine batches it.
-    batch_exact: bool = False
+    # The evaluators' default engine (auto) batches this family: the batched engine (tbtl_sim.core.batch) gives its
+    # episodes the sequential engine's bits, learned policies included, and runs them faster at study scale
+    # (README "Benchmarks").
+    auto_batched: bool = False
 
     @property
     def reward_radius(self) -> float:
@@ -149,7 +150,7 @@ class Reach(SkillFamily):
     b: float = 0.0025  # (5 cm)^2: a tick closer than 5 cm earns a negative cost
     success_radius: float = 0.02
     demonstration: str = "minimum_jerk"
-    batch_exact: bool = True  # no ball: the same arithmetic
+    auto_batched: bool = True  # no ball: the same arithmetic; 1.24x and 1.54x at study scale
 
     def scene(self, values: dict[str, float]) -> SceneSpec:
         return SceneSpec()
@@ -244,7 +245,8 @@ class Throw(CatchFamily):
     cup: CupGeometry | None = BASKET
     release_time: float | None = 0.8
     demonstration: str = "ballistic"
-    batch_exact: bool = True  # its contacts are with the fixed basket and the ground only
+    # Batched it gives the same bits (its contacts are with the fixed basket and the ground only), but ran
+    # slower at study scale (0.92x, 0.87x): auto_batched stays False.
     _cup_label = "basket"
 
     def scene(self, values: dict[str, float]) -> SceneSpec:
