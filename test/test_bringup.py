@@ -66,7 +66,9 @@ def test_ctrl_c_on_the_bringup_mid_episode_stops_every_node_cleanly(tmp_path):
         out = "".join(lines)
         assert code == 0, (k, out)
         trouble = [line for line in out.splitlines() if any(sign in line for sign in SIGNS_OF_TROUBLE)]
-        assert not trouble, (k, trouble, out[-8000:])  # with a node's stacks (children.sh asks by SIGUSR1)
+        if trouble:  # pytest.fail, not assert: pytest cuts a long assertion message (CI lost the stacks so)
+            pytest.fail(f"stop {k}: {trouble}\n--- the bring-up's output, with the stacks of a node that did not "
+                        f"stop (children.sh asks by SIGUSR1) ---\n{out[-12000:]}")
         leftover = subprocess.run(["pgrep", "-f", f"--params-file {tmp_path}"], capture_output=True, text=True)
         assert leftover.stdout.strip() == "", (k, f"processes left running: {leftover.stdout}")
 
