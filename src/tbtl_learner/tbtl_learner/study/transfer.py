@@ -72,16 +72,21 @@ def _run_key(row: dict) -> tuple:
     return (row["source"], row["target"], row["method"], row["seed"])
 
 
-def read_journal(path: Path) -> tuple[dict, list[dict]]:
-    """A run journal's header and its finished runs (a line cut by a kill mid-write is skipped)."""
-    lines = path.read_text().splitlines()
+def journal_rows(lines: list[str]) -> list[dict]:
+    """The rows of journal lines (a line cut by a kill mid-write is skipped)."""
     rows = []
-    for line in lines[1:]:
+    for line in lines:
         try:
             rows.append(json.loads(line))
         except json.JSONDecodeError:
             continue
-    return (json.loads(lines[0]) if lines else {}), rows
+    return rows
+
+
+def read_journal(path: Path) -> tuple[dict, list[dict]]:
+    """A run journal's header and its finished runs (a line cut by a kill mid-write is skipped)."""
+    lines = path.read_text().splitlines()
+    return (json.loads(lines[0]) if lines else {}), journal_rows(lines[1:])
 
 
 def _resumed_rows(path: Path, study_key: str, log) -> dict[tuple, dict]:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from tbtl_learner.ros.evaluators import make_evaluator
 from tbtl_learner.study.schema import FULL, Scale, learn, seed_targets
-from tbtl_learner.study.transfer import study_sources
+from tbtl_learner.study.transfer import journal_rows, study_sources
 from tbtl_sim.core.families import FAMILIES
 
 ALL_PAIRS = tuple((source, target) for target in FAMILIES for source in FAMILIES)
@@ -33,14 +33,14 @@ def tune(folder: Path, variants: dict[str, tuple[str, dict]], seeds: Iterable[in
         raise ValueError(f"seeds {held_in} are the study's (FULL.seeds {FULL.seeds}); tune on others")
     scale = Scale(**{**FULL.__dict__, "seeds": seeds})
     journal = Path(folder) / "runs.jsonl"
-    rows = [json.loads(line) for line in journal.open()] if journal.exists() else []
+    rows = journal_rows(journal.read_text().splitlines()) if journal.exists() else []  # a cut line: redone
     done = {(r["variant"], r["source"], r["target"], r["seed"]) for r in rows}
     pairs = tuple(pairs)
     todo = [(variant, method, options, source, target, seed)
             for variant, (method, options) in variants.items()
             for source, target in sorted({("-" if method == "scratch" else s, t) for s, t in pairs},
                                          key=lambda pair: (pair[1], pair[0]))
-            for seed in seeds if (variant, "-" if method == "scratch" else source, target, seed) not in done]
+            for seed in seeds if (variant, source, target, seed) not in done]
     if not todo:
         return rows
     log(f"tuning: {len(todo)} runs to do, {len(rows)} in {journal}")
