@@ -186,6 +186,10 @@ def jitter(env: dict, context, seconds: float, rate: float, weights: np.ndarray,
     own = next((line.split("rate loop: ", 1)[1].strip() for line in policy.log().splitlines() if "rate loop:" in line),
                "not logged")
     intervals = np.diff(np.array(arrivals[int(rate):]))  # skip the first second
+    if len(intervals) < 2:  # the receiver and the node did not meet (discovery); say so, do not crash the bench
+        print(f"[bench] jitter in {namespace}: only {len(arrivals)} commands received; no statistics",
+              flush=True)
+        intervals = np.full(2, np.nan)
     deviation = np.abs(intervals - 1.0 / rate)
     return {
         "node_own": own, "commands": len(arrivals), "period_ms_p50": 1e3 * float(np.median(intervals)),

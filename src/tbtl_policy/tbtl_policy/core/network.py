@@ -18,6 +18,7 @@ The weights of one task are ``W`` in ``R^{D x A}`` with ``D = N + 2``: rows ``0.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -48,16 +49,20 @@ class RbfBasis:
                 f"last basis centre ({self.last_centre} s) must exceed the first ({self.first_centre} s)"
             )
 
-    @property
+    @cached_property
     def centres(self) -> np.ndarray:
         """mu_n (s), shape (N,)."""
         return np.linspace(self.first_centre, self.last_centre, self.count)
+
+    @cached_property
+    def _scale(self) -> float:
+        return float(np.sqrt(2.0 * np.pi) * self.width)
 
     def __call__(self, times: np.ndarray | float) -> np.ndarray:
         """Phi(t) of Eq. (1), shape ``(len(times), N)`` (or ``(N,)`` for a scalar t)."""
         t = np.asarray(times, dtype=float)
         z = (t[..., None] - self.centres) / self.width
-        return np.exp(-0.5 * z * z) / (np.sqrt(2.0 * np.pi) * self.width)
+        return np.exp(-0.5 * z * z) / self._scale
 
 
 DEFAULT_BASIS = RbfBasis()
@@ -169,6 +174,7 @@ class RbfPdPolicy:
         self.theta = w[: basis.count]  # N x A, m
         self.kp = w[basis.count].copy()  # (A,), 1/s^2
         self.kd = w[basis.count + 1].copy()  # (A,), 1/s
+        self._theta_by_actuator = self.theta.T[None, :, :]  # (1, A, N)
         self._desired_position = np.zeros((0, ACTUATOR_COUNT))
         self._desired_velocity = np.zeros((0, ACTUATOR_COUNT))
 
@@ -176,14 +182,14 @@ class RbfPdPolicy:
         """x_d (Eq. 2) and xdot_d (Eq. 3) at ``times``, each of shape (len(times), A)."""
         t = np.asarray(times, dtype=float)
         dt = self.control_period
-        # Row-wise reductions rather than a matrix product: a row's value then does not depend on
-        # how many rows are computed at once, so the per-tick evaluation of a node (action_at)
-        # equals the precomputed episode plan (start/act) bit for bit.
-        theta_by_actuator = self.theta.T[None, :, :]  # (1, A, N)
-        position = (self.basis(t)[:, None, :] * theta_by_actuator).sum(axis=-1)
-        phi_difference = self.basis(t + dt) - self.basis(t - dt)
-        velocity = (phi_difference[:, None, :] * theta_by_actuator).sum(axis=-1) / (2.0 * dt)
-        return position, velocity
+        # Element-wise arithmetic and row-wise reductions rather than a matrix product: a row's value
+        # then does not depend on how many rows are computed at once, so the per-tick evaluation of a
+        # node (action_at) equals the precomputed episode plan (start/act) bit for bit. One basis call
+        # for t, t + dt and t - dt and one product for Eqs. (2) and (3): a node's tick is a few numpy calls.
+        phi, phi_ahead, phi_behind = self.basis(np.stack([t, t + dt, t - dt])).reshape(3, len(t), -1)
+        rows = np.concatenate([phi, phi_ahead - phi_behind])[:, None, :]  # (2S, 1, N)
+        sums = (rows * self._theta_by_actuator).sum(axis=-1)  # (2S, A)
+        return sums[: len(t)], sums[len(t):] / (2.0 * dt)
 
     def start(self, times: np.ndarray) -> None:
         """Precompute the feed-forward plan for an episode whose tick k happens at ``times[k]``."""

@@ -26,6 +26,7 @@ a non-finite action is dropped (and logged); the action is clamped to ``max_acce
 
 from __future__ import annotations
 
+import math
 import sys
 import threading
 import time
@@ -253,18 +254,19 @@ class PolicyNode(Node):
                 return
             self._answered_ns = state_ns
             self._due_ns = None
-        action = policy.action_at(state.episode_time, np.asarray(state.position), np.asarray(state.velocity))
-        if not np.isfinite(action).all():
+        # Python floats from here: on the hot path, a few numpy calls on two numbers cost more than the network.
+        ax, az = policy.action_at(state.episode_time, np.asarray(state.position), np.asarray(state.velocity)).tolist()
+        if not (math.isfinite(ax) and math.isfinite(az)):
             self.commands_dropped += 1
-            self.get_logger().error(f"non-finite action {action.tolist()} at t = {state.episode_time:.3f} s dropped",
+            self.get_logger().error(f"non-finite action {[ax, az]} at t = {state.episode_time:.3f} s dropped",
                                     throttle_duration_sec=1.0)
             return
-        action = np.clip(action, -self.max_acceleration, self.max_acceleration)
+        limit = self.max_acceleration
         cmd = AccelStamped()
         cmd.header.stamp = state.header.stamp
         cmd.header.frame_id = state.header.frame_id
-        cmd.accel.linear.x = float(action[0])
-        cmd.accel.linear.z = float(action[1])
+        cmd.accel.linear.x = min(max(ax, -limit), limit)
+        cmd.accel.linear.z = min(max(az, -limit), limit)
         self.command_pub.publish(cmd)
         self.commands_published += 1
 

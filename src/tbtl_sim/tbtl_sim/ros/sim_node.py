@@ -15,8 +15,10 @@ Modes:
   current tick's time has arrived (tick 0 waits up to ``arm_timeout``, later ticks
   ``watchdog_timeout``). Sim time (``/clock``) advances one control period per tick in an episode,
   so nodes with ``use_sim_time`` follow the ticks, and between episodes it follows the wall clock in
-  whole control periods (published at ``idle_rate``), so the idle state is live. The cost equals the
-  in-process cost for the same task and weights.
+  whole control periods (published at ``idle_rate``), so the idle state is live. A tick's ArmState goes
+  out first and its /clock (the same time) right after it: the policy answers by the state's stamp, so
+  it starts while this node publishes the clock. The cost equals the in-process cost for the same task
+  and weights.
 * ``realtime`` (a live demo): ticks on the wall clock; each tick uses the latest command. An
   episode starts once the policy is armed: the start state is published every control period
   until a command answers it (at most ``arm_timeout`` s; else the episode ends at once with a fault).
@@ -253,7 +255,8 @@ class SimNode(Node):
                 return
             if self.clock_pub is not None:
                 periods = int((time.monotonic() - self._sim_wall) * 1e9 // self._period_ns)
-                self._advance_sim_time(periods, idle=True)
+                if self._advance_sim_time(periods, idle=True):
+                    self.clock_pub.publish(Clock(clock=stamp(self._sim_ns)))
             self._publish_state(in_episode=False, tick=0, episode_time=0.0, now_ns=self._now_ns(), held=True)
         self._publish_markers()
 
@@ -346,17 +349,19 @@ class SimNode(Node):
         """The time base of every stamp this node writes: sim time in lockstep, the wall clock in realtime."""
         return self._sim_ns if self.clock_pub is not None else self.get_clock().now().nanoseconds
 
-    def _advance_sim_time(self, periods: int, idle: bool = False) -> None:
-        """Lockstep: sim time forward by whole control periods, published on /clock (caller holds _clock_lock)."""
-        if periods > 0:
-            self._sim_ns += periods * self._period_ns
-            # Between episodes sim time keeps pace with the wall clock (the remainder carries over);
-            # after a tick it restarts from now.
-            self._sim_wall = (self._sim_wall + periods * self._period_ns / 1e9 if idle else time.monotonic())
-            self.clock_pub.publish(Clock(clock=stamp(self._sim_ns)))
+    def _advance_sim_time(self, periods: int, idle: bool = False) -> bool:
+        """Lockstep: sim time forward by whole control periods (caller holds _clock_lock); whether it moved."""
+        if periods <= 0:
+            return False
+        self._sim_ns += periods * self._period_ns
+        # Between episodes sim time keeps pace with the wall clock (the remainder carries over);
+        # after a tick it restarts from now.
+        self._sim_wall = (self._sim_wall + periods * self._period_ns / 1e9 if idle else time.monotonic())
+        return True
 
     def _publish_tick(self, k: int, episode_time: float, in_episode: bool = True) -> int:
-        """Publish the state of tick k (lockstep: advance sim time by one tick and publish /clock first);
+        """Publish the state of tick k (lockstep: sim time one tick on, the state stamped with it, then
+        /clock at the same time: the policy answers the state while this node publishes the clock);
         return its stamp (ns)."""
         with self._clock_lock:
             if self.clock_pub is not None:
@@ -365,6 +370,8 @@ class SimNode(Node):
             self._expected_stamp = now
             self._command = None
             self._publish_state(in_episode, k, float(episode_time), now)
+            if self.clock_pub is not None:
+                self.clock_pub.publish(Clock(clock=stamp(now)))
         return now
 
     def _lockstep_command(self, k: int, episode_time: float) -> np.ndarray | None:
