@@ -46,6 +46,10 @@ class Evaluator(Protocol):
     def close(self) -> None:
         """Release worlds, processes or connections."""
 
+    def interrupt(self) -> None:
+        """From another thread: end the rollouts being waited for at once (the batch is then incomplete and
+        ``evaluate`` raises); an evaluator whose rollouts run to the end of their batch does nothing."""
+
 
 # sequential: one episode at a time (the reference) | batched: many of a family in one world | auto: batched
 # for the families where it gives the sequential engine's bits and is faster (SkillFamily.auto_batched: reach),
@@ -112,6 +116,9 @@ class InProcessEvaluator:
     def evaluate(self, jobs: Sequence[RolloutJob]) -> list[EpisodeResult]:
         return self.runner.run(jobs)
 
+    def interrupt(self) -> None:
+        """Nothing: the batch runs to its end in this process (a generation lasts seconds)."""
+
     def close(self) -> None:
         self.runner.close()
 
@@ -169,6 +176,9 @@ class ProcessPoolEvaluator:
         size = max(1, -(-len(jobs) // pieces))
         chunks = [jobs[i:i + size] for i in range(0, len(jobs), size)]
         return [result for chunk in self.pool.map(_run_jobs, chunks, chunksize=1) for result in chunk]
+
+    def interrupt(self) -> None:
+        """Nothing: the batch runs to its end in the workers (a generation lasts seconds)."""
 
     def close(self) -> None:
         self.pool.close()

@@ -61,6 +61,9 @@ class RayEvaluator:
         futures = [self.actors[k % self.workers].run.remote(chunk) for k, chunk in enumerate(chunks)]
         return [result for chunk in self._ray.get(futures) for result in chunk]
 
+    def interrupt(self) -> None:
+        """Nothing: the batch runs to its end on the actors (a generation lasts seconds)."""
+
     def close(self) -> None:
         for actor in self.actors:
             self._ray.kill(actor)

@@ -372,8 +372,8 @@ class LearnerNode(Node):
         self._stopping.set()
         self.commander.interrupt()  # start-up episodes stop waiting for the pair
         evaluator = self._running_evaluator
-        if evaluator is not None and hasattr(evaluator, "interrupt"):
-            evaluator.interrupt()  # rollouts over ROS end at once; the generation is not checkpointed
+        if evaluator is not None:
+            evaluator.interrupt()  # rollouts over ROS end at once (the generation is not checkpointed); others finish
         was_running = self._learning.locked()
         if self._learning.acquire(timeout=timeout):
             self._learning.release()
