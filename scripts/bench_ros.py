@@ -98,6 +98,18 @@ def spawn(argv: list[str], env: dict, log: Path | None = None) -> NodeProcess:
     return NodeProcess(argv, log, env)
 
 
+def ros_setup(domain: int) -> tuple[dict, object, object, np.ndarray]:
+    """The benchmarks' DDS domain (localhost only) in this process and its children's environment, its
+    rclpy context, and the ball-in-cup variant they run with its imitation policy."""
+    env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    os.environ.update(env)
+    context = init_context(domain)
+    variant = source_variants("bic", 1)[0]
+    with ArmWorld() as world:
+        weights = imitation_policy(variant, world)
+    return env, context, variant, weights
+
+
 def stop(procs: list[NodeProcess]) -> None:
     for p in procs:
         p.send(signal.SIGINT)
@@ -234,12 +246,7 @@ def main() -> int:
     parser.add_argument("--jitter-rates", type=float, nargs="+", default=[100.0, 500.0])
     parser.add_argument("--domain", type=int, default=90 + os.getpid() % 10)
     args = parser.parse_args()
-    env = {**os.environ, "ROS_DOMAIN_ID": str(args.domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
-    os.environ.update(env)
-    context = init_context(args.domain)
-    variant = source_variants("bic", 1)[0]
-    with ArmWorld() as world:
-        weights = imitation_policy(variant, world)
+    env, context, variant, weights = ros_setup(args.domain)
     steps = 600
 
     rollout = InProcessRollout()

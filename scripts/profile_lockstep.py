@@ -16,17 +16,14 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from tbtl_learner.core.demonstrations import imitation_policy
-from tbtl_learner.ros.commander import EpisodeCommander, init_context
-from tbtl_learner.ros.processes import NodeProcess
-from tbtl_sim.core.physics import ArmWorld
-from tbtl_sim.core.tasks import source_variants
+from bench_ros import ros_setup, spawn, stop  # this directory's benchmark: its set-up and process helpers
+
+from tbtl_learner.ros.commander import EpisodeCommander
 
 TIMED = {  # class in the node's __main__ module -> its methods on a lockstep tick's path
     "SimNode": ("_lockstep_command", "_publish_tick", "_publish_state", "_take_commands"),
@@ -86,10 +83,9 @@ def profile(tree: str | None, episodes: int, context, env: dict, variant, weight
     (site / "sitecustomize.py").write_text(SITECUSTOMIZE.format(timed=TIMED, out=str(out)))
     paths = [str(site), *([tree] if tree else []), env.get("PYTHONPATH", "")]
     node_env = {**env, "PYTHONPATH": os.pathsep.join(p for p in paths if p)}
-    nodes = [NodeProcess([sys.executable, "-m", "tbtl_sim.ros.sim_node", "--ros-args", "-p", "family:=bic"], None,
-                         node_env),
-             NodeProcess([sys.executable, "-m", "tbtl_policy.ros.policy_node", "--ros-args", "-p", "use_sim_time:=true"],
-                         None, node_env)]
+    nodes = [spawn([sys.executable, "-m", "tbtl_sim.ros.sim_node", "--ros-args", "-p", "family:=bic"], node_env),
+             spawn([sys.executable, "-m", "tbtl_policy.ros.policy_node", "--ros-args", "-p", "use_sim_time:=true"],
+                   node_env)]
     commander = EpisodeCommander(context=context)
     try:
         commander.wait_for_servers(30.0)
@@ -100,10 +96,7 @@ def profile(tree: str | None, episodes: int, context, env: dict, variant, weight
         rate = episodes / (time.perf_counter() - start)
     finally:
         commander.close()
-        for node in nodes:
-            node.send(signal.SIGINT)
-        for node in nodes:
-            node.stop()
+        stop(nodes)
     per_call = {}
     for report in out.glob("*.txt"):
         for line in report.read_text().splitlines():
@@ -119,12 +112,7 @@ def main() -> int:
     parser.add_argument("--baseline", help="a tree with other tbtl_sim and tbtl_policy packages, alternated with this one")
     parser.add_argument("--domain", type=int, default=80 + os.getpid() % 10)
     args = parser.parse_args()
-    env = {**os.environ, "ROS_DOMAIN_ID": str(args.domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
-    os.environ.update(env)
-    context = init_context(args.domain)
-    variant = source_variants("bic", 1)[0]
-    with ArmWorld() as world:
-        weights = imitation_policy(variant, world)
+    env, context, variant, weights = ros_setup(args.domain)
     trees = {"this tree": None, **({"baseline": args.baseline} if args.baseline else {})}
     runs = {label: [] for label in trees}
     for repeat in range(args.repeats):
