@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Callable
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -171,6 +170,16 @@ def cloned_sources(family_name: str, policy: str, rbf_pd: LatentSkills, cache: s
     return skills
 
 
+def refine_own_policies(variants, weights: np.ndarray, evaluator: Evaluator, budget: int, seed: int = 0,
+                        policy: str = "rbf_pd"):
+    """CMA-ES on the full W of each variant from its own policy ``weights[i]`` (``TransferLearner`` method
+    ``direct``, ``s_init="own"``, sigma0 ``CLONE_REFINE_SIGMA``: a local search around policies near their
+    task's solution), ``budget`` rollouts in all; the ``LearnResult``."""
+    own = LatentSkills(np.zeros((1, 1, 1)), np.zeros((len(weights), 1)), np.asarray(weights))  # direct reads only these
+    return TransferLearner(list(variants), LearnConfig(method="direct", policy=policy, budget=budget, seed=seed,
+                                                       s_init="own", sigma_w=CLONE_REFINE_SIGMA), own).run(evaluator)
+
+
 def refined_clones(family_name: str, policy: str, clones: LatentSkills, evaluator: Evaluator, target_success: float,
                    cap: int, round_budget: int, cache: str | Path | None = None, seed: int = 0,
                    config: PhysicsConfig | None = None, log: Callable[[str], None] | None = None) -> LatentSkills:
@@ -199,12 +208,8 @@ def refined_clones(family_name: str, policy: str, clones: LatentSkills, evaluato
     clone_success, clone_cost, spent, rounds = float(success.mean()), float(np.mean(costs)), len(first), 0
     while success.mean() < target_success and (rounds + 1) * round_budget <= cap:
         failing = np.flatnonzero(~success)
-        subset = replace(clones, source_weights=weights[failing])  # direct reads only the source policies
-        learner = TransferLearner([variants[i] for i in failing], LearnConfig(
-            method="direct", policy=policy, budget=round_budget * len(failing), seed=seed + rounds, s_init="own",
-            sigma_w=CLONE_REFINE_SIGMA),
-            subset)
-        result = learner.run(evaluator)
+        result = refine_own_policies([variants[i] for i in failing], weights[failing], evaluator,
+                                     round_budget * len(failing), seed + rounds, policy)
         better = (result.costs < costs[failing]) & (result.success | ~success[failing])
         weights[failing[better]] = result.weights[better]
         costs[failing[better]] = result.costs[better]

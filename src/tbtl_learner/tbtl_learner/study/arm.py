@@ -20,11 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from tbtl_learner.core.evaluation import Evaluator, RolloutJob
-from tbtl_learner.core.latent_skills import LatentSkills
-from tbtl_learner.core.learning import LearnConfig, TransferLearner
 from tbtl_learner.core.policy_classes import policy_class
 from tbtl_learner.core.rollout import InProcessRollout
-from tbtl_learner.core.sources import CLONE_REFINE_SIGMA, imitation_sources, refined_sources
+from tbtl_learner.core.sources import CLONE_REFINE_SIGMA, imitation_sources, refine_own_policies, refined_sources
 from tbtl_learner.study.schema import Scale
 from tbtl_sim.core.arm import ArticulatedArmWorld
 from tbtl_sim.core.episode import EpisodeRecorder
@@ -116,10 +114,8 @@ def _fine_tune(variants, weights, evaluator: Evaluator, budget: int, log) -> dic
     curve = [(len(start), float(succeeded.mean()))]
     result = None
     if len(failing) and budget > len(start):
-        sources = LatentSkills(np.zeros((1, 1, 1)), np.zeros((len(failing), 1)), np.asarray(weights)[failing])
-        learner = TransferLearner([variants[i] for i in failing], LearnConfig(
-            method="direct", budget=budget - len(start), seed=0, s_init="own", sigma_w=CLONE_REFINE_SIGMA), sources)
-        result = learner.run(evaluator)
+        result = refine_own_policies([variants[i] for i in failing], np.asarray(weights)[failing], evaluator,
+                                     budget - len(start))
         curve += [(len(start) + p.rollouts_used, (succeeded.sum() + sum(p.task_success)) / len(variants))
                   for p in result.history]
     first = next((r for r, share in curve if share >= 0.9), None)
