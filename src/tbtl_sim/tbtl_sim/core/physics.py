@@ -170,6 +170,10 @@ class ArmWorld:
         self._built: _BuiltScene | None = None
         self._closed = False
         self.scene = SceneSpec()
+        self._clear_episode_state()
+
+    def _clear_episode_state(self) -> None:
+        """The episode's start: time 0, the end-effector at home and at rest, no ball read yet."""
         self.time = 0.0
         self.tick = 0
         self.ee_position = np.zeros(2)
@@ -220,13 +224,7 @@ class ArmWorld:
             self._p.restoreState(built.start_state, physicsClientId=built.client)
         self._built = built
         self.scene = scene
-        self.time = 0.0
-        self.tick = 0
-        self.ee_position = np.zeros(2)
-        self.ee_velocity = np.zeros(2)
-        self.ball_position = np.full(2, np.nan)
-        self.ball_velocity = np.full(2, np.nan)
-        self.string_stretch = np.nan
+        self._clear_episode_state()
         if built.ball is not None:
             self.ball_position = self._ball_rest_position(scene)
             self.ball_velocity = np.zeros(2)
