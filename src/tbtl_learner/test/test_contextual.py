@@ -111,3 +111,26 @@ def test_contextual_weights_save_load_and_refuse_another_family(tmp_path):
     with pytest.raises(ValueError, match="at least 3 tasks"):
         fit_contextual("reach", variants[:2], np.array([linear_policy(v) for v in variants[:2]]),
                        _MatchEvaluator(linear_policy))
+
+
+def test_of_two_policy_sets_for_the_same_tasks_the_one_the_left_out_tasks_confirm_wins():
+    """The same 12 tasks as a smooth set (linear in c, as imitation policies are) and a rough one (each policy
+    moved on its own, as refinement does); success only at the linear truth: the smooth set wins, whichever
+    order the sets come in; each set's candidates are recorded and the rollouts of both counted."""
+    from tbtl_learner.core.contextual import fit_contextual_sets
+
+    variants = source_variants("reach", 12)
+    smooth = np.array([linear_policy(v) for v in variants])
+    rough = smooth.copy()
+    rough[:, :26, :] += 0.02 * np.random.default_rng(1).standard_normal((12, 26, 2))
+    for sets in ({"rough": rough, "smooth": smooth}, {"smooth": smooth, "rough": rough}):
+        evaluator = _MatchEvaluator(linear_policy)
+        contextual = fit_contextual_sets("reach", variants, sets, evaluator)
+        assert contextual.selection["policy_set"] == "smooth" and contextual.regression == "linear"
+        unseen = target_variants("reach", 3)
+        assert np.allclose(contextual.weights_for(unseen), [linear_policy(v) for v in unseen], atol=2e-3)
+        assert set(contextual.selection["sets"]) == {"rough", "smooth"}
+        assert contextual.selection["sets"]["rough"]["linear"]["loo_success"] == 0.0
+        assert evaluator.jobs == 2 * 3 * 12 == contextual.selection["rollouts"]
+    with pytest.raises(ValueError, match="at least one set"):
+        fit_contextual_sets("reach", variants, {}, _MatchEvaluator(linear_policy))

@@ -17,6 +17,12 @@ of; the candidate with the highest success wins, ties going to the lower mean co
 costs 3 P rollouts, which :func:`fit_contextual` reports. (Measured on the study's sources: policies
 learned one task at a time are not smooth in c where their tasks have several solutions, and there
 the nearest task beats any smooth fit.)
+
+**Several policy sets for the same tasks** (:func:`fit_contextual_sets`): a family's sources exist as
+imitation policies (fitted to computed demonstrations, which vary smoothly with c) and as the same
+policies refined by RL, each on its own task (cheaper per task, but refinement moves neighbouring
+tasks to different solutions). The rule then runs on every set and the best candidate of all wins,
+by the same leave-one-out measure on the learned tasks (3 P rollouts per set).
 """
 
 from __future__ import annotations
@@ -131,3 +137,26 @@ def fit_contextual(family_name: str, variants: list[TaskVariant], weights: np.nd
     best = min(regressions, key=lambda r: (-selection[r]["loo_success"], selection[r]["loo_mean_cost"]))
     return ContextualWeights(family_name, best, c, y, *fitted[best], policy,
                              {"candidates": selection, "rollouts": len(jobs)})
+
+
+def fit_contextual_sets(family_name: str, variants: list[TaskVariant], policy_sets: dict[str, np.ndarray],
+                        evaluator: Evaluator, policy: str = "rbf_pd",
+                        regressions: tuple[str, ...] = REGRESSIONS) -> ContextualWeights:
+    """The contextual weights of the best of several sets of policies for the same learned tasks (module
+    docstring): each set fitted by :func:`fit_contextual`; the winner's ``selection`` holds every set's
+    candidates (``sets``), which set won (``policy_set``) and the rollouts of all."""
+    if not policy_sets:
+        raise ValueError("at least one set of policies is needed")
+    fits = {name: fit_contextual(family_name, variants, weights, evaluator, policy, regressions)
+            for name, weights in policy_sets.items()}
+
+    def score(name: str) -> tuple[float, float]:
+        chosen = fits[name].selection["candidates"][fits[name].regression]
+        return -chosen["loo_success"], chosen["loo_mean_cost"]
+
+    best = min(fits, key=score)
+    winner = fits[best]
+    winner.selection = {**winner.selection, "policy_set": best,
+                        "sets": {name: fit.selection["candidates"] for name, fit in fits.items()},
+                        "rollouts": sum(fit.selection["rollouts"] for fit in fits.values())}
+    return winner

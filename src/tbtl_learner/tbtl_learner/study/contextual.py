@@ -1,14 +1,14 @@
 """Contextual task weights, measured: zero-shot policies for unseen variants, then fine-tuning from them.
 
-For every family: its contextual weights W(c) are fitted to the study's sources (16 refined policies
-of its source variants; :mod:`tbtl_learner.core.contextual`, the regression chosen by its selection
-rule on the sources alone). The held-out variants are target variants no other experiment uses
-(variants 28 .. 28 + N - 1 of the family's 50; tuning used 0-7, the full scale 8-27). Zero-shot:
-each held-out variant's W(c) rolled out once. Fine-tuning, in groups of ``scale.targets`` variants,
-each group with the study's budget: Shaped's W search (ours, ``tensor_share`` 0) from the zero-shot
-policies (``s_init="given"``, whose first generation is those rollouts) against Tensor (Algorithm 1,
-s from a random source) of
-the same family's sources. Reported per group: the rollouts until 90% of its tasks succeed (None if
+For every family: its contextual weights W(c) are fitted to the study's sources (the 16 policies of
+its source variants, as imitation policies and as refined by RL; :mod:`tbtl_learner.core.contextual`,
+the policy set and the regression chosen by its selection rule on the sources alone). The held-out
+variants are target variants no other experiment uses (variants 28 .. 28 + N - 1 of the family's 50;
+tuning used 0-7, the full scale 8-27). Zero-shot: each held-out variant's W(c) rolled out once.
+Fine-tuning, in groups of ``scale.targets`` variants, each group with the study's budget: Shaped's W
+search (ours, ``tensor_share`` 0) from the zero-shot policies (``s_init="given"``, whose first
+generation is those rollouts) against Tensor (Algorithm 1, s from a random source) of the same
+family's (refined) sources. Reported per group: the rollouts until 90% of its tasks succeed (None if
 never). Written to ``<out>/contextual.json`` with the fitted weights (``contextual_<family>.npz``).
 """
 
@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from tbtl_learner.core.artifacts import save_contextual
-from tbtl_learner.core.contextual import fit_contextual
+from tbtl_learner.core.contextual import fit_contextual_sets
 from tbtl_learner.core.evaluation import Evaluator, RolloutJob
 from tbtl_learner.core.learning import SHAPED_OPTIONS, LearnConfig, TransferLearner
 from tbtl_learner.core.sources import imitation_sources, refined_sources
@@ -47,8 +47,8 @@ def contextual_study(scale: Scale, evaluator: Evaluator, out: Path, cache: str |
     for family in FAMILIES:
         imitation = imitation_sources(family, scale.sources, cache=cache, log=log)
         skills = refined_sources(family, imitation, evaluator, scale.refine_budget, cache=cache, log=log)
-        contextual = fit_contextual(family, source_variants(family, scale.sources), np.asarray(skills.source_weights),
-                                    evaluator)
+        contextual = fit_contextual_sets(family, source_variants(family, scale.sources), {
+            "imitation": np.asarray(imitation.source_weights), "refined": np.asarray(skills.source_weights)}, evaluator)
         save_contextual(contextual, out / f"contextual_{family}.npz")
         held = target_variants(family)[HELD_OUT_FIRST:HELD_OUT_FIRST + scale.contextual_variants]
         zero_shot = contextual.weights_for(held)
@@ -67,14 +67,16 @@ def contextual_study(scale: Scale, evaluator: Evaluator, out: Path, cache: str |
                            "tensor": {"first_90_at": first_at(tensor.history), "success": tensor.success_rate,
                                       "total_cost": tensor.total_cost}})
         families[family] = {
-            "regression": contextual.regression, "selection": contextual.selection,
+            "regression": contextual.regression, "policy_set": contextual.selection["policy_set"],
+            "selection": contextual.selection,
             "held_out": [v.named() for v in held],
             "zero_shot": [{"success": bool(r.success), "cost": float(r.cost)} for r in results],
             "zero_shot_success": float(np.mean([r.success for r in results])), "groups": groups}
         if log:
             ours_90 = [g["contextual"]["first_90_at"] for g in groups]
             tensor_90 = [g["tensor"]["first_90_at"] for g in groups]
-            log(f"contextual: {family}: {contextual.regression} regression, zero-shot success "
+            log(f"contextual: {family}: {contextual.regression} regression of the "
+                f"{contextual.selection['policy_set']} policies, zero-shot success "
                 f"{families[family]['zero_shot_success']:.0%} on {len(held)} held-out variants; rollouts to 90% "
                 f"from it {ours_90}, Tensor {tensor_90}")
     study = {"scale": scale.__dict__, "families": families, "fine_tune": FINE_TUNE,
