@@ -58,7 +58,9 @@ def test_quick_study_runs_every_pair_and_method_and_writes_the_report(tmp_path, 
     contextual = json.loads((tmp_path / "contextual.json").read_text())  # zero-shot W(c), then fine-tuned from it
     for family, f in contextual["families"].items():
         assert len(f["zero_shot"]) == QUICK.contextual_variants and f["regression"] in ("nearest", "linear", "kernel")
-        assert f["selection"]["rollouts"] == 3 * QUICK.sources and len(f["groups"]) == QUICK.contextual_variants
+        assert f["selection"]["rollouts"] == 2 * 3 * QUICK.sources and len(f["groups"]) == QUICK.contextual_variants
+        assert tuple(f["selection"]["sets"]) == ("imitation", "refined")  # both sets fitted, the better kept
+        assert f["policy_set"] in f["selection"]["sets"]
         assert load_contextual(tmp_path / f"contextual_{family}.npz").family == family
     library = json.loads((tmp_path / "library.json").read_text())  # the lifelong library, leave one family out
     assert [g["version"] for g in library["growth"]] == [1, 2, 3, 4]

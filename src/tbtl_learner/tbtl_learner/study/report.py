@@ -481,9 +481,10 @@ def contextual_section(folder: Path) -> list[str]:
     families = study["families"]
     n = len(next(iter(families.values()))["held_out"])
     lines = ["", "## Contextual task weights (ours)", "",
-             "W(c), a regression of each family's learned policies (its 16 refined sources) on their task parameters "
-             "(`core/contextual.py`): nearest task, ridge-linear, or Gaussian-kernel ridge, chosen by leave-one-out "
-             "success on the sources themselves (each source's policy predicted from the other 15 and rolled out). "
+             "W(c), a regression of each family's learned policies (its 16 sources, as imitation policies and as "
+             "refined by RL) on their task parameters (`core/contextual.py`): nearest task, ridge-linear, or "
+             "Gaussian-kernel ridge on either set, chosen by leave-one-out success on the sources themselves (each "
+             "source's policy predicted from the other 15 and rolled out; ties: lower mean cost). "
              f"Zero-shot: W(c) of {n} held-out target variants per family (variants {HELD_OUT_FIRST}-"
              f"{HELD_OUT_FIRST + n - 1}, used by no other experiment) rolled out once. Fine-tuning: groups of "
              f"{study['scale']['targets']} of them, {budget} rollouts each, {LABELS[study['fine_tune']]}'s W search "
@@ -491,8 +492,9 @@ def contextual_section(folder: Path) -> list[str]:
              "(Algorithm 1, s from a random source of the family); rollouts until 90% of a group's tasks succeed. "
              "`python -m tbtl_learner.study "
              "contextual`.", "",
-             "| family | regression chosen | leave-one-out success of nearest / linear / kernel | zero-shot success | "
-             "zero-shot mean cost | rollouts to 90%: from W(c) | rollouts to 90%: Tensor |",
+             "| family | policies and regression chosen | leave-one-out success of nearest / linear / kernel, by "
+             "policy set | zero-shot success | zero-shot mean cost | rollouts to 90%: from W(c) | rollouts to 90%: "
+             "Tensor |",
              "|---|---|---|---|---|---|---|"]
 
     def reached(values: list) -> str:
@@ -500,11 +502,15 @@ def contextual_section(folder: Path) -> list[str]:
         median = f"median {np.median(hit):.0f}" if hit else "none"
         return f"{len(hit)} of {len(values)} groups reach it ({median}; each: {', '.join(str(v) for v in values)})"
 
+    def loo_text(candidates: dict) -> str:
+        return " / ".join(f"{candidates[r]['loo_success']:.0%}" if r in candidates else "-"
+                          for r in ("nearest", "linear", "kernel"))
+
     for family, f in families.items():
-        candidates = f["selection"]["candidates"]
-        loo = " / ".join(f"{candidates[r]['loo_success']:.0%}" if r in candidates else "-"
-                         for r in ("nearest", "linear", "kernel"))
-        lines.append(f"| {NAMES[family]} | {f['regression']} | {loo} | "
+        sets = f["selection"].get("sets") or {"refined": f["selection"]["candidates"]}  # before policy sets: refined
+        loo = "; ".join(f"{name} {loo_text(candidates)}" for name, candidates in sets.items())
+        chosen = f"{f.get('policy_set', 'refined')}, {f['regression']}"
+        lines.append(f"| {NAMES[family]} | {chosen} | {loo} | "
                      f"{_ci_text([z['success'] for z in f['zero_shot']], True)} | "
                      f"{cost_text(np.mean([z['cost'] for z in f['zero_shot']]))} | "
                      f"{reached([g['contextual']['first_90_at'] for g in f['groups']])} | "
