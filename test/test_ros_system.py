@@ -334,7 +334,7 @@ def test_a_realtime_sim_running_behind_the_wall_clock_still_reads_its_commands(t
     CI failure of the loaded realtime test on the arm). Now each tick reads what arrived."""
     domain = new_domain_id()
     rates = ("physics_rate:=20000.0", "control_rate:=50.0")
-    sim = start_sim(domain, tmp_path, "mode:=realtime", "watchdog_timeout:=0.2", "arm:=iiwa", *rates)
+    sim = start_sim(domain, tmp_path, "mode:=realtime", "watchdog_timeout:=1.0", "arm:=iiwa", *rates)
     policy = node_process([*command("policy_node", "tbtl_policy.ros.policy_node"), "--ros-args",
                            *(x for p in rates for x in ("-p", p))], domain, tmp_path, "policy_wall")
     context = init_context(domain)
@@ -349,7 +349,11 @@ def test_a_realtime_sim_running_behind_the_wall_clock_still_reads_its_commands(t
         wall = time.monotonic() - started
         assert result.ticks == 50 and result.fault == "", result.fault
         assert wall > 1.2  # the ticks really ran behind the 1 s of wall time they stand for
-        assert result.command_timeouts <= 10  # most ticks had a fresh command (2-5 of 50 missed under load)
+        # A tick's physics took 30 ms on 12-15 and 200 ms on a slow day (12-18), so the watchdog is 1 s,
+        # far above either: a command read every tick is never stale, and one never read is stale 1 s in
+        # (3 in a row then end the episode with a fault: that was the bug). At 0.2 s a slow tick alone
+        # made the freshest command stale (11 of 50 in a CI run).
+        assert result.command_timeouts <= 5
     finally:
         commander.close()
         rclpy.try_shutdown(context=context)
