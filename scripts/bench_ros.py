@@ -188,8 +188,13 @@ def jitter(env: dict, context, seconds: float, rate: float, weights: np.ndarray,
         if not commander._set_policy.wait_for_service(timeout_sec=20.0):
             raise SystemExit("policy node not discovered")
         commander.set_policy(weights)
+        # The window starts at the first command: on a slow machine the fake arm, the policy and this
+        # receiver can take seconds to discover each other (a 3 s window once met 1 command in 12-18).
+        waited = time.perf_counter()
+        while not arrivals and time.perf_counter() - waited < 20.0:
+            executor.spin_once(timeout_sec=0.1)
         start = time.perf_counter()
-        while time.perf_counter() - start < seconds + 1.0:
+        while arrivals and time.perf_counter() - start < seconds + 1.0:
             executor.spin_once(timeout_sec=0.1)
     finally:
         commander.close()

@@ -256,7 +256,7 @@ class SimNode(Node):
             if self.clock_pub is not None:
                 periods = int((time.monotonic() - self._sim_wall) * 1e9 // self._period_ns)
                 if self._advance_sim_time(periods, idle=True):
-                    self.clock_pub.publish(Clock(clock=stamp(self._sim_ns)))
+                    self._publish_clock()
             self._publish_state(in_episode=False, tick=0, episode_time=0.0, now_ns=self._now_ns(), held=True)
         self._publish_markers()
 
@@ -371,8 +371,12 @@ class SimNode(Node):
             self._command = None
             self._publish_state(in_episode, k, float(episode_time), now)
             if self.clock_pub is not None:
-                self.clock_pub.publish(Clock(clock=stamp(now)))
+                self._publish_clock()
         return now
+
+    def _publish_clock(self) -> None:
+        """Lockstep: /clock at the current sim time (caller holds _clock_lock)."""
+        self.clock_pub.publish(Clock(clock=stamp(self._sim_ns)))
 
     def _lockstep_command(self, k: int, episode_time: float) -> np.ndarray | None:
         """Publish tick k and wait (wall time) for the command stamped with it: ``watchdog_timeout``, and
