@@ -1,5 +1,7 @@
 """Policy search end to end at small budgets: learning happens, transfer helps, resume is exact."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -295,6 +297,52 @@ def test_a_given_start_is_rolled_out_first_and_is_each_targets_first_incumbent()
         TransferLearner(targets, LearnConfig(method="direct", s_init="given"), sources, start_weights=starts[:1])
     with pytest.raises(ValueError, match="s_init=given is for direct and shaped"):
         LearnConfig(method="tensor", s_init="given")
+
+
+class _SolvedWithinEvaluator(_DistanceEvaluator):
+    """Cost = squared distance of W to the goal in search units (W / row_scales); success under ``radius``."""
+
+    def __init__(self, goal: np.ndarray, radius: float) -> None:
+        self.goal, self.radius = goal, radius
+
+    def evaluate(self, jobs):
+        return [dataclasses.replace(r, cost=cost, success=cost < self.radius) for r, cost in zip(
+            super().evaluate(jobs), (float((((j.weights - self.goal) / RBF_PD.row_scales) ** 2).sum()) for j in jobs))]
+
+
+def test_focus_unsolved_pauses_the_searches_of_solved_tasks_until_every_task_is_solved():
+    """focus_unsolved: from given starts of which the first already succeeds, every generation's rollouts go to
+    the unsolved task (the solved one's ES is not asked, its incumbent kept), and once both succeed both search
+    again; the budget is still spent to the rollout. Without it both tasks get a generation's rollouts each."""
+    sources = imitation_sources("reach", 4)
+    targets = target_variants("reach", 2)
+    goal = default_weights()
+    off = goal.copy()
+    off[:26] += 0.5 * RBF_PD.row_scales[:26]  # half a search unit on every Theta (52): squared distance 13
+    starts = np.array([goal, off])
+    evaluator = _SolvedWithinEvaluator(goal, radius=10.0)
+    config = dict(method="shaped", budget=300, seed=0, s_init="given", sigma_w=0.3)
+    focused = TransferLearner(targets, LearnConfig(**config, focus_unsolved=True), sources, start_weights=starts)
+    plain = TransferLearner(targets, LearnConfig(**config), sources, start_weights=starts)
+    for learner in (focused, plain):
+        learner.step(evaluator)  # the given starts: task 0 solved, task 1 not
+        assert learner.best_success.tolist() == [True, False]
+    popsize = focused.es[1].popsize
+    while not focused.best_success.all():
+        before = focused.task_rollouts.copy()
+        focused.step(evaluator)
+        assert (focused.task_rollouts - before).tolist() == [0, popsize]  # all of it on the unsolved task
+        assert focused.best_cost[0] == 0.0
+    assert focused.rollouts_used < 300  # solved within the budget; then both tasks search again
+    before = focused.task_rollouts.copy()
+    focused.step(evaluator)
+    assert (focused.task_rollouts - before).tolist() == [focused.es[0].popsize, popsize]
+    before = plain.task_rollouts.copy()
+    plain.step(evaluator)
+    assert (plain.task_rollouts - before).tolist() == [plain.es[0].popsize, popsize]
+    assert focused.run(evaluator).rollouts_used == 300
+    with pytest.raises(ValueError, match="focus_unsolved pauses per-task W searches"):
+        LearnConfig(method="tensor", focus_unsolved=True)
 
 
 def test_shaped_with_a_tensor_share_runs_tensor_best_first_then_the_full_w_from_the_incumbents():

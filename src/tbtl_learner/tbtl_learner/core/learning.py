@@ -24,6 +24,8 @@ rollouts, by one of the methods of paper Sec. 4.2:
   target's best source); with ``guard`` the default policy (Scratch's start) joins the pick, and a
   target on which it does the task better than every source is searched by that W search from it
   from the next generation on, no transfer (a guard against negative transfer); SHAPED_OPTIONS are the tuned options;
+  with ``focus_unsolved`` (ours, for fine-tuning from given starts) the per-task W searches of tasks whose
+  incumbent succeeds pause while another task's does not, so a generation's rollouts go to the unsolved tasks;
 * ``mtl``: constructive multi-task learning of the *source* tasks (Sec. 3.3): the factors G, U1,
   U2, U3 of their Tucker factorisation (initialised by HOSVD) are searched together, every
   candidate multiplied out (Eq. 5) and rolled out on every task, with L1 on U3 and L2 on the
@@ -115,6 +117,7 @@ class LearnConfig:
     complement_scale: float = 0.3  # shaped (ours): exploration outside the latent skills' span, relative to inside
     tensor_share: float = 0.0  # shaped (ours): share of the budget spent as Tensor(-best) before the full W
     guard: bool = False  # shaped (ours): the default policy joins the pick; a target it wins is searched from it in W
+    focus_unsolved: bool = False  # ours: per-task W searches pause on tasks already solved while others are not
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -137,6 +140,8 @@ class LearnConfig:
         if self.guard and (self.method != "shaped" or self.s_init != "best"):
             raise ValueError(f"guard is an option of shaped with s_init=best (the pick), not {self.method} with "
                              f"s_init={self.s_init}")
+        if self.focus_unsolved and self.method not in ("scratch", "direct", "shaped"):
+            raise ValueError(f"focus_unsolved pauses per-task W searches (scratch, direct, shaped), not {self.method}")
         if not self.complement_scale > 0:
             raise ValueError(f"complement_scale must be > 0, got {self.complement_scale}")
         for name in ("sigma_w", "sigma_s", "sigma_l"):
@@ -436,6 +441,13 @@ class TransferLearner:
             return self.es + [self._own_es[t] for t in sorted(self._own_es)]
         return self.es
 
+    def _active_searches(self, count: int) -> set[int]:
+        """The searches that run this generation: all, or with ``focus_unsolved`` in the W phase (one ES per task)
+        only those of the tasks whose incumbent does not yet succeed, until every task does."""
+        if self.config.focus_unsolved and self.phase == "w" and not self.best_success.all():
+            return {t for t in range(count) if not self.best_success[t]}
+        return set(range(count))
+
     def _exploration_shape(self, latent: np.ndarray) -> np.ndarray:
         """shaped (ours): the map B of a search point y to a W step in search units, x = B y, so that
         CMA-ES's initial covariance sigma_w^2 B^2 explores the span of the sources' latent skills (in
@@ -471,7 +483,8 @@ class TransferLearner:
         if self.phase == "pick":
             return self._pick(evaluator)
         searches = self._searches()
-        asked = [es.ask() for es in searches]
+        active = self._active_searches(len(searches))
+        asked = [es.ask() if e in active else [] for e, es in enumerate(searches)]
         jobs, owners = [], []  # owners: (es index, candidate index, task)
         fitness_offsets: dict[tuple[int, int], float] = {}
         for e, candidates in enumerate(asked):
@@ -501,7 +514,8 @@ class TransferLearner:
             fitness[e][c] += objective + excess + pc.weight_penalty(w, cfg.weight_decay)
         if not last:
             for es, candidates, f in zip(searches, asked, fitness):
-                es.tell(candidates, f.tolist())
+                if candidates:
+                    es.tell(candidates, f.tolist())
         mean_cost = self._account(costs)
         self._phase_generations += 1
         progress = Progress(self.generation, self.phase, self.rollouts_used, mean_cost,

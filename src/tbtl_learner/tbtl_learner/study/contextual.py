@@ -7,8 +7,9 @@ variants are target variants no other experiment uses (variants 28 .. 28 + N - 1
 tuning used 0-7, the full scale 8-27). Zero-shot: each held-out variant's W(c) rolled out once.
 Fine-tuning, in groups of ``scale.targets`` variants, each group with the study's budget: Shaped's W
 search (ours, ``tensor_share`` 0) from the zero-shot policies (``s_init="given"``, whose first
-generation is those rollouts) against Tensor (Algorithm 1, s from a random source) of the same
-family's (refined) sources. Reported per group: the rollouts until 90% of its tasks succeed (None if
+generation is those rollouts; with ``focus_unsolved`` the searches of tasks already solved pause while
+others are not) against Tensor (Algorithm 1, s from a random source) of the same family's (refined)
+sources. Reported per group: the rollouts until 90% of its tasks succeed (None if
 never). Written to ``<out>/contextual.json`` with the fitted weights (``contextual_<family>.npz``).
 """
 
@@ -32,7 +33,8 @@ from tbtl_sim.core.tasks import source_variants, target_variants
 CONTEXTUAL_FILE = "contextual.json"
 HELD_OUT_FIRST = 28  # the first target variant no other experiment uses
 FINE_TUNE = "shaped"  # the zero-shot policies are fine-tuned by Shaped's W search (no Tensor stage: a W start)
-FINE_TUNE_OPTIONS = {**SHAPED_OPTIONS, "s_init": "given", "tensor_share": 0.0, "guard": False}
+# focus_unsolved: tuned on target variants 0-27 of BIC and casting (results/tuning/contextual_focus_unsolved)
+FINE_TUNE_OPTIONS = {**SHAPED_OPTIONS, "s_init": "given", "tensor_share": 0.0, "guard": False, "focus_unsolved": True}
 
 
 def first_at(history, share: float = 0.9) -> int | None:
