@@ -10,20 +10,18 @@ checks that each run's count at generation ends equals the study's ``first_90_at
 learner's: each task's lowest-cost rollout so far.
 
 Run (after ``. scripts/setup.sh``): ``python results/analysis/contextual_rollout_resolution/count.py``
-(writes counts.json here; about 10k rollouts on 2 pool workers).
+(writes counts.json here; about 10k rollouts on 2 pool workers). The counter is the study's ``TurnCounter``
+(it moved there after this run; the study now counts this way itself).
 """
 
 import json
-import math
 from pathlib import Path
-
-import numpy as np
 
 from tbtl_learner.core.artifacts import load_contextual
 from tbtl_learner.core.learning import LearnConfig, TransferLearner
 from tbtl_learner.core.sources import imitation_sources, refined_sources
 from tbtl_learner.ros.evaluators import make_evaluator
-from tbtl_learner.study.contextual import FINE_TUNE, FINE_TUNE_OPTIONS, HELD_OUT_FIRST, first_at
+from tbtl_learner.study.contextual import FINE_TUNE, HELD_OUT_FIRST, TurnCounter, first_at
 from tbtl_learner.study.schema import FULL
 from tbtl_sim.core.families import FAMILIES
 from tbtl_sim.core.tasks import target_variants
@@ -31,41 +29,8 @@ from tbtl_sim.core.tasks import target_variants
 HERE = Path(__file__).parent
 STUDY = HERE.parents[1] / "study"
 SHARE = 0.9
-
-
-class CountingEvaluator:
-    """Wraps an evaluator; replays each batch's results in turn over the tasks (a task's j-th rollout of the
-    batch after every task's (j-1)-th, tasks in the learner's order) through the learner's incumbent rule,
-    and keeps the rollout count at which ``SHARE`` of the tasks first had a successful incumbent."""
-
-    def __init__(self, inner, targets):
-        self.inner, self.order = inner, {v: t for t, v in enumerate(targets)}
-        self.used, self.reached_at = 0, None
-        self.best_cost = np.full(len(targets), np.inf)
-        self.best_success = np.zeros(len(targets), dtype=bool)
-
-    def evaluate(self, jobs):
-        results = self.inner.evaluate(jobs)
-        seen = {}
-        turns = []
-        for i, job in enumerate(jobs):
-            t = self.order[job.variant]
-            turns.append((seen.get(t, 0), t, i))
-            seen[t] = seen.get(t, 0) + 1
-        for rank, (_, t, i) in enumerate(sorted(turns)):
-            cost = float(results[i].cost)
-            if math.isfinite(cost) and not results[i].fault and cost < self.best_cost[t]:
-                self.best_cost[t], self.best_success[t] = cost, bool(results[i].success)
-            if self.reached_at is None and self.best_success.mean() >= SHARE - 1e-9:
-                self.reached_at = self.used + rank + 1
-        self.used += len(jobs)
-        return results
-
-    def close(self):
-        pass
-
-    def interrupt(self):
-        pass
+# the fine-tuning options of the study's run (2026-12-18, before focus_unsolved)
+STUDY_OPTIONS = {"s_init": "given", "tensor_share": 0.0, "sigma_w": 0.5, "guard": False}
 
 
 if __name__ == "__main__":
@@ -83,10 +48,10 @@ if __name__ == "__main__":
                 targets = held[start:start + FULL.targets]
                 row = {}
                 for method, config, starts in (
-                        ("contextual", LearnConfig(method=FINE_TUNE, budget=FULL.budget, seed=g, **FINE_TUNE_OPTIONS),
+                        ("contextual", LearnConfig(method=FINE_TUNE, budget=FULL.budget, seed=g, **STUDY_OPTIONS),
                          zero_shot[start:start + FULL.targets]),
                         ("tensor", LearnConfig(method="tensor", budget=FULL.budget, seed=g), None)):
-                    counter = CountingEvaluator(pool, targets)
+                    counter = TurnCounter(pool, targets, SHARE)
                     learner = TransferLearner(targets, config, skills, start_weights=starts)
                     # stopped at the generation end where the study's count (and so this one) is reached
                     result = learner.run(counter, should_stop=lambda r=learner: first_at(r.history, SHARE) is not None)

@@ -2,7 +2,7 @@
 incumbent already succeeds pause until every task does), on tuning variants: target variants 0-27 of BIC and
 casting in 7 groups of 4 (the contextual study holds out 28-47). Zero-shot starts from the study's contextual
 weights (fitted to the sources alone); the fine-tuning learner is the study's (``FINE_TUNE_OPTIONS``). Counted
-as in ``results/analysis/contextual_rollout_resolution``: rollouts until 90% of a group's tasks have a
+by the study's ``TurnCounter``: rollouts until 90% of a group's tasks have a
 successful incumbent, by rollout and by generation end; each run stops at that generation end.
 
 The refined sources are read from out/sources as they are (``load_latent_skills``): the option is off by
@@ -11,7 +11,6 @@ default, so a rebuild for today's fingerprint gives the same policies.
 Run (after ``. scripts/setup.sh``): ``python results/tuning/contextual_focus_unsolved/tune.py``; writes runs.json.
 """
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -20,16 +19,12 @@ import numpy as np
 from tbtl_learner.core.artifacts import load_contextual, load_latent_skills
 from tbtl_learner.core.learning import LearnConfig, TransferLearner
 from tbtl_learner.ros.evaluators import make_evaluator
-from tbtl_learner.study.contextual import FINE_TUNE, FINE_TUNE_OPTIONS, first_at
+from tbtl_learner.study.contextual import FINE_TUNE, FINE_TUNE_OPTIONS, TurnCounter, first_at
 from tbtl_learner.study.schema import FULL
 from tbtl_sim.core.tasks import target_variants
 
 HERE = Path(__file__).parent
 ROOT = HERE.parents[2]
-spec = importlib.util.spec_from_file_location(
-    "count", ROOT / "results" / "analysis" / "contextual_rollout_resolution" / "count.py")
-count = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(count)
 
 if __name__ == "__main__":
     pool = make_evaluator("pool", 2)
@@ -42,9 +37,9 @@ if __name__ == "__main__":
             for g, start in enumerate(range(0, len(tuning), FULL.targets)):
                 targets = tuning[start:start + FULL.targets]
                 for focus in (False, True):
-                    counter = count.CountingEvaluator(pool, targets)
+                    counter = TurnCounter(pool, targets)
                     learner = TransferLearner(targets, LearnConfig(
-                        method=FINE_TUNE, budget=FULL.budget, seed=g, **FINE_TUNE_OPTIONS, focus_unsolved=focus),
+                        method=FINE_TUNE, budget=FULL.budget, seed=g, **{**FINE_TUNE_OPTIONS, "focus_unsolved": focus}),
                         skills, start_weights=zero_shot[start:start + FULL.targets])
                     result = learner.run(counter, should_stop=lambda r=learner: first_at(r.history) is not None)
                     runs.append({"family": family, "group": g, "focus_unsolved": focus,

@@ -9,13 +9,17 @@ Fine-tuning, in groups of ``scale.targets`` variants, each group with the study'
 search (ours, ``tensor_share`` 0) from the zero-shot policies (``s_init="given"``, whose first
 generation is those rollouts; with ``focus_unsolved`` the searches of tasks already solved pause while
 others are not) against Tensor (Algorithm 1, s from a random source) of the same family's (refined)
-sources. Reported per group: the rollouts until 90% of its tasks succeed (None if
-never). Written to ``<out>/contextual.json`` with the fitted weights (``contextual_<family>.npz``).
+sources. Reported per group: the rollouts until 90% of its tasks succeed (None if never), counted by
+rollout (:class:`TurnCounter`: a generation's rollouts taken in turn over the tasks, as optimisation
+benchmarks count evaluations to a target) and at generation ends (a generation of the W search is 16
+rollouts per task, so from a zero-shot start that count can only be 4 or >= 68). Written to
+``<out>/contextual.json`` with the fitted weights (``contextual_<family>.npz``).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import time
 from pathlib import Path
 
@@ -38,8 +42,45 @@ FINE_TUNE_OPTIONS = {**SHAPED_OPTIONS, "s_init": "given", "tensor_share": 0.0, "
 
 
 def first_at(history, share: float = 0.9) -> int | None:
-    """Rollouts used when at least ``share`` of a run's tasks first succeeded (None if never)."""
+    """Rollouts used when at least ``share`` of a run's tasks first succeeded at a generation end (None if never)."""
     return next((p.rollouts_used for p in history if np.mean(p.task_success) >= share - 1e-9), None)
+
+
+class TurnCounter:
+    """An evaluator around ``inner`` that counts, rollout by rollout, when ``share`` of a learner's tasks first
+    have a successful incumbent (``reached_at``; None until then). A batch is replayed in turn over the tasks
+    (each task's j-th rollout of the batch after every task's (j-1)-th, tasks in the learner's order: the
+    order in which a learner cuts its last generation) through the learners' incumbent rule (a task's lowest
+    cost of the rollouts that ran; the learners' fitness extras are not part of it)."""
+
+    def __init__(self, inner: Evaluator, targets: list, share: float = 0.9) -> None:
+        self.inner, self.share = inner, share
+        self.order = {v: t for t, v in enumerate(targets)}
+        self.used, self.reached_at = 0, None
+        self.best_cost = np.full(len(targets), np.inf)
+        self.best_success = np.zeros(len(targets), dtype=bool)
+
+    def evaluate(self, jobs: list[RolloutJob]) -> list:
+        results = self.inner.evaluate(jobs)
+        turns, seen = [], {}
+        for i, job in enumerate(jobs):
+            t = self.order[job.variant]
+            turns.append((seen.get(t, 0), t, i))
+            seen[t] = seen.get(t, 0) + 1
+        for rank, (_, t, i) in enumerate(sorted(turns)):
+            cost = float(results[i].cost)
+            if math.isfinite(cost) and not results[i].fault and cost < self.best_cost[t]:
+                self.best_cost[t], self.best_success[t] = cost, bool(results[i].success)
+            if self.reached_at is None and self.best_success.mean() >= self.share - 1e-9:
+                self.reached_at = self.used + rank + 1
+        self.used += len(jobs)
+        return results
+
+    def close(self) -> None:
+        pass
+
+    def interrupt(self) -> None:
+        self.inner.interrupt()
 
 
 def contextual_study(scale: Scale, evaluator: Evaluator, out: Path, cache: str | Path, log=print) -> dict:
@@ -58,16 +99,16 @@ def contextual_study(scale: Scale, evaluator: Evaluator, out: Path, cache: str |
         groups = []
         for g, start in enumerate(range(0, len(held), scale.targets)):
             targets = held[start:start + scale.targets]
-            ours = TransferLearner(targets, LearnConfig(method=FINE_TUNE, budget=scale.budget, seed=g,
-                                                        **FINE_TUNE_OPTIONS),
-                                   skills, start_weights=zero_shot[start:start + scale.targets]).run(evaluator)
-            tensor = TransferLearner(targets, LearnConfig(method="tensor", budget=scale.budget, seed=g),
-                                     skills).run(evaluator)
-            groups.append({"variants": [v.named() for v in targets],
-                           "contextual": {"first_90_at": first_at(ours.history), "success": ours.success_rate,
-                                          "total_cost": ours.total_cost},
-                           "tensor": {"first_90_at": first_at(tensor.history), "success": tensor.success_rate,
-                                      "total_cost": tensor.total_cost}})
+            group = {"variants": [v.named() for v in targets]}
+            for method, config, starts in (
+                    ("contextual", LearnConfig(method=FINE_TUNE, budget=scale.budget, seed=g, **FINE_TUNE_OPTIONS),
+                     zero_shot[start:start + scale.targets]),
+                    ("tensor", LearnConfig(method="tensor", budget=scale.budget, seed=g), None)):
+                counter = TurnCounter(evaluator, targets)
+                run = TransferLearner(targets, config, skills, start_weights=starts).run(counter)
+                group[method] = {"first_90_at": first_at(run.history), "first_90_at_rollout": counter.reached_at,
+                                 "success": run.success_rate, "total_cost": run.total_cost}
+            groups.append(group)
         families[family] = {
             "regression": contextual.regression, "policy_set": contextual.selection["policy_set"],
             "selection": contextual.selection,
@@ -75,8 +116,8 @@ def contextual_study(scale: Scale, evaluator: Evaluator, out: Path, cache: str |
             "zero_shot": [{"success": bool(r.success), "cost": float(r.cost)} for r in results],
             "zero_shot_success": float(np.mean([r.success for r in results])), "groups": groups}
         if log:
-            ours_90 = [g["contextual"]["first_90_at"] for g in groups]
-            tensor_90 = [g["tensor"]["first_90_at"] for g in groups]
+            ours_90 = [g["contextual"]["first_90_at_rollout"] for g in groups]
+            tensor_90 = [g["tensor"]["first_90_at_rollout"] for g in groups]
             log(f"contextual: {family}: {contextual.regression} regression of the "
                 f"{contextual.selection['policy_set']} policies, zero-shot success "
                 f"{families[family]['zero_shot_success']:.0%} on {len(held)} held-out variants; rollouts to 90% "

@@ -480,6 +480,12 @@ def contextual_section(folder: Path) -> list[str]:
     budget = study["budget"]
     families = study["families"]
     n = len(next(iter(families.values()))["held_out"])
+    # counts by rollout since 2026-12-18; before, only at generation ends
+    by_rollout = all("first_90_at_rollout" in g[m] for f in families.values() for g in f["groups"]
+                     for m in ("contextual", "tensor"))
+    counted = ("counted by rollout (a generation's rollouts taken in turn over the tasks) and, in brackets, at "
+               "generation ends (a W-search generation is 16 rollouts per task, Tensor's 10 or 22)" if by_rollout
+               else "counted at generation ends")
     lines = ["", "## Contextual task weights (ours)", "",
              "W(c), a regression of each family's learned policies (its 16 sources, as imitation policies and as "
              "refined by RL) on their task parameters (`core/contextual.py`): nearest task, ridge-linear, or "
@@ -489,18 +495,20 @@ def contextual_section(folder: Path) -> list[str]:
              f"{HELD_OUT_FIRST + n - 1}, used by no other experiment) rolled out once. Fine-tuning: groups of "
              f"{study['scale']['targets']} of them, {budget} rollouts each, {LABELS[study['fine_tune']]}'s W search "
              "(no Tensor stage) from W(c) (its first generation is the zero-shot rollouts) against Tensor "
-             "(Algorithm 1, s from a random source of the family); rollouts until 90% of a group's tasks succeed. "
-             "`python -m tbtl_learner.study "
+             f"(Algorithm 1, s from a random source of the family); rollouts until 90% of a group's tasks succeed, "
+             f"{counted}. Fine-tuning options: {study.get('fine_tune_options', {})}. `python -m tbtl_learner.study "
              "contextual`.", "",
              "| family | policies and regression chosen | leave-one-out success of nearest / linear / kernel, by "
              "policy set | zero-shot success | zero-shot mean cost | rollouts to 90%: from W(c) | rollouts to 90%: "
              "Tensor |",
              "|---|---|---|---|---|---|---|"]
 
-    def reached(values: list) -> str:
+    def reached(runs: list[dict]) -> str:
+        values = [r["first_90_at_rollout" if by_rollout else "first_90_at"] for r in runs]
         hit = sorted(v for v in values if v is not None)
         median = f"median {np.median(hit):.0f}" if hit else "none"
-        return f"{len(hit)} of {len(values)} groups reach it ({median}; each: {', '.join(str(v) for v in values)})"
+        each = ", ".join(f"{v} ({r['first_90_at']})" if by_rollout else str(v) for v, r in zip(values, runs))
+        return f"{len(hit)} of {len(values)} groups reach it ({median}; each: {each})"
 
     def loo_text(candidates: dict) -> str:
         return " / ".join(f"{candidates[r]['loo_success']:.0%}" if r in candidates else "-"
@@ -513,8 +521,8 @@ def contextual_section(folder: Path) -> list[str]:
         lines.append(f"| {NAMES[family]} | {chosen} | {loo} | "
                      f"{_ci_text([z['success'] for z in f['zero_shot']], True)} | "
                      f"{cost_text(np.mean([z['cost'] for z in f['zero_shot']]))} | "
-                     f"{reached([g['contextual']['first_90_at'] for g in f['groups']])} | "
-                     f"{reached([g['tensor']['first_90_at'] for g in f['groups']])} |")
+                     f"{reached([g['contextual'] for g in f['groups']])} | "
+                     f"{reached([g['tensor'] for g in f['groups']])} |")
     lines += ["", "Goals: zero-shot >= 80% on reach and throw and >= 50% on BIC and casting; fine-tuning from W(c) "
               "reaches 90% in at most a quarter of Tensor's rollouts."]
     return lines
