@@ -134,3 +134,44 @@ def test_of_two_policy_sets_for_the_same_tasks_the_one_the_left_out_tasks_confir
         assert evaluator.jobs == 2 * 3 * 12 == contextual.selection["rollouts"]
     with pytest.raises(ValueError, match="at least one set"):
         fit_contextual_sets("reach", variants, {}, _MatchEvaluator(linear_policy))
+
+
+class _ScriptedEvaluator:
+    """Each job's (cost, success) from ``outcomes`` in job order, batch after batch."""
+
+    def __init__(self, outcomes) -> None:
+        self.outcomes = list(outcomes)
+
+    def evaluate(self, jobs):
+        taken, self.outcomes = self.outcomes[:len(jobs)], self.outcomes[len(jobs):]
+        return [EpisodeResult(j.variant.family, cost, 0.0, cost, ok, False, float("nan"), 0.0, 600)
+                for j, (cost, ok) in zip(jobs, taken)]
+
+    def interrupt(self):
+        pass
+
+
+def test_the_turn_counter_counts_rollouts_to_the_share_in_turn_over_the_tasks():
+    """Hand-counted: a batch of 2 tasks x 2 rollouts, job order task-major (as one ES per task asks). In turn
+    the order is (a0, b0, a1, b1); b succeeds on b0 (2nd in turn), a on a1 (3rd): all tasks at rollout 3,
+    though a1 is the 2nd job. The incumbent rule: a lower-cost unsuccessful rollout replaces a success; a
+    failed rollout (NaN cost) is never an incumbent."""
+    from tbtl_learner.core.evaluation import RolloutJob
+    from tbtl_learner.study.contextual import TurnCounter
+
+    a, b = target_variants("reach", 2)
+    w = RBF_PD.default
+    batch = [RolloutJob(a, w), RolloutJob(a, w), RolloutJob(b, w), RolloutJob(b, w)]
+    counter = TurnCounter(_ScriptedEvaluator([(5.0, False), (4.0, True), (3.0, True), (9.0, False)]), [a, b], 1.0)
+    counter.evaluate(batch)
+    assert counter.reached_at == 3 and counter.used == 4
+    failed = TurnCounter(_ScriptedEvaluator([(float("nan"), True), (6.0, True)]), [a, b], 1.0)
+    failed.evaluate([RolloutJob(a, w), RolloutJob(b, w)])  # a's rollout failed (NaN cost): not its incumbent
+    assert failed.reached_at is None and failed.best_success.tolist() == [False, True]
+    half = TurnCounter(_ScriptedEvaluator([(5.0, True), (6.0, False), (1.0, False), (2.0, True)]), [a, b], 0.5)
+    half.evaluate([RolloutJob(a, w), RolloutJob(b, w)])
+    assert half.reached_at == 1  # a's first rollout alone is half of the tasks
+    replaced = TurnCounter(_ScriptedEvaluator([(5.0, True), (6.0, False), (1.0, False), (2.0, True)]), [a, b], 1.0)
+    replaced.evaluate([RolloutJob(a, w), RolloutJob(b, w)])  # a solved, b not
+    replaced.evaluate([RolloutJob(a, w), RolloutJob(b, w)])  # a's success replaced by a cheaper failure, b solved
+    assert replaced.reached_at is None and replaced.best_success.tolist() == [False, True]
