@@ -153,18 +153,23 @@ class _ScriptedEvaluator:
 
 def test_the_turn_counter_counts_rollouts_to_the_share_in_turn_over_the_tasks():
     """Hand-counted: a batch of 2 tasks x 2 rollouts, job order task-major (as one ES per task asks). In turn
-    the order is (a0, b0, a1, b1); b succeeds on b0 (2nd in turn), a on a1 (3rd): all tasks at rollout 3,
-    though a1 is the 2nd job. The incumbent rule: a lower-cost unsuccessful rollout replaces a success; a
-    failed rollout (NaN cost) is never an incumbent."""
+    the order is (a0, b0, a1, b1): a succeeding on a0 and b on b0 is all tasks at rollout 2 (b0 is the 3rd
+    job); a later batch counts on from the rollouts used. The incumbent rule: a lower-cost unsuccessful
+    rollout replaces a success; a failed rollout (NaN cost) is never an incumbent."""
     from tbtl_learner.core.evaluation import RolloutJob
     from tbtl_learner.study.contextual import TurnCounter
 
     a, b = target_variants("reach", 2)
     w = RBF_PD.default
     batch = [RolloutJob(a, w), RolloutJob(a, w), RolloutJob(b, w), RolloutJob(b, w)]
-    counter = TurnCounter(_ScriptedEvaluator([(5.0, False), (4.0, True), (3.0, True), (9.0, False)]), [a, b], 1.0)
+    counter = TurnCounter(_ScriptedEvaluator([(3.0, True), (9.0, False), (4.0, True), (9.0, False)]), [a, b], 1.0)
     counter.evaluate(batch)
-    assert counter.reached_at == 3 and counter.used == 4
+    assert counter.reached_at == 2 and counter.used == 4  # in job order it would be 3 (a0, a1, b0)
+    late = TurnCounter(_ScriptedEvaluator([(3.0, True), (9.0, False), (9.0, False), (9.0, False),
+                                           (9.0, False), (2.0, True)]), [a, b], 1.0)
+    late.evaluate(batch)  # a solved, b not
+    late.evaluate([RolloutJob(a, w), RolloutJob(b, w)])  # b on the 2nd rollout of the next batch
+    assert late.reached_at == 6
     failed = TurnCounter(_ScriptedEvaluator([(float("nan"), True), (6.0, True)]), [a, b], 1.0)
     failed.evaluate([RolloutJob(a, w), RolloutJob(b, w)])  # a's rollout failed (NaN cost): not its incumbent
     assert failed.reached_at is None and failed.best_success.tolist() == [False, True]
