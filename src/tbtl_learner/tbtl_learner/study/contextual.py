@@ -50,8 +50,8 @@ class TurnCounter:
     """An evaluator around ``inner`` that counts, rollout by rollout, when ``share`` of a learner's tasks first
     have a successful incumbent (``reached_at``; None until then). A batch is replayed in turn over the tasks
     (each task's j-th rollout of the batch after every task's (j-1)-th, tasks in the learner's order: the
-    order in which a learner cuts its last generation) through the learners' incumbent rule (a task's lowest
-    cost of the rollouts that ran; the learners' fitness extras are not part of it)."""
+    order in which a learner cuts its last generation) through the learners' incumbent rule for ``keep_in`` 0,
+    as in this study (a task's lowest J of the rollouts that ran; a failed rollout never)."""
 
     def __init__(self, inner: Evaluator, targets: list, share: float = 0.9) -> None:
         self.inner, self.share = inner, share
