@@ -22,9 +22,11 @@ def test_bringup_runs_an_episode_over_ros_and_stops_cleanly(tmp_path):
     params = (ROOT / "src" / "tbtl_bringup" / "config" / "tbtl.yaml").read_text()
     params = params.replace("family: bic", "family: reach").replace("episodes_on_start: 3", "episodes_on_start: 1")
     (tmp_path / "params.yaml").write_text(params)
+    # 40 s: on a loaded machine the learner node took 14 s to come up (2026-12-18), and 12 s ended the
+    # bring-up before its start-up episode
     proc = subprocess.run(["bash", str(ROOT / "scripts" / "bringup.sh"), str(tmp_path / "params.yaml"),
-                           "--duration", "12"], env=ros_env(new_domain_id()), capture_output=True, text=True,
-                          timeout=120)
+                           "--duration", "40"], env=ros_env(new_domain_id()), capture_output=True, text=True,
+                          timeout=180)
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out
     assert re.search(r"episode 1/1 reach \{[^}]*\}: success, cost", out), out  # that episode's own line
@@ -36,6 +38,24 @@ def test_bringup_runs_an_episode_over_ros_and_stops_cleanly(tmp_path):
 BRINGUP_STOPS = int(os.environ.get("TBTL_BRINGUP_STOPS", "20"))
 SIGNS_OF_TROUBLE = ("Traceback", "Segmentation", "[ERROR]", "context is invalid", "context is not valid",
                     "Failed to", "failed to", "did not stop", "core dumped")
+
+
+def test_a_stop_while_the_nodes_are_still_starting_stops_them_without_a_kill(tmp_path):
+    """The bring-up told to stop 0.5 s in, before any node has its signal handler: its SIGINT used to be
+    lost (a script's background job ignores SIGINT until the node installs a handler), and each node ran
+    on until children.sh killed it 30 s later. Now the SIGINT is repeated every second until they stop."""
+    params = (ROOT / "src" / "tbtl_bringup" / "config" / "tbtl.yaml").read_text()
+    (tmp_path / "params.yaml").write_text(params.replace("runs_dir: out/runs", f"runs_dir: {tmp_path / 'runs'}"))
+    started = time.monotonic()
+    proc = subprocess.run(["bash", str(ROOT / "scripts" / "bringup.sh"), str(tmp_path / "params.yaml"),
+                           "--duration", "0.5"], env=ros_env(new_domain_id()), capture_output=True, text=True,
+                          timeout=150)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out
+    assert "did not stop within 30 s" not in out, out
+    assert time.monotonic() - started < 60.0, out
+    leftover = subprocess.run(["pgrep", "-f", f"--params-file {tmp_path}"], capture_output=True, text=True)
+    assert leftover.stdout.strip() == "", f"processes left running: {leftover.stdout}"
 
 
 def test_ctrl_c_on_the_bringup_mid_episode_stops_every_node_cleanly(tmp_path):
