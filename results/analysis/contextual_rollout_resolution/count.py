@@ -6,7 +6,7 @@ its count can only be 4 (the zero-shot rollouts) or at least 68.
 
 The runs are the study's (same learners, seeds, sources, zero-shot weights: results/study/contextual_*.npz;
 deterministic), each stopped at the end of the generation in which the study counted its 90%; the script
-checks that each run's count at generation ends equals the study's ``first_90_at``. The incumbent is the
+checks that each run's count at generation ends equals the study's ``first_90_at`` (recorded in counts.json). The incumbent is the
 learner's: each task's lowest-cost rollout so far.
 
 Run (after ``. scripts/setup.sh``): ``python results/analysis/contextual_rollout_resolution/count.py``
@@ -34,7 +34,9 @@ STUDY_OPTIONS = {"s_init": "given", "tensor_share": 0.0, "sigma_w": 0.5, "guard"
 
 
 if __name__ == "__main__":
-    study = json.loads((STUDY / "contextual.json").read_text())
+    # the generation-end counts of the study's run of 2026-12-18 before focus_unsolved (its contextual.json then,
+    # commit 5e2437b), as this script recorded them in counts.json; the study's file now holds the later run
+    recorded = json.loads((HERE / "counts.json").read_text())
     pool = make_evaluator("pool", 2)
     counts = {}
     try:
@@ -56,7 +58,7 @@ if __name__ == "__main__":
                     # stopped at the generation end where the study's count (and so this one) is reached
                     result = learner.run(counter, should_stop=lambda r=learner: first_at(r.history, SHARE) is not None)
                     by_generation = first_at(result.history, SHARE)
-                    committed = study["families"][family]["groups"][g][method]["first_90_at"]
+                    committed = recorded[family][g][method]["first_90_at_generation"]
                     if by_generation != committed:
                         raise SystemExit(f"{family} group {g} {method}: this run reached 90% at generation end "
                                          f"{by_generation}, the study's run at {committed}: not the same run")
