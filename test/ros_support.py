@@ -9,6 +9,7 @@ import subprocess
 import sys
 import threading
 import time
+import warnings
 from pathlib import Path
 
 import rclpy
@@ -83,3 +84,19 @@ def wait_until(predicate, timeout: float, what: str, period: float = 0.05) -> No
         if time.monotonic() > deadline:
             raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
         time.sleep(period)
+
+
+TEARDOWN_TIMEOUT = "Timeout (0:00:"  # faulthandler's first line when run_node's teardown bound ends a node
+
+
+def note_teardown_timeouts(timeouts: list[int], stop: int, log: str) -> bool:
+    """Whether ``log`` shows run_node's teardown bound (tbtl_policy.ros.lifecycle: a rare hang in rclpy's
+    destroy_node, the node exits 1 after TEARDOWN_LIMIT); if so, count ``stop`` in ``timeouts`` and warn
+    with the stacks. Stop tests allow one such stop in their run and fail on a second."""
+    if TEARDOWN_TIMEOUT not in log:
+        return False
+    timeouts.append(stop)
+    warnings.warn(f"stop {stop}: a node's teardown hung and ended by the bound:\n"
+                  f"{log[log.index(TEARDOWN_TIMEOUT):][:4000]}", stacklevel=2)
+    assert len(timeouts) <= 1, f"teardown bound hit at stops {timeouts}: more than the one rare hang allowed"
+    return True

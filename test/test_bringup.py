@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-from ros_support import new_domain_id, ros_env
+from ros_support import new_domain_id, note_teardown_timeouts, ros_env
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[1]
@@ -40,12 +40,17 @@ SIGNS_OF_TROUBLE = ("Traceback", "Segmentation", "[ERROR]", "context is invalid"
                     "Failed to", "failed to", "did not stop", "core dumped")
 
 
+def write_params(tmp_path: Path) -> None:
+    """The bring-up's own parameter file as ``tmp_path/params.yaml``, its runs under ``tmp_path/runs``."""
+    params = (ROOT / "src" / "tbtl_bringup" / "config" / "tbtl.yaml").read_text()
+    (tmp_path / "params.yaml").write_text(params.replace("runs_dir: out/runs", f"runs_dir: {tmp_path / 'runs'}"))
+
+
 def test_a_stop_while_the_nodes_are_still_starting_stops_them_without_a_kill(tmp_path):
     """The bring-up told to stop 0.5 s in, before any node has its signal handler: its SIGINT used to be
     lost (a script's background job ignores SIGINT until the node installs a handler), and each node ran
     on until children.sh killed it 30 s later. Now the SIGINT is repeated every second until they stop."""
-    params = (ROOT / "src" / "tbtl_bringup" / "config" / "tbtl.yaml").read_text()
-    (tmp_path / "params.yaml").write_text(params.replace("runs_dir: out/runs", f"runs_dir: {tmp_path / 'runs'}"))
+    write_params(tmp_path)
     started = time.monotonic()
     proc = subprocess.run(["bash", str(ROOT / "scripts" / "bringup.sh"), str(tmp_path / "params.yaml"),
                            "--duration", "0.5"], env=ros_env(new_domain_id()), capture_output=True, text=True,
@@ -61,9 +66,9 @@ def test_a_stop_while_the_nodes_are_still_starting_stops_them_without_a_kill(tmp
 def test_ctrl_c_on_the_bringup_mid_episode_stops_every_node_cleanly(tmp_path):
     """Ctrl-C as a terminal sends it (SIGINT to the whole process group) while the learner's start-up
     episodes run, 20 times: exit 0, no node killed, no traceback or error line, no process left."""
-    params = (ROOT / "src" / "tbtl_bringup" / "config" / "tbtl.yaml").read_text()
-    (tmp_path / "params.yaml").write_text(params.replace("runs_dir: out/runs", f"runs_dir: {tmp_path / 'runs'}"))
+    write_params(tmp_path)
     domain = new_domain_id()
+    timeouts: list[int] = []
     for k in range(BRINGUP_STOPS):
         proc = subprocess.Popen(["bash", str(ROOT / "scripts" / "bringup.sh"), str(tmp_path / "params.yaml")],
                                 env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
@@ -85,6 +90,7 @@ def test_ctrl_c_on_the_bringup_mid_episode_stops_every_node_cleanly(tmp_path):
                 os.killpg(proc.pid, signal.SIGKILL)
         out = "".join(lines)
         assert code == 0, (k, out)
+        note_teardown_timeouts(timeouts, k, out)
         trouble = [line for line in out.splitlines() if any(sign in line for sign in SIGNS_OF_TROUBLE)]
         if trouble:  # pytest.fail, not assert: pytest cuts a long assertion message (CI lost the stacks so)
             pytest.fail(f"stop {k}: {trouble}\n--- the bring-up's output, with the stacks of a node that did not "

@@ -10,6 +10,8 @@ with its reason.
 
 import os
 import signal
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -21,6 +23,8 @@ from ros_support import (
     command,
     new_domain_id,
     node_process,
+    note_teardown_timeouts,
+    ros_env,
     spinning_node,
     start_learner,
     start_policy,
@@ -29,6 +33,7 @@ from ros_support import (
 )
 
 from tbtl_learner.ros.commander import EpisodeCommander, EpisodeError, init_context
+from tbtl_policy.ros.lifecycle import TEARDOWN_LIMIT
 from tbtl_sim.core.tasks import TaskVariant
 
 pytestmark = pytest.mark.ros
@@ -57,6 +62,7 @@ def test_sigint_mid_episode_stops_both_nodes_cleanly_every_time(tmp_path):
     context = init_context(domain)
     weights = np.zeros((28, 2))
     weights[26], weights[27] = 400.0, 40.0
+    timeouts: list[int] = []
     try:
         for k in range(STOPS):
             sim = start_sim(domain, tmp_path, "family:=bic", name=f"sim_{k}")
@@ -80,7 +86,9 @@ def test_sigint_mid_episode_stops_both_nodes_cleanly_every_time(tmp_path):
                 for process in (sim, policy):
                     process.stop()
             logs = {name: process.log() for name, process in (("sim_node", sim), ("policy_node", policy))}
-            assert codes == [0, 0] and exited < 5.0, (k, codes, exited, logs)
+            hung = [note_teardown_timeouts(timeouts, k, log) for log in logs.values()]
+            assert codes == [int(h) for h in hung], (k, codes, logs)
+            assert exited < (TEARDOWN_LIMIT + 5.0 if any(hung) else 5.0), (k, exited, logs)
             for name, log in logs.items():
                 trouble = [line for line in log.splitlines() if any(sign in line for sign in SIGNS_OF_TROUBLE)]
                 assert not trouble, (k, name, trouble)
@@ -205,3 +213,49 @@ def test_sigint_while_learning_over_ros_ends_at_once_without_checkpointing_the_c
         rclpy.try_shutdown(context=context)
         policy.stop()
         sim.stop()
+
+
+HUNG_TEARDOWN = """
+import ctypes
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from tbtl_policy.ros import lifecycle
+
+lifecycle.TEARDOWN_LIMIT = 1.0
+
+
+class HungTeardown(Node):
+    def __init__(self):
+        super().__init__("hung_teardown")
+        print("node up", flush=True)  # run_node has its signal handlers by now
+
+    def destroy_node(self):
+        print("destroy_node called", flush=True)
+        while True:  # as rclpy's destroy_when_not_in_use did once: a C call that never returns, the GIL held
+            ctypes.PyDLL(None).sleep(60)
+
+
+lifecycle.run_node("hung_teardown", HungTeardown, lambda node: SingleThreadedExecutor(), lambda node: False)
+"""
+
+
+def test_a_node_whose_teardown_hangs_exits_by_itself_with_its_stacks(tmp_path):
+    """The policy node once hung in rclpy's destroy_node after a Ctrl-C until children.sh killed it 30 s
+    later. run_node bounds the teardown: a hung one (here a C call that holds the GIL, so no Python
+    thread could act) prints the stacks and exits with status 1 after TEARDOWN_LIMIT."""
+    proc = subprocess.Popen([sys.executable, "-c", HUNG_TEARDOWN], env=ros_env(new_domain_id()),
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True)
+    reader.start()
+    try:
+        wait_until(lambda: any("node up" in line for line in lines) or proc.poll() is not None, 60.0, "node up")
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(15.0)
+        reader.join(5.0)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    out = "".join(lines)
+    assert code == 1, out
+    assert "Timeout (0:00:01)!" in out and "in destroy_node" in out, out

@@ -21,6 +21,13 @@ The executor spins in a thread of its own while the main thread waits for a sign
 ``kill -USR1 PID`` makes any tbtl node print every thread's stack to stderr (faulthandler), and
 ``scripts/children.sh`` does so before it has to SIGKILL a node that did not stop: a hang leaves
 its stacks in the log.
+
+The teardown is bounded: a node whose teardown (executor, node, rclpy) has not ended
+``TEARDOWN_LIMIT`` s after it began prints every thread's stack ("Timeout (0:00:15)!" and the
+stacks, faulthandler) and exits with status 1; its own work (episode, goal, checkpoint) has ended
+by then. Seen rarely, on the policy node only (the one node on the EventsExecutor): rclpy's
+``Node.destroy_node`` did not return from ``destroy_when_not_in_use`` (where rcl_node_fini runs).
+faulthandler's watchdog is a C thread, so it acts even when the hung call holds the GIL.
 """
 
 from __future__ import annotations
@@ -41,6 +48,7 @@ from rclpy.signals import SignalHandlerOptions
 from tbtl_policy.ros.network import apply_network_profile
 
 RESULT_GRACE = 0.5  # s (wall): on stop, how long the executor keeps spinning after interrupted work
+TEARDOWN_LIMIT = 15.0  # s (wall): from the stop to the process's exit at most (module docstring); children.sh waits 30
 
 
 def _undelivered_answers_as_info(logger) -> None:
@@ -99,6 +107,7 @@ def run_node(program: str, make_node: Callable[[], Node], make_executor: Callabl
         print(f"{program}: invalid parameters: {error}", flush=True)
         raise SystemExit(2) from None
     finally:
+        faulthandler.dump_traceback_later(TEARDOWN_LIMIT, exit=True)  # armed until the process exits
         if executor is not None:
             executor.shutdown(timeout_sec=5.0)
         if spinner is not None:
