@@ -9,12 +9,15 @@ import json
 import sys
 from pathlib import Path
 
+from tbtl_learner.core.learning import SHAPED_OPTIONS
 from tbtl_learner.ros.evaluators import make_evaluator
 from tbtl_learner.study.curriculum import curriculum
-from tbtl_learner.study.schema import FULL
+from tbtl_learner.study.schema import FULL, METHODS
 
 HERE = Path(__file__).parent
 VARIANTS = ("shaped", "tensor_best", "tensor")  # study method labels (schema.METHODS)
+# Shaped with LearnConfig.focus_unsolved (2026-12-18): its W search pauses the solved targets while some fail
+METHODS["shaped_focus"] = ("shaped", "rbf_pd", {**SHAPED_OPTIONS, "focus_unsolved": True})
 SEEDS = (0, 1, 7, 8)
 
 if __name__ == "__main__":
