@@ -345,6 +345,31 @@ def test_focus_unsolved_pauses_the_searches_of_solved_tasks_until_every_task_is_
         LearnConfig(method="tensor", focus_unsolved=True)
 
 
+def test_focus_from_lets_every_search_run_until_that_share_of_the_budget_is_used():
+    """focus_from 0.3 of 300 rollouts: the generations that start before 90 rollouts are used ask both tasks'
+    searches (the first task already solved), those that start after only the unsolved task's."""
+    sources = imitation_sources("reach", 4)
+    goal = default_weights()
+    off = goal.copy()
+    off[:26] += 0.5 * RBF_PD.row_scales[:26]
+    config = LearnConfig(method="shaped", budget=300, seed=0, s_init="given", sigma_w=0.3, focus_unsolved=True,
+                         focus_from=0.3)
+    learner = TransferLearner(target_variants("reach", 2), config, sources, start_weights=np.array([goal, off]))
+    evaluator = _SolvedWithinEvaluator(goal, radius=10.0)
+    learner.step(evaluator)
+    popsize = learner.es[1].popsize
+    asked = []  # (rollouts used when the generation started, rollouts per task)
+    while not learner.best_success.all():
+        before, used = learner.task_rollouts.copy(), learner.rollouts_used
+        learner.step(evaluator)
+        asked.append((used, (learner.task_rollouts - before).tolist()))
+    assert any(used < 90 for used, _ in asked) and any(used >= 90 for used, _ in asked), asked
+    assert all(per_task == ([0, popsize] if used >= 90 else [popsize, popsize]) for used, per_task in asked), asked
+    for bad in (dict(focus_from=0.5), dict(focus_unsolved=True, focus_from=1.0)):
+        with pytest.raises(ValueError, match="focus_from is a share of the budget"):
+            LearnConfig(method="shaped", **bad)
+
+
 def test_shaped_with_a_tensor_share_runs_tensor_best_first_then_the_full_w_from_the_incumbents():
     """Ours with tensor_share: Tensor-best's generations (the pick over the sources' task weights, then s and L)
     until that share of the budget is used, then CMA-ES on W from each task's incumbent, its shape from the

@@ -25,7 +25,8 @@ rollouts, by one of the methods of paper Sec. 4.2:
   target on which it does the task better than every source is searched by that W search from it
   from the next generation on, no transfer (a guard against negative transfer); SHAPED_OPTIONS are the tuned options;
   with ``focus_unsolved`` (ours, for fine-tuning from given starts) the per-task W searches of tasks whose
-  incumbent succeeds pause while another task's does not, so a generation's rollouts go to the unsolved tasks;
+  incumbent succeeds pause while another task's does not, so a generation's rollouts go to the unsolved tasks
+  (from ``focus_from`` of the budget on);
 * ``mtl``: constructive multi-task learning of the *source* tasks (Sec. 3.3): the factors G, U1,
   U2, U3 of their Tucker factorisation (initialised by HOSVD) are searched together, every
   candidate multiplied out (Eq. 5) and rolled out on every task, with L1 on U3 and L2 on the
@@ -118,6 +119,7 @@ class LearnConfig:
     tensor_share: float = 0.0  # shaped (ours): share of the budget spent as Tensor(-best) before the full W
     guard: bool = False  # shaped (ours): the default policy joins the pick; a target it wins is searched from it in W
     focus_unsolved: bool = False  # ours: per-task W searches pause on tasks already solved while others are not
+    focus_from: float = 0.0  # ours: share of the budget used before focus_unsolved applies
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -142,6 +144,9 @@ class LearnConfig:
                              f"s_init={self.s_init}")
         if self.focus_unsolved and self.method not in ("scratch", "direct", "shaped"):
             raise ValueError(f"focus_unsolved pauses per-task W searches (scratch, direct, shaped), not {self.method}")
+        if not 0.0 <= self.focus_from < 1.0 or (self.focus_from and not self.focus_unsolved):
+            raise ValueError(f"focus_from is a share of the budget in [0, 1) for focus_unsolved, got {self.focus_from} "
+                             f"(focus_unsolved {self.focus_unsolved})")
         if not self.complement_scale > 0:
             raise ValueError(f"complement_scale must be > 0, got {self.complement_scale}")
         for name in ("sigma_w", "sigma_s", "sigma_l"):
@@ -442,9 +447,12 @@ class TransferLearner:
         return self.es
 
     def _active_searches(self, count: int) -> set[int]:
-        """The searches that run this generation: all, or with ``focus_unsolved`` in the W phase (one ES per task)
-        only those of the tasks whose incumbent does not yet succeed, until every task does."""
-        if self.config.focus_unsolved and self.phase == "w" and not self.best_success.all():
+        """The searches that run this generation: all, or with ``focus_unsolved`` in the W phase (one ES per task),
+        from ``focus_from`` of the budget on, only those of the tasks whose incumbent does not yet succeed, until
+        every task does."""
+        cfg = self.config
+        if (cfg.focus_unsolved and self.phase == "w" and self.rollouts_used >= cfg.focus_from * cfg.budget
+                and not self.best_success.all()):
             return {t for t in range(count) if not self.best_success[t]}
         return set(range(count))
 
