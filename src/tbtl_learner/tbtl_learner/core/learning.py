@@ -24,7 +24,7 @@ rollouts, by one of the methods of paper Sec. 4.2:
   target's best source); with ``guard`` the default policy (Scratch's start) joins the pick, and a
   target on which it does the task better than every source is searched by that W search from it
   from the next generation on, no transfer (a guard against negative transfer); SHAPED_OPTIONS are the tuned options;
-  with ``focus_unsolved`` (ours, for fine-tuning from given starts) the per-task W searches of tasks whose
+  with ``focus_unsolved`` (ours) the per-task W searches of tasks whose
   incumbent succeeds pause while another task's does not, so a generation's rollouts go to the unsolved tasks
   (from ``focus_from`` of the budget on);
 * ``mtl``: constructive multi-task learning of the *source* tasks (Sec. 3.3): the factors G, U1,
@@ -78,8 +78,9 @@ METHODS = ("scratch", "direct", "matrix", "tensor", "latent", "mtl", "pg_ella", 
 FAILED_COST = 1e6  # the fitness of a rollout that could not be run or scored: counted, never silently scored
 # Shaped (ours) as the study, the learner node and the main job run it: its options, tuned on the held-out
 # seeds 0-1 on all 16 pairs (results/tuning/shaped_latent_seeds_0_1/README.md; the guard:
-# results/tuning/shaped_guard_seeds_0_1/README.md).
-SHAPED_OPTIONS = {"s_init": "best", "tensor_share": 0.5, "sigma_w": 0.5, "guard": True}
+# results/tuning/shaped_guard_seeds_0_1/README.md; focus_unsolved from the switch to the W search on:
+# results/tuning/shaped_focus_seeds_0_1/README.md).
+SHAPED_OPTIONS = {"s_init": "best", "tensor_share": 0.5, "sigma_w": 0.5, "guard": True, "focus_unsolved": True}
 
 
 class GaussianSampler:
