@@ -16,7 +16,9 @@ from tbtl_learner.study.schema import FULL, METHODS
 
 HERE = Path(__file__).parent
 VARIANTS = ("shaped", "tensor_best", "tensor")  # study method labels (schema.METHODS)
-# Shaped with LearnConfig.focus_unsolved (2026-12-18): its W search pauses the solved targets while some fail
+# Shaped with LearnConfig.focus_unsolved (2026-12-18): its W search pauses the solved targets while some fail. The
+# journal's "shaped" rows ran before SHAPED_OPTIONS took focus_unsolved on (code of 9986c41-4b43647); since then
+# "shaped" is this variant.
 METHODS["shaped_focus"] = ("shaped", "rbf_pd", {**SHAPED_OPTIONS, "focus_unsolved": True})
 SEEDS = (0, 1, 7, 8)
 
