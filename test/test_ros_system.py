@@ -191,16 +191,21 @@ def test_the_unchanged_policy_node_drives_the_articulated_arm(tmp_path):
     commander = EpisodeCommander(context=context, node_name="arm_commander")
     node = rclpy.create_node("joint_probe", context=context)
     joints = []
-    node.create_subscription(JointState, "/tbtl/joint_states", joints.append, qos_profile_sensor_data)
+    # Best effort as published, with a queue for a whole episode (the sensor-data depth is 5). A fresh clone run
+    # beside a study (2026-12-18) got fewer than 600 within 10 s: the probe had not matched the publisher yet when
+    # the episode began, so it now waits for an idle state first.
+    deep = QoSProfile(depth=2000, reliability=ReliabilityPolicy.BEST_EFFORT)
+    node.create_subscription(JointState, "/tbtl/joint_states", joints.append, deep)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     threading.Thread(target=executor.spin, daemon=True).start()
     try:
         commander.wait_for_servers(30.0)
+        wait_until(lambda: joints, 30.0, "an idle joint state (the probe matched the publisher)")
         variant = source_variants("reach", 1)[0]
         weights = imitation_weights(variant)
         over_ros = commander.run(variant, weights)
-        wait_until(lambda: len(joints) > 600, 10.0, "joint states")
+        wait_until(lambda: len(joints) > 600, 10.0, "the episode's joint states")
     finally:
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
