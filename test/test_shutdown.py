@@ -239,7 +239,7 @@ lifecycle.run_node("hung_teardown", HungTeardown, lambda node: SingleThreadedExe
 """
 
 
-def test_a_node_whose_teardown_hangs_exits_by_itself_with_its_stacks(tmp_path):
+def test_a_node_whose_teardown_hangs_exits_by_itself_with_its_stacks():
     """The policy node once hung in rclpy's destroy_node after a Ctrl-C until children.sh killed it 30 s
     later. run_node bounds the teardown: a hung one (here a C call that holds the GIL, so no Python
     thread could act) prints the stacks and exits with status 1 after TEARDOWN_LIMIT."""
