@@ -503,12 +503,16 @@ def contextual_section(folder: Path) -> list[str]:
              "Tensor |",
              "|---|---|---|---|---|---|---|"]
 
+    def reached_at(value: int | None, run: dict) -> str:
+        if value is None:
+            return "not reached"
+        return f"{value} ({run['first_90_at']})" if by_rollout else str(value)
+
     def reached(runs: list[dict]) -> str:
         values = [r["first_90_at_rollout" if by_rollout else "first_90_at"] for r in runs]
         hit = sorted(v for v in values if v is not None)
         median = f"median {np.median(hit):g}" if hit else "none"
-        each = ", ".join("not reached" if v is None else f"{v} ({r['first_90_at']})" if by_rollout else str(v)
-                         for v, r in zip(values, runs))
+        each = ", ".join(reached_at(v, r) for v, r in zip(values, runs))
         return f"{len(hit)} of {len(values)} groups reach it ({median}; each: {each})"
 
     def loo_text(candidates: dict) -> str:
