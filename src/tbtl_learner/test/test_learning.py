@@ -370,6 +370,52 @@ def test_focus_from_lets_every_search_run_until_that_share_of_the_budget_is_used
             LearnConfig(method="shaped", **bad)
 
 
+def test_share_solved_tries_a_solved_tasks_incumbent_once_on_each_unsolved_task_and_restarts_from_a_winner():
+    """share_solved: task 0 starts solved at the goal, task 1 half a unit off; the next generation rolls out
+    task 0's incumbent once on task 1 (one rollout more than the searches'), it wins there (cost 0), and task 1's
+    W search restarts from it (a new ES); it is not offered again. Where the offer does worse than the
+    incumbent, nothing restarts. Without the option neither happens."""
+    sources = imitation_sources("reach", 4)
+    targets = target_variants("reach", 3)
+    goal = default_weights()
+    off = goal.copy()
+    off[:26] += 0.5 * RBF_PD.row_scales[:26]  # squared distance 13 in search units: unsolved (radius 10)
+    far = goal.copy()
+    far[:26] += 3.0 * RBF_PD.row_scales[:26]
+    goals = {targets[0].parameters: goal, targets[1].parameters: goal, targets[2].parameters: far}
+
+    class Evaluator(_SolvedWithinEvaluator):  # task 2's goal is far: the offer (goal) does worse than its start
+        def evaluate(self, jobs):
+            return [dataclasses.replace(r, cost=cost, success=cost < self.radius) for r, cost in zip(
+                _DistanceEvaluator.evaluate(self, jobs),
+                (float((((j.weights - goals[j.variant.parameters]) / RBF_PD.row_scales) ** 2).sum()) for j in jobs))]
+
+    starts = np.array([goal, off, far + (off - goal)])
+    config = dict(method="shaped", budget=300, seed=0, s_init="given", sigma_w=0.3)
+    shared = TransferLearner(targets, LearnConfig(**config, share_solved=True), sources, start_weights=starts)
+    plain = TransferLearner(targets, LearnConfig(**config), sources, start_weights=starts)
+    evaluator = Evaluator(goal, radius=10.0)
+    for learner in (shared, plain):
+        learner.step(evaluator)
+        assert learner.best_success.tolist() == [True, False, False]
+    searches = list(shared.es)
+    before = shared.task_rollouts.copy()
+    shared.step(evaluator)
+    popsize = searches[0].popsize
+    assert (shared.task_rollouts - before).tolist() == [popsize, popsize + 1, popsize + 1]
+    assert shared.best_cost[1] == 0.0 and shared.best_success[1] and np.array_equal(shared.reference[1], goal)
+    assert shared.es[1] is not searches[1] and shared.es[0] is searches[0] and shared.es[2] is searches[2]
+    assert not np.array_equal(shared.reference[2], goal)  # the offer lost on task 2: its search goes on
+    plain.step(evaluator)
+    assert plain.best_cost[1] > 0.0 and not plain.best_success[1]
+    before = shared.task_rollouts.copy()
+    shared.step(evaluator)  # task 1 is solved now: its incumbent is offered to task 2; task 0's was already
+    assert (shared.task_rollouts - before).tolist() == [popsize, popsize, popsize + 1]
+    assert shared.run(evaluator).rollouts_used == 300
+    with pytest.raises(ValueError, match="share_solved restarts per-task W searches"):
+        LearnConfig(method="tensor", share_solved=True)
+
+
 def test_shaped_with_a_tensor_share_runs_tensor_best_first_then_the_full_w_from_the_incumbents():
     """Ours with tensor_share: Tensor-best's generations (the pick over the sources' task weights, then s and L)
     until that share of the budget is used, then CMA-ES on W from each task's incumbent, its shape from the

@@ -26,7 +26,9 @@ rollouts, by one of the methods of paper Sec. 4.2:
   from the next generation on, no transfer (a guard against negative transfer); SHAPED_OPTIONS are the tuned options;
   with ``focus_unsolved`` (ours) the per-task W searches of tasks whose
   incumbent succeeds pause while another task's does not, so a generation's rollouts go to the unsolved tasks
-  (from ``focus_from`` of the budget on);
+  (from ``focus_from`` of the budget on); with ``share_solved`` (ours) a task's incumbent, once it succeeds, is
+  rolled out once on each task that does not succeed yet, and a task on which it does better than that task's
+  incumbent restarts its W search from it (transfer between the targets of one run);
 * ``mtl``: constructive multi-task learning of the *source* tasks (Sec. 3.3): the factors G, U1,
   U2, U3 of their Tucker factorisation (initialised by HOSVD) are searched together, every
   candidate multiplied out (Eq. 5) and rolled out on every task, with L1 on U3 and L2 on the
@@ -79,8 +81,9 @@ FAILED_COST = 1e6  # the fitness of a rollout that could not be run or scored: c
 # Shaped (ours) as the study, the learner node and the main job run it: its options, tuned on the held-out
 # seeds 0-1 on all 16 pairs (results/tuning/shaped_latent_seeds_0_1/README.md; the guard:
 # results/tuning/shaped_guard_seeds_0_1/README.md; focus_unsolved from the switch to the W search on:
-# results/tuning/shaped_focus_seeds_0_1/README.md).
-SHAPED_OPTIONS = {"s_init": "best", "tensor_share": 0.5, "sigma_w": 0.5, "guard": True, "focus_unsolved": True}
+# results/tuning/shaped_focus_seeds_0_1/README.md; share_solved: results/tuning/shaped_share_seeds_0_1/README.md).
+SHAPED_OPTIONS = {"s_init": "best", "tensor_share": 0.5, "sigma_w": 0.5, "guard": True, "focus_unsolved": True,
+                  "share_solved": True}
 
 
 class GaussianSampler:
@@ -121,6 +124,7 @@ class LearnConfig:
     guard: bool = False  # shaped (ours): the default policy joins the pick; a target it wins is searched from it in W
     focus_unsolved: bool = False  # ours: per-task W searches pause on tasks already solved while others are not
     focus_from: float = 0.0  # ours: share of the budget used before focus_unsolved applies
+    share_solved: bool = False  # ours: a solved task's incumbent is tried on each unsolved task, restarting its W search
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -145,6 +149,8 @@ class LearnConfig:
                              f"s_init={self.s_init}")
         if self.focus_unsolved and self.method not in ("scratch", "direct", "shaped"):
             raise ValueError(f"focus_unsolved pauses per-task W searches (scratch, direct, shaped), not {self.method}")
+        if self.share_solved and self.method not in ("scratch", "direct", "shaped"):
+            raise ValueError(f"share_solved restarts per-task W searches (scratch, direct, shaped), not {self.method}")
         if not 0.0 <= self.focus_from < 1.0 or (self.focus_from and not self.focus_unsolved):
             raise ValueError(f"focus_from is a share of the budget in [0, 1) for focus_unsolved, got {self.focus_from} "
                              f"(focus_unsolved {self.focus_unsolved})")
@@ -230,6 +236,7 @@ class TransferLearner:
         self.from_default = np.zeros(T, dtype=bool)
         self._own_es: dict[int, cma.CMAEvolutionStrategy] = {}
         self._s_tasks = list(range(T))  # the tasks of the Tensor stage's s and L phases
+        self._offered: set[tuple[int, int]] = set()  # share_solved: (solved task, unsolved task) already tried
         if config.method == "mtl":
             if len(sources.source_weights) != T:
                 raise ValueError(f"mtl learns the sources' own {len(sources.source_weights)} tasks; got {T} targets")
@@ -504,27 +511,36 @@ class TransferLearner:
                     w, excess = pc.repair(raw)
                     jobs.append(RolloutJob(self.targets[t], w, cfg.policy))
                     owners.append((e, c, t, w, excess))
+        offers = self._offers()
+        for u, t in offers:  # after the searches' candidates: an offer that wins restarts the search it beats
+            jobs.append(RolloutJob(self.targets[t], self.best_weights[u], cfg.policy))
+            owners.append((None, -1, t, self.best_weights[u], 0.0))
         remaining = cfg.budget - self.rollouts_used
         last = len(jobs) > remaining
         if last:
             # Equal budgets to the rollout: the last generation is cut to what is left, its candidates
-            # taken in turn from every ES (so every task gets some); it only updates the incumbents.
-            keep = sorted(range(len(jobs)), key=lambda i: (owners[i][1], owners[i][0]))[:remaining]
+            # taken in turn from every ES (so every task gets some; offers first); it only updates the incumbents.
+            keep = sorted(range(len(jobs)), key=lambda i: (owners[i][1], owners[i][0] or 0))[:remaining]
             keep.sort()
             jobs, owners = [jobs[i] for i in keep], [owners[i] for i in keep]
         results = evaluator.evaluate(jobs)
         fitness = [np.zeros(len(c)) for c in asked]
         for (e, c), offset in fitness_offsets.items():
             fitness[e][c] += offset
-        costs = []
+        costs, won = [], []
         for (e, c, t, w, excess), result in zip(owners, results):
             j, objective = self._record(t, w, result)
             costs.append(j)
-            fitness[e][c] += objective + excess + pc.weight_penalty(w, cfg.weight_decay)
+            if e is None:
+                won += [t] if self.best_weights[t] is w else []
+            else:
+                fitness[e][c] += objective + excess + pc.weight_penalty(w, cfg.weight_decay)
         if not last:
             for es, candidates, f in zip(searches, asked, fitness):
                 if candidates:
                     es.tell(candidates, f.tolist())
+        for t in won:
+            self._restart_w_search(t)
         mean_cost = self._account(costs)
         self._phase_generations += 1
         progress = Progress(self.generation, self.phase, self.rollouts_used, mean_cost,
@@ -533,6 +549,24 @@ class TransferLearner:
         self.history.append(progress)
         self._maybe_switch_phase()
         return progress
+
+    def _offers(self) -> list[tuple[int, int]]:
+        """share_solved, in the W phase: (u, t) for each task u whose incumbent succeeds and each task t whose
+        does not, not tried before; marked as tried."""
+        if not (self.config.share_solved and self.phase == "w"):
+            return []
+        solved = np.flatnonzero(self.best_success)
+        offers = [(int(u), int(t)) for t in np.flatnonzero(~self.best_success) for u in solved
+                  if (int(u), int(t)) not in self._offered]
+        self._offered.update(offers)
+        return offers
+
+    def _restart_w_search(self, t: int) -> None:
+        """Task t's W search starts again (a new ES at sigma_w) from its incumbent (share_solved)."""
+        self.reference[t] = self.best_weights[t].copy()
+        self.es[t] = self._new_es(np.zeros(self.policy_class.rows * 2), self.config.sigma_w)
+        if t in self._own_es:
+            self._own_es[t] = self.es[t]
 
     def _keep_in_term(self, t: int, result) -> float:
         """Ours (``keep_in`` > 0): ``keep_in * min(b1 d_end^2 - b, 0)`` with d_end the ball's distance from
@@ -685,6 +719,7 @@ class TransferLearner:
             learner = pickle.load(f)
         if not isinstance(learner, TransferLearner):
             raise ValueError(f"{path} is not a TransferLearner checkpoint")
+        learner.__dict__.setdefault("_offered", set())  # a checkpoint from before share_solved
         if not hasattr(learner, "_own_es"):
             raise ValueError(f"{path} is a checkpoint of an older tbtl (before Shaped's guard); it cannot "
                              "resume here: remove it to start the run again")

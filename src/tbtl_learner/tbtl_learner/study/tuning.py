@@ -64,3 +64,39 @@ def tune(folder: Path, variants: dict[str, tuple[str, dict]], seeds: Iterable[in
     finally:
         evaluator.close()
     return rows
+
+
+def journal(folder: Path, variants: Iterable[str] | None = None) -> list[dict]:
+    """The rows of a record's journal (``folder/runs.jsonl``), only those of ``variants`` if given."""
+    rows = journal_rows((Path(folder) / "runs.jsonl").read_text().splitlines())
+    return [r for r in rows if variants is None or r["variant"] in variants]
+
+
+def pair_table(rows: list[dict], variants: Iterable[str]) -> str:
+    """A record's table: per pair, success at the end / mean cost per rollout over its (seed, target) units for
+    each variant and Scratch (variant ``scratch``, source ``-``); then per variant the pairs at >= 90% and the
+    pairs cheaper than Scratch (lower total cost over the same units)."""
+    variants = tuple(variants)
+    names = {"reach": "Reach", "throw": "Throw", "bic": "BIC", "cast": "Cast"}
+    cells: dict[tuple, list[dict]] = {}
+    for r in rows:
+        cells.setdefault((r["variant"], r["source"], r["target"]), []).append(r)
+    scratch = {(r["target"], r["seed"]): r["total_cost"] for r in rows if r["variant"] == "scratch"}
+
+    def text(runs: list[dict]) -> str:
+        success = sum(r["success_rate"] for r in runs) / len(runs)
+        return f"{success:.0%} / {sum(r['total_cost'] for r in runs) / sum(r['rollouts'] for r in runs):.1f}"
+
+    lines = ["| pair | " + " | ".join(variants) + " | scratch |", "|---|" + "---|" * (len(variants) + 1)]
+    for source, target in ALL_PAIRS:
+        lines.append(f"| {names[source]} -> {names[target]} | "
+                     + " | ".join(text(cells[(v, source, target)]) for v in variants)
+                     + f" | {text(cells[('scratch', '-', target)])} |")
+    lines.append("")
+    for v in variants:
+        pairs = [cells[(v, s, t)] for s, t in ALL_PAIRS]
+        at_90 = sum(sum(r["success_rate"] for r in runs) / len(runs) >= 0.9 - 1e-9 for runs in pairs)
+        cheaper = sum(sum(r["total_cost"] for r in runs) < sum(scratch[(r["target"], r["seed"])] for r in runs)
+                      for runs in pairs)
+        lines.append(f"{v}: {at_90} of 16 pairs at >= 90%, {cheaper} of 16 cheaper than Scratch")
+    return "\n".join(lines)

@@ -1,0 +1,19 @@
+"""Shaped (ours) with LearnConfig.share_solved (in its W search, a target's incumbent, once it succeeds, is
+rolled out once on each target that does not succeed yet; a target on which it does better restarts its W
+search from it), on all 16 pairs, tuning seeds 0-1. Shaped as it is (SHAPED_OPTIONS, with focus) is the journal
+of ../shaped_focus_seeds_0_1 (variant "focus"), checked here by re-running one of its units ("check").
+
+Run (after ``. scripts/setup.sh``): ``python results/tuning/shaped_share_seeds_0_1/tune.py``; it keeps a
+journal (runs.jsonl here) and resumes from it. Sources: the study's, cached in out/sources.
+"""
+
+from pathlib import Path
+
+from tbtl_learner.core.learning import SHAPED_OPTIONS
+from tbtl_learner.study.tuning import tune
+
+HERE = Path(__file__).parent
+
+if __name__ == "__main__":
+    tune(HERE, {"check": ("shaped", SHAPED_OPTIONS)}, seeds=(0,), pairs=[("cast", "throw")])
+    tune(HERE, {"share": ("shaped", {**SHAPED_OPTIONS, "share_solved": True})}, seeds=(0, 1))
