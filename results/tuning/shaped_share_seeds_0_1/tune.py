@@ -17,3 +17,10 @@ HERE = Path(__file__).parent
 if __name__ == "__main__":
     tune(HERE, {"check": ("shaped", SHAPED_OPTIONS)}, seeds=(0,), pairs=[("cast", "throw")])
     tune(HERE, {"share": ("shaped", {**SHAPED_OPTIONS, "share_solved": True})}, seeds=(0, 1))
+    # after "share" was adopted: every unsolved target's search restarts from its best offer, better or not. Not
+    # adopted; its option (LearnConfig.share_restart) was deleted after the run: it ran on the code of f0a0063.
+    tune(HERE, {"share_best_offer": ("shaped", {**SHAPED_OPTIONS, "share_restart": "best_offer"})}, seeds=(0, 1))
+    # Reach -> Throw alone: a wider W search, and Tensor's random start (no pick, so no guard) with share
+    tune(HERE, {"sigma1": ("shaped", {**SHAPED_OPTIONS, "sigma_w": 1.0}),
+                "random_share": ("shaped", {**SHAPED_OPTIONS, "s_init": "random", "guard": False})},
+         seeds=(0, 1), pairs=[("reach", "throw")])

@@ -125,7 +125,6 @@ class LearnConfig:
     focus_unsolved: bool = False  # ours: per-task W searches pause on tasks already solved while others are not
     focus_from: float = 0.0  # ours: share of the budget used before focus_unsolved applies
     share_solved: bool = False  # ours: a solved task's incumbent is tried on each unsolved task, restarting its W search
-    share_restart: str = "better"  # share_solved: restart where an offer beats the incumbent, or from the "best_offer"
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -152,8 +151,6 @@ class LearnConfig:
             raise ValueError(f"focus_unsolved pauses per-task W searches (scratch, direct, shaped), not {self.method}")
         if self.share_solved and self.method not in ("scratch", "direct", "shaped"):
             raise ValueError(f"share_solved restarts per-task W searches (scratch, direct, shaped), not {self.method}")
-        if self.share_restart not in ("better", "best_offer"):
-            raise ValueError(f"share_restart must be better or best_offer, got {self.share_restart!r}")
         if not 0.0 <= self.focus_from < 1.0 or (self.focus_from and not self.focus_unsolved):
             raise ValueError(f"focus_from is a share of the budget in [0, 1) for focus_unsolved, got {self.focus_from} "
                              f"(focus_unsolved {self.focus_unsolved})")
@@ -530,24 +527,20 @@ class TransferLearner:
         fitness = [np.zeros(len(c)) for c in asked]
         for (e, c), offset in fitness_offsets.items():
             fitness[e][c] += offset
-        costs, restarts, offered = [], [], {}  # offered: task -> (objective, W) of its best offer this generation
+        costs, won = [], []
         for (e, c, t, w, excess), result in zip(owners, results):
             j, objective = self._record(t, w, result)
             costs.append(j)
             if e is None:
-                restarts += [(t, w)] if self.best_weights[t] is w else []  # the offer beat the incumbent
-                if j is not None and objective < offered.get(t, (math.inf,))[0]:
-                    offered[t] = (objective, w)
+                won += [t] if self.best_weights[t] is w else []
             else:
                 fitness[e][c] += objective + excess + pc.weight_penalty(w, cfg.weight_decay)
         if not last:
             for es, candidates, f in zip(searches, asked, fitness):
                 if candidates:
                     es.tell(candidates, f.tolist())
-        if cfg.share_restart == "best_offer":
-            restarts = [(t, w) for t, (_, w) in offered.items()]
-        for t, w in restarts:
-            self._restart_w_search(t, w)
+        for t in won:
+            self._restart_w_search(t)
         mean_cost = self._account(costs)
         self._phase_generations += 1
         progress = Progress(self.generation, self.phase, self.rollouts_used, mean_cost,
@@ -568,9 +561,9 @@ class TransferLearner:
         self._offered.update(offers)
         return offers
 
-    def _restart_w_search(self, t: int, w: np.ndarray) -> None:
-        """Task t's W search starts again (a new ES at sigma_w) from W (share_solved)."""
-        self.reference[t] = w.copy()
+    def _restart_w_search(self, t: int) -> None:
+        """Task t's W search starts again (a new ES at sigma_w) from its incumbent (share_solved)."""
+        self.reference[t] = self.best_weights[t].copy()
         self.es[t] = self._new_es(np.zeros(self.policy_class.rows * 2), self.config.sigma_w)
         if t in self._own_es:
             self._own_es[t] = self.es[t]
