@@ -161,18 +161,20 @@ def run_learning(request: LearnRequest, sources: LatentSkills | None, evaluator:
         skills = None if stopped else finish_stage(learner, run_dir, request.family, request.method, request.seed)
         return Outcome(learner.result(), skills, run_dir, stopped, learner.generation,
                        learner.history[-1] if learner.history else None)
-    # Curriculum: the first family by multi-task RL from a random latent basis, then tensor transfer.
+    # Curriculum: the first family by multi-task RL from a random latent basis, then transfer by Shaped (ours: the
+    # curriculum study's best, README "Which method").
     families = [*request.curriculum, request.family]
     pretrain = int(request.rollout_budget * CURRICULUM_PRETRAIN_SHARE)
     budgets = [pretrain // len(request.curriculum)] * len(request.curriculum) + [request.rollout_budget - pretrain]
     skills, generations, learner = None, 0, None
     for i, (family, budget) in enumerate(zip(families, budgets)):
         stage_dir = run_dir / f"stage{i}_{family}"
-        method = "latent" if skills is None else "tensor"
+        method = "latent" if skills is None else "shaped"
         if (stage_dir / "latent_skills.npz").exists() and i < len(families) - 1:
             skills = load_latent_skills(stage_dir / "latent_skills.npz")
             continue
-        config = LearnConfig(method=method, budget=budget, seed=request.seed)
+        config = LearnConfig(method=method, budget=budget, seed=request.seed,
+                             **(SHAPED_OPTIONS if method == "shaped" else {}))
         targets = target_variants(family, request.target_task_count)
         learner, stopped = run_stage(targets, config, skills, evaluator, stage_dir,
                                      report and (lambda p, f=family: report(p, f)), should_stop)
