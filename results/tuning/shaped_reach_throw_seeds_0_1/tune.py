@@ -14,7 +14,8 @@ from tbtl_learner.study.tuning import tune
 
 GUARDED = {**SHAPED_OPTIONS, "guard": True}
 VARIANTS = {
-    "random_start": ("shaped", {**SHAPED_OPTIONS, "s_init": "random", "guard": False}),  # Tensor's start, no pick
+    # Tensor's start, no pick
+    "random_start": ("shaped", {**SHAPED_OPTIONS, "s_init": "random", "guard": False, "hedge_starts": False}),
     "wide": ("shaped", {**GUARDED, "sigma_l": 0.5}),  # Tensor-wide's basis steps in the Tensor stage
     "complement_1": ("shaped", {**GUARDED, "complement_scale": 1.0}),  # W stage not shaped
     "w_at_once": ("shaped", {**GUARDED, "tensor_share": 0.0}),  # no Tensor stage

@@ -22,5 +22,6 @@ if __name__ == "__main__":
     tune(HERE, {"share_best_offer": ("shaped", {**SHAPED_OPTIONS, "share_restart": "best_offer"})}, seeds=(0, 1))
     # Reach -> Throw alone: a wider W search, and Tensor's random start (no pick, so no guard) with share
     tune(HERE, {"sigma1": ("shaped", {**SHAPED_OPTIONS, "sigma_w": 1.0}),
-                "random_share": ("shaped", {**SHAPED_OPTIONS, "s_init": "random", "guard": False})},
+                "random_share": ("shaped", {**SHAPED_OPTIONS, "s_init": "random", "guard": False,
+                                            "hedge_starts": False})},
          seeds=(0, 1), pairs=[("reach", "throw")])

@@ -416,6 +416,30 @@ def test_share_solved_tries_a_solved_tasks_incumbent_once_on_each_unsolved_task_
         LearnConfig(method="tensor", share_solved=True)
 
 
+def test_hedge_starts_gives_every_second_target_a_random_source_instead_of_its_pick():
+    """hedge_starts (ours): with source 2 the best on every target, targets 0 and 2 start from it, targets 1 and
+    3 from a random source each (over a few seeds, some other than source 2); without it all four start from
+    source 2. Refused without s_init=best."""
+    sources = imitation_sources("reach", 4)
+    weights = np.array([repair(w)[0] for w in sources.source_weights])
+    targets = target_variants("reach", 4)
+    hedged_picks = set()
+    for seed in range(4):
+        for hedge in (False, True):
+            learner = TransferLearner(targets, LearnConfig(method="direct", budget=100, seed=seed, s_init="best",
+                                                           hedge_starts=hedge), sources)
+            learner.step(_DistanceEvaluator(weights[2]))
+            picked = [next(i for i, w in enumerate(weights) if np.array_equal(w, r)) for r in learner.reference]
+            assert picked[0::2] == [2, 2]
+            if hedge:
+                hedged_picks.update(picked[1::2])
+            else:
+                assert picked[1::2] == [2, 2]
+    assert hedged_picks - {2}, hedged_picks
+    with pytest.raises(ValueError, match="hedge_starts replaces some picks of s_init=best"):
+        LearnConfig(method="direct", hedge_starts=True)
+
+
 def test_shaped_with_a_tensor_share_runs_tensor_best_first_then_the_full_w_from_the_incumbents():
     """Ours with tensor_share: Tensor-best's generations (the pick over the sources' task weights, then s and L)
     until that share of the budget is used, then CMA-ES on W from each task's incumbent, its shape from the

@@ -28,7 +28,9 @@ rollouts, by one of the methods of paper Sec. 4.2:
   incumbent succeeds pause while another task's does not, so a generation's rollouts go to the unsolved tasks
   (from ``focus_from`` of the budget on); with ``share_solved`` (ours) a task's incumbent, once it succeeds, is
   rolled out once on each task that does not succeed yet, and a task on which it does better than that task's
-  incumbent restarts its W search from it (transfer between the targets of one run);
+  incumbent restarts its W search from it (transfer between the targets of one run); with ``hedge_starts`` (ours)
+  every second target starts from a random source (Algorithm 1's start) instead of its pick, so that a run whose
+  pick misleads has starts elsewhere, whose successes share_solved then hands on;
 * ``mtl``: constructive multi-task learning of the *source* tasks (Sec. 3.3): the factors G, U1,
   U2, U3 of their Tucker factorisation (initialised by HOSVD) are searched together, every
   candidate multiplied out (Eq. 5) and rolled out on every task, with L1 on U3 and L2 on the
@@ -81,9 +83,10 @@ FAILED_COST = 1e6  # the fitness of a rollout that could not be run or scored: c
 # Shaped (ours) as the study, the learner node and the main job run it: its options, tuned on the held-out
 # seeds 0-1 on all 16 pairs (results/tuning/shaped_latent_seeds_0_1/README.md; the guard:
 # results/tuning/shaped_guard_seeds_0_1/README.md; focus_unsolved from the switch to the W search on:
-# results/tuning/shaped_focus_seeds_0_1/README.md; share_solved: results/tuning/shaped_share_seeds_0_1/README.md).
+# results/tuning/shaped_focus_seeds_0_1/README.md; share_solved: results/tuning/shaped_share_seeds_0_1/README.md;
+# hedge_starts: results/tuning/shaped_hedge_seeds_0_1/README.md).
 SHAPED_OPTIONS = {"s_init": "best", "tensor_share": 0.5, "sigma_w": 0.5, "guard": True, "focus_unsolved": True,
-                  "share_solved": True}
+                  "share_solved": True, "hedge_starts": True}
 
 
 class GaussianSampler:
@@ -125,6 +128,7 @@ class LearnConfig:
     focus_unsolved: bool = False  # ours: per-task W searches pause on tasks already solved while others are not
     focus_from: float = 0.0  # ours: share of the budget used before focus_unsolved applies
     share_solved: bool = False  # ours: a solved task's incumbent is tried on each unsolved task, restarting its W search
+    hedge_starts: bool = False  # ours, s_init=best: every second target starts from a random source, not its pick
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -149,6 +153,8 @@ class LearnConfig:
                              f"s_init={self.s_init}")
         if self.focus_unsolved and self.method not in ("scratch", "direct", "shaped"):
             raise ValueError(f"focus_unsolved pauses per-task W searches (scratch, direct, shaped), not {self.method}")
+        if self.hedge_starts and self.s_init != "best":
+            raise ValueError(f"hedge_starts replaces some picks of s_init=best, not s_init={self.s_init}")
         if self.share_solved and self.method not in ("scratch", "direct", "shaped"):
             raise ValueError(f"share_solved restarts per-task W searches (scratch, direct, shaped), not {self.method}")
         if not 0.0 <= self.focus_from < 1.0 or (self.focus_from and not self.focus_unsolved):
@@ -631,6 +637,8 @@ class TransferLearner:
                 task_costs[:, -1] < task_costs[:, :-1].min(axis=1))
             fitness[:, -1] = np.inf
         picks = fitness.argmin(axis=1)
+        if cfg.hedge_starts:  # every second target from a random source (Algorithm 1's start) instead of its pick
+            picks[1::2] = self.rng.integers(len(self._picked), size=len(picks[1::2]))
         on_w = cfg.method == "direct" or (cfg.method == "shaped" and not self._tensor_stage)
         if self._picked is not None and on_w:  # given: each target keeps its start
             self.reference = [pc.default.copy() if d else self._picked[j].copy() for j, d in zip(picks, self.from_default)]

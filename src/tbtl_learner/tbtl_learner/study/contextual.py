@@ -38,9 +38,10 @@ CONTEXTUAL_FILE = "contextual.json"
 HELD_OUT_FIRST = 28  # the first target variant no other experiment uses
 FINE_TUNE = "shaped"  # the zero-shot policies are fine-tuned by Shaped's W search (no Tensor stage: a W start)
 # focus_unsolved: tuned on target variants 0-27 of BIC and casting (results/tuning/contextual_focus_unsolved)
-# share_solved off: the fine-tuning was measured (results/study/contextual.json) and tuned without it
+# share_solved off: the fine-tuning was measured (results/study/contextual.json) and tuned without it; no pick, so
+# no hedged starts
 FINE_TUNE_OPTIONS = {**SHAPED_OPTIONS, "s_init": "given", "tensor_share": 0.0, "guard": False, "focus_unsolved": True,
-                     "share_solved": False}
+                     "share_solved": False, "hedge_starts": False}
 
 
 def first_at(history, share: float = 0.9) -> int | None:
