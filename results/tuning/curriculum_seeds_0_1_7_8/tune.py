@@ -24,6 +24,8 @@ METHODS["shaped_focus"] = ("shaped", "rbf_pd", {**SHAPED_OPTIONS, "focus_unsolve
 # Shaped with LearnConfig.share_solved as well (2026-12-18, the SHAPED_OPTIONS of d3b1a14): a solved target's
 # incumbent is tried once on each unsolved target, whose W search restarts from it where it does better.
 METHODS["shaped_share"] = ("shaped", "rbf_pd", {**SHAPED_OPTIONS, "hedge_starts": False})
+# ... and LearnConfig.hedge_starts (the SHAPED_OPTIONS of 0b4bac1): every second target starts from a random source.
+METHODS["shaped_hedge"] = ("shaped", "rbf_pd", dict(SHAPED_OPTIONS))
 SEEDS = (0, 1, 7, 8)
 
 if __name__ == "__main__":
