@@ -132,6 +132,25 @@ def _run_jobs(jobs: list[RolloutJob]) -> list[EpisodeResult]:
     return _WORKER_RUNNER.run(jobs)
 
 
+class _WorkerEvaluator:
+    """A pool worker's own world as the evaluator of a whole run in that worker (``ProcessPoolEvaluator.map_runs``)."""
+
+    def evaluate(self, jobs: Sequence[RolloutJob]) -> list[EpisodeResult]:
+        return _WORKER_RUNNER.run(jobs)
+
+    def interrupt(self) -> None:
+        """Nothing: the batch runs to its end in this worker."""
+
+    def close(self) -> None:
+        """Nothing: the world is the worker's."""
+
+
+def _run_whole(call: tuple) -> tuple:
+    """In a worker: ``function(evaluator, *args)`` with this worker's world as the evaluator; (index, its result)."""
+    index, function, args = call
+    return index, function(_WorkerEvaluator(), *args)
+
+
 _WORKER_RUNNER: JobRunner | None = None
 
 
@@ -177,9 +196,24 @@ class ProcessPoolEvaluator:
         chunks = [jobs[i:i + size] for i in range(0, len(jobs), size)]
         return [result for chunk in self.pool.map(_run_jobs, chunks, chunksize=1) for result in chunk]
 
+    def map_runs(self, function, calls: Sequence[tuple]):
+        """Independent whole runs, one per worker at a time: ``function(evaluator, *args)`` for each ``args`` in
+        ``calls``, run in a worker with that worker's world as ``evaluator`` (``function`` must be importable:
+        a module's top-level function); yields ``(index in calls, result)`` as the runs finish. The results are
+        those of running each call in one process (same code, deterministic episodes); with no barrier per
+        generation and no rollouts shipped, a study's runs go about 1.2x faster on 2 workers (README,
+        "Benchmarks")."""
+        self._runs_in_flight = True
+        yield from self.pool.imap_unordered(_run_whole, [(i, function, args) for i, args in enumerate(calls)])
+        self._runs_in_flight = False
+
     def interrupt(self) -> None:
         """Nothing: the batch runs to its end in the workers (a generation lasts seconds)."""
 
     def close(self) -> None:
-        self.pool.close()
+        """Wait for the workers; stop them at once if runs of ``map_runs`` are still queued (an interrupted study)."""
+        if getattr(self, "_runs_in_flight", False):
+            self.pool.terminate()
+        else:
+            self.pool.close()
         self.pool.join()

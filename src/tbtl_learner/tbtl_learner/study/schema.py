@@ -119,6 +119,14 @@ def learn(targets, method: str, budget: int, seed: int, evaluator: Evaluator, so
     return learner.run(evaluator, on_progress=report)
 
 
+def timed_learn(evaluator: Evaluator, targets, method: str, budget: int, seed: int, sources: LatentSkills | None,
+                policy: str, options: dict) -> tuple[LearnResult, float]:
+    """One run of :func:`learn` and its wall time in seconds (what a study journals; a ``map_runs`` call)."""
+    began = time.perf_counter()
+    result = learn(targets, method, budget, seed, evaluator, sources, policy=policy, **options)
+    return result, time.perf_counter() - began
+
+
 def seed_targets(family: str, count: int, seed: int) -> list:
     """Seed ``seed``'s target variants: ``count`` consecutive ones of the family's 50, by seed."""
     variants = target_variants(family, TARGET_COUNT)

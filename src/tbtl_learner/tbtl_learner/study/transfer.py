@@ -40,10 +40,10 @@ from tbtl_learner.study.schema import (
     TRANSFER_METHODS,
     Scale,
     StudyProgress,
-    learn,
     machine_description,
     pair_rows,
     seed_targets,
+    timed_learn,
 )
 from tbtl_sim.core.families import FAMILIES
 
@@ -162,26 +162,26 @@ def transfer_study(scale: Scale, evaluator: Evaluator, out: Path, families=FAMIL
     done = _resumed_rows(runs_path, study_key, log)
     if not done:
         runs_path.write_text(json.dumps({"study_key": study_key}) + "\n")
-    progress = StudyProgress(len(runs) * scale.budget, log)
-    rows = []
+    todo = [run for run in runs if (run[0] or "-", *run[1:]) not in done]
+    progress = StudyProgress(len(todo) * scale.budget, log)  # runs done before: not part of this session's rate
+    calls = []
+    for source, target, label, seed in todo:
+        method, policy, options = METHODS[label]
+        calls.append((seed_targets(target, scale.targets, seed), method, scale.budget, seed,
+                      None if source is None else sources[(source, policy)], policy, options))
+    # A pool runs whole runs in its workers (no barrier per generation); other evaluators run them one by one.
+    finished = (evaluator.map_runs(timed_learn, calls) if hasattr(evaluator, "map_runs") else
+                ((i, timed_learn(evaluator, *call)) for i, call in enumerate(calls)))
     with open(runs_path, "a") as journal:
-        for source, target, label, seed in runs:
-            key = (source or "-", target, label, seed)
-            if key in done:
-                rows.append(done[key])
-                progress.total -= scale.budget  # done before: not part of this session's rate and ETA
-                continue
-            method, policy, options = METHODS[label]
-            targets = seed_targets(target, scale.targets, seed)
-            began = time.perf_counter()
-            result = learn(targets, method, scale.budget, seed, evaluator,
-                           None if source is None else sources[(source, policy)], policy=policy, label=label, **options)
-            row = run_row(source or "-", target, label, seed, scale.targets, result, time.perf_counter() - began)
-            rows.append(row)
+        for i, (result, wall) in finished:
+            source, target, label, seed = todo[i]
+            row = run_row(source or "-", target, label, seed, scale.targets, result, wall)
+            done[(source or "-", target, label, seed)] = row
             journal.write(json.dumps(row) + "\n")
             journal.flush()
             progress.add(result.rollouts_used, f"{source or '(none)'} -> {target} {label} seed {seed}: "
                          f"success {result.success_rate:.0%}, total cost {result.total_cost:.0f}")
+    rows = [done[(source or "-", target, label, seed)] for source, target, label, seed in runs]
     study = {"scale": scale.__dict__, "families": used, "pairs": [list(p) for p in pairs], "methods": list(methods),
              "machine": machine_description(evaluator),
              "source_success": {f: i["success"] for f, i in info.items()}, "sources": info,

@@ -10,12 +10,11 @@ resumes from it, so a record stopped half-way goes on where it stopped. The stud
 from __future__ import annotations
 
 import json
-import time
 from collections.abc import Iterable
 from pathlib import Path
 
 from tbtl_learner.ros.evaluators import make_evaluator
-from tbtl_learner.study.schema import FULL, Scale, learn, seed_targets
+from tbtl_learner.study.schema import FULL, Scale, seed_targets, timed_learn
 from tbtl_learner.study.transfer import journal_rows, study_sources
 from tbtl_sim.core.families import FAMILIES
 
@@ -25,8 +24,8 @@ ALL_PAIRS = tuple((source, target) for target in FAMILIES for source in FAMILIES
 def tune(folder: Path, variants: dict[str, tuple[str, dict]], seeds: Iterable[int],
          pairs: Iterable[tuple[str, str]] = ALL_PAIRS, workers: int = 2, cache: Path = Path("out/sources"),
          log=print) -> list[dict]:
-    """Run every (variant, pair, seed) not yet in ``folder/runs.jsonl``, in that order, and journal it;
-    return every row of the journal. Scratch runs once per target (its source is ``-``)."""
+    """Run every (variant, pair, seed) not yet in ``folder/runs.jsonl`` (whole runs in the pool's workers), journal
+    each as it finishes, and return every row of the journal. Scratch runs once per target (its source is ``-``)."""
     seeds = tuple(seeds)
     held_in = sorted(set(seeds) & set(FULL.seeds))
     if held_in:
@@ -47,13 +46,14 @@ def tune(folder: Path, variants: dict[str, tuple[str, dict]], seeds: Iterable[in
     evaluator = make_evaluator("pool", workers)
     try:
         sources, _ = study_sources(scale, evaluator, FAMILIES, ("shaped",), cache, log=log)
-        for variant, method, options, source, target, seed in todo:
-            started = time.monotonic()
-            r = learn(seed_targets(target, scale.targets, seed), method, scale.budget, seed, evaluator,
-                      None if method == "scratch" else sources[(source, "rbf_pd")], **options)
+        calls = [(seed_targets(target, scale.targets, seed), method, scale.budget, seed,
+                  None if method == "scratch" else sources[(source, "rbf_pd")], "rbf_pd", options)
+                 for variant, method, options, source, target, seed in todo]
+        for i, (r, wall) in evaluator.map_runs(timed_learn, calls):  # whole runs in the pool's workers
+            variant, _, _, source, target, seed = todo[i]
             row = {"variant": variant, "source": source, "target": target, "seed": seed,
                    "success_rate": r.success_rate, "total_cost": r.total_cost,
-                   "rollouts": r.rollouts_used, "wall_s": time.monotonic() - started,
+                   "rollouts": r.rollouts_used, "wall_s": wall,
                    "task_total_cost": r.task_total_cost.tolist(), "task_rollouts": r.task_rollouts.tolist(),
                    "final_success": r.success.tolist(),
                    "from_default": None if r.from_default is None else r.from_default.tolist()}
