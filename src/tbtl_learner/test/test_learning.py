@@ -34,6 +34,22 @@ def test_pool_returns_the_in_process_results(pool):
     assert [r.cost for r in pool.evaluate(jobs)] == [r.cost for r in InProcessEvaluator().evaluate(jobs)]
 
 
+def test_pool_runs_whole_runs_in_its_workers_with_the_in_process_results(pool):
+    """map_runs (the study's runs, one per worker) gives each run's result as one process does, tagged by its
+    index, whatever order the runs finish in."""
+    from tbtl_learner.study.schema import timed_learn
+
+    calls = [(target_variants(family, 2), "scratch", 48, seed, None, "rbf_pd", {})
+             for family, seed in (("bic", 0), ("reach", 1), ("throw", 2))]
+    finished = dict(pool.map_runs(timed_learn, calls))
+    assert sorted(finished) == [0, 1, 2]
+    for i, call in enumerate(calls):
+        alone, _ = timed_learn(InProcessEvaluator(), *call)
+        result, wall = finished[i]
+        assert result.total_cost == alone.total_cost and result.rollouts_used == 48 and wall > 0
+        assert np.array_equal(result.weights, alone.weights)
+
+
 def test_gain_repair_keeps_pd_gains_stable():
     w = default_weights()
     w[26, 0], w[27, 1] = -50.0, 1e4
@@ -462,6 +478,49 @@ def test_shaped_with_a_tensor_share_runs_tensor_best_first_then_the_full_w_from_
     assert phases[:4] == ["pick", "s", "s", "l"] and learner.phase == "w"
     assert all(np.array_equal(r, w) for r, w in zip(learner.reference, learner.best_weights))
     assert learner.run(evaluator).rollouts_used == 157
+
+
+def test_escape_searches_the_failing_tasks_isotropically_at_escape_sigma_from_the_switch_on():
+    """escape (ours) "unsolved": at the switch from the Tensor stage to the W search, the task whose incumbent fails
+    (task 1, which never succeeds here) gets a W search at escape_sigma whose steps are not mapped through the
+    latent skills' shape; the solved task keeps the shaped search at sigma_w. A restart from an offer is isotropic
+    again if the offer fails there, shaped if it succeeds. "none_solved" escapes only in a run where no task
+    succeeds at the switch (then both). Off, both tasks are shaped."""
+    sources = imitation_sources("reach", 4)
+    targets = target_variants("reach", 2)
+
+    class Evaluator(_SolvedWithinEvaluator):  # every policy succeeds on the tasks in solvable, none on the others
+        solvable = (targets[0],)
+
+        def evaluate(self, jobs):
+            return [dataclasses.replace(r, success=r.success and j.variant in self.solvable)
+                    for j, r in zip(jobs, super().evaluate(jobs))]
+
+    config = dict(method="shaped", budget=300, seed=0, s_init="best", tensor_share=0.3, s_generations=2, l_generations=1,
+                  sigma_w=0.5)
+    x = np.linspace(-1.0, 1.0, RBF_PD.rows * 2)
+    for escape, solvable, sigmas in (("off", (targets[0],), [0.5, 0.5]), ("unsolved", (targets[0],), [0.5, 3.0]),
+                                     ("none_solved", (targets[0],), [0.5, 0.5]), ("none_solved", (), [3.0, 3.0])):
+        evaluator = Evaluator(repair(sources.source_weights[1])[0], radius=1e12)
+        evaluator.solvable = solvable
+        learner = TransferLearner(targets, LearnConfig(**config, escape=escape, escape_sigma=3.0), sources)
+        while learner._tensor_stage:
+            learner.step(evaluator)
+        assert learner.best_success.tolist() == [bool(solvable), False]
+        assert [es.sigma for es in learner.es] == sigmas, escape
+        plain = [r + RBF_PD.row_scales * x.reshape(2, RBF_PD.rows).T for r in learner.reference]
+        assert [np.allclose(learner._w_candidate(t, x)[1], plain[t]) for t in (0, 1)] == [s == 3.0 for s in sigmas]
+        if escape == "unsolved":
+            learner._restart_w_search(1)  # an offer that fails on task 1: isotropic again
+            assert learner._isotropic == {1} and learner.es[1].sigma == 3.0
+            learner.best_success[1] = True  # one that succeeds there: the shaped search
+            learner._restart_w_search(1)
+            assert learner._isotropic == set() and learner.es[1].sigma == 0.5
+            assert learner.run(evaluator).rollouts_used == 300
+    with pytest.raises(ValueError, match="escape acts at the switch"):
+        LearnConfig(method="shaped", s_init="best", escape="unsolved")
+    with pytest.raises(ValueError, match="escape must be off, unsolved or none_solved"):
+        LearnConfig(method="shaped", s_init="best", tensor_share=0.5, escape="always")
 
 
 class _PerTargetDistanceEvaluator(_DistanceEvaluator):

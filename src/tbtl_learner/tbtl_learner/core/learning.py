@@ -30,7 +30,10 @@ rollouts, by one of the methods of paper Sec. 4.2:
   rolled out once on each task that does not succeed yet, and a task on which it does better than that task's
   incumbent restarts its W search from it (transfer between the targets of one run); with ``hedge_starts`` (ours)
   every second target starts from a random source (Algorithm 1's start) instead of its pick, so that a run whose
-  pick misleads has starts elsewhere, whose successes share_solved then hands on;
+  pick misleads has starts elsewhere, whose successes share_solved then hands on; with ``escape`` (ours)
+  ``"unsolved"`` a W search that starts at the switch from the Tensor stage, or restarts from an offer, from an
+  incumbent that fails explores W isotropically at ``escape_sigma`` (no shape: the latent skills did not lead to
+  the task), with ``"none_solved"`` only in a run where no task succeeds at the switch;
 * ``mtl``: constructive multi-task learning of the *source* tasks (Sec. 3.3): the factors G, U1,
   U2, U3 of their Tucker factorisation (initialised by HOSVD) are searched together, every
   candidate multiplied out (Eq. 5) and rolled out on every task, with L1 on U3 and L2 on the
@@ -129,6 +132,9 @@ class LearnConfig:
     focus_from: float = 0.0  # ours: share of the budget used before focus_unsolved applies
     share_solved: bool = False  # ours: a solved task's incumbent is tried on each unsolved task, restarting its W search
     hedge_starts: bool = False  # ours, s_init=best: every second target starts from a random source, not its pick
+    escape: str = "off"  # ours: "unsolved": a W search (re)started after the Tensor stage from a failing incumbent
+    # explores W isotropically; "none_solved": the same, only in a run where no task succeeds at the switch
+    escape_sigma: float = 1.0  # ours, escape: that search's sigma0 (Scratch's and Direct's sigma_w)
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -155,6 +161,11 @@ class LearnConfig:
             raise ValueError(f"focus_unsolved pauses per-task W searches (scratch, direct, shaped), not {self.method}")
         if self.hedge_starts and self.s_init != "best":
             raise ValueError(f"hedge_starts replaces some picks of s_init=best, not s_init={self.s_init}")
+        if self.escape not in ("off", "unsolved", "none_solved"):
+            raise ValueError(f"escape must be off, unsolved or none_solved, got {self.escape!r}")
+        if self.escape != "off" and not (self.method == "shaped" and self.tensor_share > 0):
+            raise ValueError("escape acts at the switch from Tensor's stage to the W search (shaped with "
+                             f"tensor_share > 0), not {self.method} with tensor_share {self.tensor_share}")
         if self.share_solved and self.method not in ("scratch", "direct", "shaped"):
             raise ValueError(f"share_solved restarts per-task W searches (scratch, direct, shaped), not {self.method}")
         if not 0.0 <= self.focus_from < 1.0 or (self.focus_from and not self.focus_unsolved):
@@ -162,7 +173,7 @@ class LearnConfig:
                              f"(focus_unsolved {self.focus_unsolved})")
         if not self.complement_scale > 0:
             raise ValueError(f"complement_scale must be > 0, got {self.complement_scale}")
-        for name in ("sigma_w", "sigma_s", "sigma_l"):
+        for name in ("sigma_w", "sigma_s", "sigma_l", "escape_sigma"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0")
 
@@ -243,6 +254,8 @@ class TransferLearner:
         self._own_es: dict[int, cma.CMAEvolutionStrategy] = {}
         self._s_tasks = list(range(T))  # the tasks of the Tensor stage's s and L phases
         self._offered: set[tuple[int, int]] = set()  # share_solved: (solved task, unsolved task) already tried
+        self._isotropic: set[int] = set()  # escape: the tasks whose W search is isotropic at escape_sigma
+        self._escaping = False  # escape: this run's failing searches escape the shape (decided at the switch)
         if config.method == "mtl":
             if len(sources.source_weights) != T:
                 raise ValueError(f"mtl learns the sources' own {len(sources.source_weights)} tasks; got {T} targets")
@@ -367,9 +380,8 @@ class TransferLearner:
         elif self.phase == "f":
             self.es = [self._new_es(np.zeros(self.f_reference.size), cfg.sigma_f, diagonal=True)]
         elif self.phase == "w":  # a guarded target's W search goes on
-            sigmas = self._ella_sigma if cfg.method == "pg_ella" else [cfg.sigma_w] * T
-            self.es = [self._own_es[t] if t in self._own_es else self._new_es(np.zeros(self.policy_class.rows * 2), sigma)
-                       for t, sigma in enumerate(sigmas)]
+            sigmas = self._ella_sigma if cfg.method == "pg_ella" else [self._w_sigma(t) for t in range(T)]
+            self.es = [self._own_es[t] if t in self._own_es else self._new_w_search(sigma) for t, sigma in enumerate(sigmas)]
         elif self.phase == "s":
             if self._es_s is None:
                 self.s_reference = self.task_weights.copy()
@@ -383,6 +395,14 @@ class TransferLearner:
                 self._es_l = [self._new_es(np.zeros(self.latent.size), cfg.sigma_l, diagonal=True)]
             self.es = self._es_l
         self._phase_generations = 0
+
+    def _new_w_search(self, sigma0: float) -> cma.CMAEvolutionStrategy:
+        """A per-task W search: CMA-ES on a W step from the task's reference (search units), at sigma0."""
+        return self._new_es(np.zeros(self.policy_class.rows * 2), sigma0)
+
+    def _w_sigma(self, t: int) -> float:
+        """sigma0 of task t's W search: escape_sigma where escape made it isotropic, else sigma_w."""
+        return self.config.escape_sigma if t in self._isotropic else self.config.sigma_w
 
     def _to_search(self, w: np.ndarray) -> np.ndarray:
         """W (D x A) as a point of the W search space (actuator-major, in row-scale units from the default)."""
@@ -450,7 +470,7 @@ class TransferLearner:
     def _w_candidate(self, t: int, x: np.ndarray) -> tuple[int, np.ndarray]:
         """Task t's W for a point x of its W search (shaped: x mapped through its exploration shape)."""
         pc = self.policy_class
-        if self.config.method == "shaped":
+        if self.config.method == "shaped" and t not in self._isotropic:
             x = (self._own_shape if t in self._own_es else self.shape) @ x
         return t, self.reference[t] + pc.row_scales * x.reshape(2, pc.rows).T
 
@@ -568,9 +588,12 @@ class TransferLearner:
         return offers
 
     def _restart_w_search(self, t: int) -> None:
-        """Task t's W search starts again (a new ES at sigma_w) from its incumbent (share_solved)."""
+        """Task t's W search starts again (a new ES) from its incumbent, an offer that beat it (share_solved); with
+        escape (in a run that escapes) isotropic at escape_sigma if that incumbent fails, else shaped."""
         self.reference[t] = self.best_weights[t].copy()
-        self.es[t] = self._new_es(np.zeros(self.policy_class.rows * 2), self.config.sigma_w)
+        if self._escaping:
+            (self._isotropic.discard if self.best_success[t] else self._isotropic.add)(t)
+        self.es[t] = self._new_w_search(self._w_sigma(t))
         if t in self._own_es:
             self._own_es[t] = self.es[t]
 
@@ -662,8 +685,7 @@ class TransferLearner:
         self.reference = [pc.default.copy() for _ in self.targets]
         self._own_shape = self._exploration_shape(self.latent)
         self._s_tasks = [int(t) for t in np.flatnonzero(~self.from_default)]
-        self._own_es = {int(t): self._new_es(np.zeros(pc.rows * 2), self.config.sigma_w)
-                        for t in np.flatnonzero(self.from_default)}
+        self._own_es = {int(t): self._new_w_search(self.config.sigma_w) for t in np.flatnonzero(self.from_default)}
         if not self._s_tasks:
             self._tensor_stage = False
             self.shape = self._own_shape
@@ -683,6 +705,10 @@ class TransferLearner:
             self.reference = [self.policy_class.default.copy() if d else w.copy()
                               for w, d in zip(self.best_weights, self.from_default)]
             self._tensor_stage = False
+            escape = self.config.escape
+            self._escaping = escape == "unsolved" or (escape == "none_solved" and not self.best_success.any())
+            if self._escaping:  # the failing incumbents' searches leave the latent skills' shape
+                self._isotropic = {t for t in range(len(self.targets)) if not self.best_success[t] and t not in self._own_es}
             self.phase = "w"
             self._start_phase()
             return
@@ -728,6 +754,8 @@ class TransferLearner:
         if not isinstance(learner, TransferLearner):
             raise ValueError(f"{path} is not a TransferLearner checkpoint")
         learner.__dict__.setdefault("_offered", set())  # a checkpoint from before share_solved
+        learner.__dict__.setdefault("_isotropic", set())  # ... before escape
+        learner.__dict__.setdefault("_escaping", False)
         if not hasattr(learner, "_own_es"):
             raise ValueError(f"{path} is a checkpoint of an older tbtl (before Shaped's guard); it cannot "
                              "resume here: remove it to start the run again")
