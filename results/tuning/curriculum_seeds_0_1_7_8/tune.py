@@ -19,13 +19,15 @@ VARIANTS = ("shaped", "tensor_best", "tensor")  # study method labels (schema.ME
 # Shaped with LearnConfig.focus_unsolved (2026-12-18): its W search pauses the solved targets while some fail. The
 # journal's "shaped" rows ran before SHAPED_OPTIONS took focus_unsolved on (code of 9986c41-4b43647); since then
 # "shaped" is this variant.
-METHODS["shaped_focus"] = ("shaped", "rbf_pd", {**SHAPED_OPTIONS, "focus_unsolved": True, "share_solved": False,
+METHODS["shaped_focus"] = ("shaped", "rbf_pd", {**SHAPED_OPTIONS, "focus_unsolved": True, "share_solved": False, "escape": "off",
                                                   "hedge_starts": False})
 # Shaped with LearnConfig.share_solved as well (2026-12-18, the SHAPED_OPTIONS of d3b1a14): a solved target's
 # incumbent is tried once on each unsolved target, whose W search restarts from it where it does better.
-METHODS["shaped_share"] = ("shaped", "rbf_pd", {**SHAPED_OPTIONS, "hedge_starts": False})
+METHODS["shaped_share"] = ("shaped", "rbf_pd", {**SHAPED_OPTIONS, "hedge_starts": False, "escape": "off"})
 # ... and LearnConfig.hedge_starts (the SHAPED_OPTIONS of 0b4bac1): every second target starts from a random source.
-METHODS["shaped_hedge"] = ("shaped", "rbf_pd", dict(SHAPED_OPTIONS))
+METHODS["shaped_hedge"] = ("shaped", "rbf_pd", {**SHAPED_OPTIONS, "escape": "off"})
+# ... and LearnConfig.escape none_solved at escape_sigma 3 (adopted from results/tuning/shaped_escape_seeds_7_11).
+METHODS["shaped_escape"] = ("shaped", "rbf_pd", dict(SHAPED_OPTIONS))
 SEEDS = (0, 1, 7, 8)
 
 if __name__ == "__main__":

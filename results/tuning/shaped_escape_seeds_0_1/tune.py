@@ -16,7 +16,8 @@ from tbtl_learner.study.tuning import tune
 HERE = Path(__file__).parent
 
 if __name__ == "__main__":
-    tune(HERE, {"check": ("shaped", SHAPED_OPTIONS)}, seeds=(0,), pairs=[("cast", "throw")])
+    # SHAPED_OPTIONS as they were for this record (before escape was adopted from ../shaped_escape_seeds_7_11)
+    tune(HERE, {"check": ("shaped", {**SHAPED_OPTIONS, "escape": "off"})}, seeds=(0,), pairs=[("cast", "throw")])
     tune(HERE, {"escape3": ("shaped", {**SHAPED_OPTIONS, "escape": "unsolved", "escape_sigma": 3.0})}, seeds=(0, 1))
     # Follow-up (after escape3's table): the failing searches escape only where no task succeeds at the switch.
     tune(HERE, {"escape_none3": ("shaped", {**SHAPED_OPTIONS, "escape": "none_solved", "escape_sigma": 3.0})},

@@ -14,4 +14,4 @@ from tbtl_learner.study.tuning import tune
 HERE = Path(__file__).parent
 
 if __name__ == "__main__":
-    tune(HERE, {"hedge": ("shaped", {**SHAPED_OPTIONS, "hedge_starts": True})}, seeds=(0, 1))
+    tune(HERE, {"hedge": ("shaped", {**SHAPED_OPTIONS, "hedge_starts": True, "escape": "off"})}, seeds=(0, 1))

@@ -38,10 +38,11 @@ CONTEXTUAL_FILE = "contextual.json"
 HELD_OUT_FIRST = 28  # the first target variant no other experiment uses
 FINE_TUNE = "shaped"  # the zero-shot policies are fine-tuned by Shaped's W search (no Tensor stage: a W start)
 # focus_unsolved: tuned on target variants 0-27 of BIC and casting (results/tuning/contextual_focus_unsolved)
-# share_solved off: the fine-tuning was measured (results/study/contextual.json) and tuned without it; no pick, so
-# no hedged starts
+# share_solved off: the fine-tuning was measured (results/study/contextual.json) and tuned without it (and tried
+# with it: results/tuning/contextual_share_solved, not adopted); no pick, so no hedged starts; no Tensor stage, so
+# no escape from it
 FINE_TUNE_OPTIONS = {**SHAPED_OPTIONS, "s_init": "given", "tensor_share": 0.0, "guard": False, "focus_unsolved": True,
-                     "share_solved": False, "hedge_starts": False}
+                     "share_solved": False, "hedge_starts": False, "escape": "off"}
 
 
 def first_at(history, share: float = 0.9) -> int | None:
