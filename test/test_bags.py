@@ -112,6 +112,9 @@ def test_record_adds_late_topics_and_play_republishes_with_the_recorded_qos(tmp_
         offered = {t: node.get_publishers_info_by_topic(t)[0].qos_profile.reliability
                    for t in ("/tbtl/late_states", "/tbtl/late_reliable")}
         output, _ = player.communicate(timeout=60)
+        # The player has sent everything when it exits; the spinning thread may still be handing the last
+        # reliable messages to the callback (a fresh clone once saw 28 of 40 at this point).
+        wait_until(lambda: len(received) >= 40, 10.0, "the 40 reliable messages at the subscriber")
     finally:
         if player.poll() is None:
             player.kill()
