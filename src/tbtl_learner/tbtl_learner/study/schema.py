@@ -107,13 +107,13 @@ class StudyProgress:
 
 
 def learn(targets, method: str, budget: int, seed: int, evaluator: Evaluator, sources: LatentSkills | None = None,
-          log=None, policy: str = "rbf_pd", label: str = "", **config) -> LearnResult:
+          log=None, policy: str = "rbf_pd", **config) -> LearnResult:
     learner = TransferLearner(targets, LearnConfig(method=method, policy=policy, budget=budget, seed=seed, **config),
                               sources)
 
     def report(p) -> None:
         if log is not None and (p.generation % 10 == 0 or learner.finished):
-            log(f"  [{label or method} seed {seed}] gen {p.generation} rollouts {p.rollouts_used}/{budget} "
+            log(f"  [{method} seed {seed}] gen {p.generation} rollouts {p.rollouts_used}/{budget} "
                 f"mean {p.mean_cost:.1f} best {p.best_cost:.1f} success {p.success_rate:.0%}")
 
     return learner.run(evaluator, on_progress=report)
