@@ -83,7 +83,7 @@ def library_study(scale: Scale, evaluator: Evaluator, out: Path, cache: str | Pa
             if row is None:
                 t0 = time.perf_counter()
                 result = learn(seed_targets(target, scale.targets, seed), learner_method, scale.budget, seed, evaluator,
-                               sources, policy=policy, label=method, **options)
+                               sources, policy=policy, **options)
                 row = {**run_row(LIBRARY_SOURCE, target, method, seed, scale.targets, result, time.perf_counter() - t0),
                        "library_families": others}
                 with journal.open("a") as f:
