@@ -523,6 +523,47 @@ def test_escape_searches_the_failing_tasks_isotropically_at_escape_sigma_from_th
         LearnConfig(method="shaped", s_init="best", tensor_share=0.5, escape="always")
 
 
+def test_escape_unrewarded_also_escapes_a_failing_catch_task_whose_incumbent_earns_under_its_share_of_b():
+    """escape_unrewarded (ours): in a run where a task succeeds at the switch (so none_solved alone does not
+    escape), a failing throw task whose incumbent's catch term earns 5% of b (under 10%) explores isotropically at
+    escape_sigma, one that earns 50% keeps the shaped search; a restart follows the new incumbent's reward. At 0
+    nothing escapes in that run. Reach (no catch term) never escapes by it."""
+    sources = imitation_sources("reach", 4)
+    targets = target_variants("throw", 3)
+    b = targets[0].spec.b
+    earned = {targets[0].parameters: -1.0 * b, targets[1].parameters: -0.05 * b, targets[2].parameters: -0.5 * b}
+
+    class Evaluator(_SolvedWithinEvaluator):  # task 0 always succeeds; tasks 1 and 2 earn their share of b
+        def evaluate(self, jobs):
+            return [dataclasses.replace(r, success=j.variant == targets[0], task_cost=earned[j.variant.parameters])
+                    for j, r in zip(jobs, super().evaluate(jobs))]
+
+    config = dict(method="shaped", budget=300, seed=0, s_init="best", tensor_share=0.3, s_generations=2, l_generations=1,
+                  sigma_w=0.5, escape="none_solved", escape_sigma=3.0)
+    for share, sigmas in ((0.0, [0.5, 0.5, 0.5]), (0.1, [0.5, 3.0, 0.5])):
+        evaluator = Evaluator(repair(sources.source_weights[1])[0], radius=1e12)
+        learner = TransferLearner(targets, LearnConfig(**config, escape_unrewarded=share), sources)
+        while learner._tensor_stage:
+            learner.step(evaluator)
+        assert not learner._escaping and learner.best_success.tolist() == [True, False, False]
+        assert [es.sigma for es in learner.es] == sigmas, share
+        if share:
+            learner.best_task_cost[1] = -0.5 * b  # an offer that wins on task 1 and earns half of b: shaped
+            learner._restart_w_search(1)
+            assert learner._isotropic == set() and learner.es[1].sigma == 0.5
+            learner.best_task_cost[2] = 0.0  # one on task 2 that earns nothing: isotropic
+            learner._restart_w_search(2)
+            assert learner._isotropic == {2} and learner.es[2].sigma == 3.0
+            assert learner.run(evaluator).rollouts_used == 300
+    reach = TransferLearner(target_variants("reach", 1), LearnConfig(**config, escape_unrewarded=1.0), sources)
+    reach.best_task_cost[0] = 0.0
+    assert not reach._escapes(0)
+    with pytest.raises(ValueError, match="escape_unrewarded refines escape"):
+        LearnConfig(method="shaped", s_init="best", tensor_share=0.5, escape_unrewarded=0.1)
+    with pytest.raises(ValueError, match="escape_unrewarded is a share"):
+        LearnConfig(method="shaped", s_init="best", tensor_share=0.5, escape="none_solved", escape_unrewarded=2.0)
+
+
 class _PerTargetDistanceEvaluator(_DistanceEvaluator):
     """Cost = squared distance of W to a goal policy per target variant (keyed by its parameters), all of it
     task cost, or (``effort_only`` variants) all of it action cost: a task on which no policy earns anything."""

@@ -201,8 +201,8 @@ class ProcessPoolEvaluator:
         ``calls``, run in a worker with that worker's world as ``evaluator`` (``function`` must be importable:
         a module's top-level function); yields ``(index in calls, result)`` as the runs finish. The results are
         those of running each call in one process (same code, deterministic episodes); with no barrier per
-        generation and no rollouts shipped, a study's runs go about 1.2x faster on 2 workers (README,
-        "Benchmarks")."""
+        generation and no rollouts shipped, a study's runs went 1.10x and 1.17x faster on 2 workers
+        (``scripts/bench_study_runs.py``; README, "Benchmarks")."""
         self._runs_in_flight = True
         yield from self.pool.imap_unordered(_run_whole, [(i, function, args) for i, args in enumerate(calls)])
         self._runs_in_flight = False

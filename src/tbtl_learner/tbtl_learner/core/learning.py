@@ -33,7 +33,9 @@ rollouts, by one of the methods of paper Sec. 4.2:
   pick misleads has starts elsewhere, whose successes share_solved then hands on; with ``escape`` (ours)
   ``"unsolved"`` a W search that starts at the switch from the Tensor stage, or restarts from an offer, from an
   incumbent that fails explores W isotropically at ``escape_sigma`` (no shape: the latent skills did not lead to
-  the task), with ``"none_solved"`` only in a run where no task succeeds at the switch;
+  the task), with ``"none_solved"`` only in a run where no task succeeds at the switch, and with
+  ``escape_unrewarded`` also, in any run, a failing catch task whose incumbent earns under that share of the catch
+  reward b (the latent skills led it nowhere near the cup);
 * ``mtl``: constructive multi-task learning of the *source* tasks (Sec. 3.3): the factors G, U1,
   U2, U3 of their Tucker factorisation (initialised by HOSVD) are searched together, every
   candidate multiplied out (Eq. 5) and rolled out on every task, with L1 on U3 and L2 on the
@@ -136,6 +138,8 @@ class LearnConfig:
     escape: str = "off"  # ours: "unsolved": a W search (re)started after the Tensor stage from a failing incumbent
     # explores W isotropically; "none_solved": the same, only in a run where no task succeeds at the switch
     escape_sigma: float = 1.0  # ours, escape: that search's sigma0 (Scratch's and Direct's sigma_w)
+    escape_unrewarded: float = 0.0  # ours, escape: also a failing catch task whose incumbent's catch term earns under
+    # this share of the family's reward b (0: none), in any run
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -164,6 +168,10 @@ class LearnConfig:
             raise ValueError(f"hedge_starts replaces some picks of s_init=best, not s_init={self.s_init}")
         if self.escape not in ("off", "unsolved", "none_solved"):
             raise ValueError(f"escape must be off, unsolved or none_solved, got {self.escape!r}")
+        if not 0.0 <= self.escape_unrewarded <= 1.0:
+            raise ValueError(f"escape_unrewarded is a share of the catch reward in [0, 1], got {self.escape_unrewarded}")
+        if self.escape_unrewarded and self.escape == "off":
+            raise ValueError("escape_unrewarded refines escape: set escape to unsolved or none_solved")
         if self.escape != "off" and not (self.method == "shaped" and self.tensor_share > 0):
             raise ValueError("escape acts at the switch from Tensor's stage to the W search (shaped with "
                              f"tensor_share > 0), not {self.method} with tensor_share {self.tensor_share}")
@@ -237,6 +245,7 @@ class TransferLearner:
         self.best_weights = [pc.default.copy() for _ in range(T)]
         self.best_success = np.zeros(T, dtype=bool)
         self.best_in_cup = np.zeros(T, dtype=bool)
+        self.best_task_cost = np.full(T, np.nan)  # the task cost (catch term) of each incumbent
         self.total_cost = 0.0
         self.task_total_cost = np.zeros(T)  # the part of total_cost spent on each task's rollouts
         self.task_rollouts = np.zeros(T, dtype=int)
@@ -558,7 +567,7 @@ class TransferLearner:
         for (e, c, t, w, excess), result in zip(owners, results):
             j, objective = self._record(t, w, result)
             costs.append(j)
-            if e is None:
+            if e is None:  # an offer: it won if _record made its very array task t's incumbent
                 won += [t] if self.best_weights[t] is w else []
             else:
                 fitness[e][c] += objective + excess + pc.weight_penalty(w, cfg.weight_decay)
@@ -588,12 +597,20 @@ class TransferLearner:
         self._offered.update(offers)
         return offers
 
+    def _escapes(self, t: int) -> bool:
+        """escape: task t's W search is isotropic at escape_sigma: its incumbent fails, and the run escapes
+        (``escape``) or the incumbent earns under ``escape_unrewarded`` of its catch reward b."""
+        if self.best_success[t]:
+            return False
+        spec, share = self.targets[t].spec, self.config.escape_unrewarded
+        return self._escaping or bool(share and spec.b1 and self.best_task_cost[t] > -share * spec.b)
+
     def _restart_w_search(self, t: int) -> None:
         """Task t's W search starts again (a new ES) from its incumbent, an offer that beat it (share_solved); with
-        escape (in a run that escapes) isotropic at escape_sigma if that incumbent fails, else shaped."""
+        escape isotropic at escape_sigma if that incumbent escapes (:meth:`_escapes`), else shaped."""
         self.reference[t] = self.best_weights[t].copy()
-        if self._escaping:
-            (self._isotropic.discard if self.best_success[t] else self._isotropic.add)(t)
+        if self.config.escape != "off":
+            (self._isotropic.add if self._escapes(t) else self._isotropic.discard)(t)
         self.es[t] = self._new_w_search(self._w_sigma(t))
         if t in self._own_es:
             self._own_es[t] = self.es[t]
@@ -621,6 +638,7 @@ class TransferLearner:
             self.best_objective[t], self.best_cost[t] = objective, j
             self.best_weights[t], self.best_success[t] = w, bool(result.success)
             self.best_in_cup[t] = bool(getattr(result, "in_cup_at_end", False))
+            self.best_task_cost[t] = float(result.task_cost)
         return j, objective
 
     def _account(self, costs: list[float | None]) -> float:
@@ -708,8 +726,8 @@ class TransferLearner:
             self._tensor_stage = False
             escape = self.config.escape
             self._escaping = escape == "unsolved" or (escape == "none_solved" and not self.best_success.any())
-            if self._escaping:  # the failing incumbents' searches leave the latent skills' shape
-                self._isotropic = {t for t in range(len(self.targets)) if not self.best_success[t] and t not in self._own_es}
+            if escape != "off":  # the escaping incumbents' searches leave the latent skills' shape
+                self._isotropic = {t for t in range(len(self.targets)) if self._escapes(t) and t not in self._own_es}
             self.phase = "w"
             self._start_phase()
             return
@@ -757,6 +775,7 @@ class TransferLearner:
         learner.__dict__.setdefault("_offered", set())  # a checkpoint from before share_solved
         learner.__dict__.setdefault("_isotropic", set())  # ... before escape
         learner.__dict__.setdefault("_escaping", False)
+        learner.__dict__.setdefault("best_task_cost", np.full(len(learner.targets), np.nan))  # ... escape_unrewarded
         if not hasattr(learner, "_own_es"):
             raise ValueError(f"{path} is a checkpoint of an older tbtl (before Shaped's guard); it cannot "
                              "resume here: remove it to start the run again")
