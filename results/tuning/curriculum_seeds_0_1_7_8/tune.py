@@ -14,6 +14,9 @@ from tbtl_learner.ros.evaluators import make_evaluator
 from tbtl_learner.study.curriculum import curriculum
 from tbtl_learner.study.schema import FULL, METHODS
 
+# SHAPED_OPTIONS as this record ran them: before escape_unrewarded (../shaped_unrewarded_seeds_0_1_7_11)
+SHAPED_OPTIONS = {**SHAPED_OPTIONS, "escape_unrewarded": 0.0}
+
 HERE = Path(__file__).parent
 VARIANTS = ("shaped", "tensor_best", "tensor")  # study method labels (schema.METHODS)
 # Shaped with LearnConfig.focus_unsolved (2026-12-18): its W search pauses the solved targets while some fail. The

@@ -13,6 +13,9 @@ from pathlib import Path
 from tbtl_learner.core.learning import SHAPED_OPTIONS
 from tbtl_learner.study.tuning import tune
 
+# SHAPED_OPTIONS as this record ran them: before escape_unrewarded (../shaped_unrewarded_seeds_0_1_7_11)
+SHAPED_OPTIONS = {**SHAPED_OPTIONS, "escape_unrewarded": 0.0}
+
 HERE = Path(__file__).parent
 
 if __name__ == "__main__":

@@ -20,7 +20,8 @@ SEEDS = (0, 1, 7, 8, 9, 10, 11)
 CATCH_PAIRS = tuple((source, target) for target in FAMILIES if target != "reach" for source in FAMILIES)
 
 if __name__ == "__main__":
-    tune(HERE, {"check": ("shaped", dict(SHAPED_OPTIONS))}, seeds=(10,), pairs=(("cast", "throw"),))
+    # check: SHAPED_OPTIONS as they were before this record (escape_unrewarded 0)
+    tune(HERE, {"check": ("shaped", {**SHAPED_OPTIONS, "escape_unrewarded": 0.0})}, seeds=(10,), pairs=(("cast", "throw"),))
     tune(HERE, {"unrewarded10": ("shaped", {**SHAPED_OPTIONS, "escape_unrewarded": 0.1}),
                 "unrewarded50": ("shaped", {**SHAPED_OPTIONS, "escape_unrewarded": 0.5})},
          seeds=SEEDS, pairs=CATCH_PAIRS)

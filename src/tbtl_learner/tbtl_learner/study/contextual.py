@@ -42,7 +42,8 @@ FINE_TUNE = "shaped"  # the zero-shot policies are fine-tuned by Shaped's W sear
 # with it: results/tuning/contextual_share_solved, not adopted); no pick, so no hedged starts; no Tensor stage, so
 # no escape from it
 FINE_TUNE_OPTIONS = {**SHAPED_OPTIONS, "s_init": "given", "tensor_share": 0.0, "guard": False, "focus_unsolved": True,
-                     "share_solved": False, "hedge_starts": False, "escape": "off"}
+                     "share_solved": False, "hedge_starts": False, "escape": "off",
+                     "escape_unrewarded": 0.0}
 
 
 def first_at(history, share: float = 0.9) -> int | None:
