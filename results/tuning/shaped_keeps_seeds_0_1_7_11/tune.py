@@ -1,0 +1,23 @@
+"""Shaped (ours) with LearnConfig.escape_keeps ("keeps": an escaping task's W search stays isotropic at escape_sigma
+when an offer wins there but fails, until the task's incumbent succeeds), on top of SHAPED_OPTIONS (escape
+none_solved, escape_unrewarded 0.5), on the 12 pairs with a catch target, seeds 0, 1 and 7-11 (targets 0-7 and
+28-47; the transfer study's seeds 2-6 take targets 8-27). SHAPED_OPTIONS as they are ("unrewarded50") and Scratch
+are the journals of ../shaped_unrewarded_seeds_0_1_7_11, ../shaped_escape_seeds_0_1, ../shaped_escape_seeds_7_11
+and ../shaped_guard_seeds_0_1.
+
+Run (after ``. scripts/setup.sh``): ``python results/tuning/shaped_keeps_seeds_0_1_7_11/tune.py``; it keeps a
+journal (runs.jsonl here) and resumes from it. Sources: the study's, cached in out/sources.
+"""
+
+from pathlib import Path
+
+from tbtl_learner.core.learning import SHAPED_OPTIONS
+from tbtl_learner.study.tuning import tune
+from tbtl_sim.core.families import FAMILIES
+
+HERE = Path(__file__).parent
+SEEDS = (0, 1, 7, 8, 9, 10, 11)
+CATCH_PAIRS = tuple((source, target) for target in FAMILIES if target != "reach" for source in FAMILIES)
+
+if __name__ == "__main__":
+    tune(HERE, {"keeps": ("shaped", {**SHAPED_OPTIONS, "escape_keeps": True})}, seeds=SEEDS, pairs=CATCH_PAIRS)
