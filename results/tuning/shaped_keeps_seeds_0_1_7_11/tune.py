@@ -5,8 +5,9 @@ none_solved, escape_unrewarded 0.5), on the 12 pairs with a catch target, seeds 
 are the journals of ../shaped_unrewarded_seeds_0_1_7_11, ../shaped_escape_seeds_0_1, ../shaped_escape_seeds_7_11
 and ../shaped_guard_seeds_0_1.
 
-Run (after ``. scripts/setup.sh``): ``python results/tuning/shaped_keeps_seeds_0_1_7_11/tune.py``; it keeps a
-journal (runs.jsonl here) and resumes from it. Sources: the study's, cached in out/sources.
+Run (after ``. scripts/setup.sh``, at commit b78a65c: escape_keeps was not adopted and was removed from the code after
+this record): ``python results/tuning/shaped_keeps_seeds_0_1_7_11/tune.py``; it keeps a journal (runs.jsonl here) and
+resumes from it. Sources: the study's, cached in out/sources.
 """
 
 from pathlib import Path

@@ -526,9 +526,8 @@ def test_escape_searches_the_failing_tasks_isotropically_at_escape_sigma_from_th
 def test_escape_unrewarded_also_escapes_a_failing_catch_task_whose_incumbent_earns_under_its_share_of_b():
     """escape_unrewarded (ours): in a run where a task succeeds at the switch (so none_solved alone does not
     escape), a failing throw task whose incumbent's catch term earns 5% of b (under 10%) explores isotropically at
-    escape_sigma, one that earns 50% keeps the shaped search; a restart follows the new incumbent's reward (with
-    escape_keeps an escaping task stays isotropic through it until it succeeds). At 0 nothing escapes in that run.
-    Reach (no catch term) never escapes by it."""
+    escape_sigma, one that earns 50% keeps the shaped search; a restart follows the new incumbent's reward. At 0
+    nothing escapes in that run. Reach (no catch term) never escapes by it."""
     sources = imitation_sources("reach", 4)
     targets = target_variants("throw", 3)
     b = targets[0].spec.b
@@ -541,22 +540,14 @@ def test_escape_unrewarded_also_escapes_a_failing_catch_task_whose_incumbent_ear
 
     config = dict(method="shaped", budget=300, seed=0, s_init="best", tensor_share=0.3, s_generations=2, l_generations=1,
                   sigma_w=0.5, escape="none_solved", escape_sigma=3.0)
-    for share, keeps, sigmas in ((0.0, False, [0.5, 0.5, 0.5]), (0.1, False, [0.5, 3.0, 0.5]),
-                                 (0.1, True, [0.5, 3.0, 0.5])):
+    for share, sigmas in ((0.0, [0.5, 0.5, 0.5]), (0.1, [0.5, 3.0, 0.5])):
         evaluator = Evaluator(repair(sources.source_weights[1])[0], radius=1e12)
-        learner = TransferLearner(targets, LearnConfig(**config, escape_unrewarded=share, escape_keeps=keeps), sources)
+        learner = TransferLearner(targets, LearnConfig(**config, escape_unrewarded=share), sources)
         while learner._tensor_stage:
             learner.step(evaluator)
         assert not learner._escaping and learner.best_success.tolist() == [True, False, False]
         assert [es.sigma for es in learner.es] == sigmas, share
-        if keeps:
-            learner.best_task_cost[1] = -0.5 * b  # an offer that wins on task 1 and earns half of b: still isotropic
-            learner._restart_w_search(1)
-            assert learner._isotropic == {1} and learner.es[1].sigma == 3.0
-            learner.best_success[1] = True  # one that succeeds there: shaped
-            learner._restart_w_search(1)
-            assert learner._isotropic == set() and learner.es[1].sigma == 0.5
-        elif share:
+        if share:
             learner.best_task_cost[1] = -0.5 * b  # an offer that wins on task 1 and earns half of b: shaped
             learner._restart_w_search(1)
             assert learner._isotropic == set() and learner.es[1].sigma == 0.5
@@ -567,7 +558,7 @@ def test_escape_unrewarded_also_escapes_a_failing_catch_task_whose_incumbent_ear
     reach = TransferLearner(target_variants("reach", 1), LearnConfig(**config, escape_unrewarded=1.0), sources)
     reach.best_task_cost[0] = 0.0
     assert not reach._escapes(0)
-    with pytest.raises(ValueError, match="escape_unrewarded and escape_keeps refine escape"):
+    with pytest.raises(ValueError, match="escape_unrewarded refines escape"):
         LearnConfig(method="shaped", s_init="best", tensor_share=0.5, escape_unrewarded=0.1)
     with pytest.raises(ValueError, match="escape_unrewarded is a share"):
         LearnConfig(method="shaped", s_init="best", tensor_share=0.5, escape="none_solved", escape_unrewarded=2.0)

@@ -142,8 +142,6 @@ class LearnConfig:
     escape_sigma: float = 1.0  # ours, escape: that search's sigma0 (Scratch's and Direct's sigma_w)
     escape_unrewarded: float = 0.0  # ours, escape: also a failing catch task whose incumbent's catch term earns under
     # this share of the family's reward b (0: none), in any run
-    escape_keeps: bool = False  # ours, escape: an escaping task's search stays isotropic when an offer that fails there
-    # wins (its restart), until its incumbent succeeds
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -174,8 +172,8 @@ class LearnConfig:
             raise ValueError(f"escape must be off, unsolved or none_solved, got {self.escape!r}")
         if not 0.0 <= self.escape_unrewarded <= 1.0:
             raise ValueError(f"escape_unrewarded is a share of the catch reward in [0, 1], got {self.escape_unrewarded}")
-        if (self.escape_unrewarded or self.escape_keeps) and self.escape == "off":
-            raise ValueError("escape_unrewarded and escape_keeps refine escape: set escape to unsolved or none_solved")
+        if self.escape_unrewarded and self.escape == "off":
+            raise ValueError("escape_unrewarded refines escape: set escape to unsolved or none_solved")
         if self.escape != "off" and not (self.method == "shaped" and self.tensor_share > 0):
             raise ValueError("escape acts at the switch from Tensor's stage to the W search (shaped with "
                              f"tensor_share > 0), not {self.method} with tensor_share {self.tensor_share}")
@@ -603,12 +601,9 @@ class TransferLearner:
 
     def _escapes(self, t: int) -> bool:
         """escape: task t's W search is isotropic at escape_sigma: its incumbent fails, and the run escapes
-        (``escape``) or the incumbent earns under ``escape_unrewarded`` of its catch reward b, or (``escape_keeps``)
-        it escapes already."""
+        (``escape``) or the incumbent earns under ``escape_unrewarded`` of its catch reward b."""
         if self.best_success[t]:
             return False
-        if self.config.escape_keeps and t in self._isotropic:
-            return True
         spec, share = self.targets[t].spec, self.config.escape_unrewarded
         return self._escaping or bool(share and spec.b1 and self.best_task_cost[t] > -share * spec.b)
 
