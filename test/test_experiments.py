@@ -9,6 +9,7 @@ from ros_support import new_domain_id
 
 from tbtl_learner.core.artifacts import load_contextual, load_library
 from tbtl_learner.study.cli import main
+from tbtl_learner.study.contextual import FINE_TUNE_STARTS
 from tbtl_learner.study.schema import QUICK, TRANSFER_METHODS, seed_targets
 from tbtl_learner.study.sweep import SWEEP_PAIRS
 from tbtl_sim.core.families import FAMILIES
@@ -61,7 +62,9 @@ def test_quick_study_runs_every_pair_and_method_and_writes_the_report(tmp_path, 
         assert f["selection"]["rollouts"] == 2 * 3 * QUICK.sources and len(f["groups"]) == QUICK.contextual_variants
         assert tuple(f["selection"]["sets"]) == ("imitation", "refined")  # both sets fitted, the better kept
         assert f["policy_set"] in f["selection"]["sets"]
-        assert load_contextual(tmp_path / f"contextual_{family}.npz").family == family
+        saved = load_contextual(tmp_path / f"contextual_{family}.npz")
+        assert saved.family == family and saved.neighbours.shape[:2] == (2, QUICK.sources)  # both sets, for starts_for
+    assert contextual["fine_tune_starts"] == FINE_TUNE_STARTS
     library = json.loads((tmp_path / "library.json").read_text())  # the lifelong library, leave one family out
     assert [g["version"] for g in library["growth"]] == [1, 2, 3, 4]
     assert {r["target"] for r in library["runs"]} == set(FAMILIES) and all(

@@ -5,14 +5,11 @@ run)."""
 
 from pathlib import Path
 
-from tbtl_learner.study.tuning import journal, pair_table
+from tbtl_learner.study.tuning import escape_baselines, journal, pair_table
 
 HERE = Path(__file__).parent
 TUNING = HERE.parent
-none3 = journal(TUNING / "shaped_escape_seeds_0_1", ("escape_none3",)) + journal(TUNING / "shaped_escape_seeds_7_11",
-                                                                                 ("escape_none3",))
-scratch = journal(TUNING / "shaped_guard_seeds_0_1", ("scratch",)) + journal(TUNING / "shaped_escape_seeds_7_11",
-                                                                             ("scratch",))
+none3, scratch = escape_baselines(TUNING)
 variants = ("unrewarded50", "keeps")
 reach = [{**r, "variant": v} for r in none3 if r["target"] == "reach" for v in variants]
 rows = journal(TUNING / "shaped_unrewarded_seeds_0_1_7_11", ("unrewarded50",)) + journal(HERE, ("keeps",))

@@ -13,12 +13,9 @@ resumes from it. Sources: the study's, cached in out/sources.
 from pathlib import Path
 
 from tbtl_learner.core.learning import SHAPED_OPTIONS
-from tbtl_learner.study.tuning import tune
-from tbtl_sim.core.families import FAMILIES
+from tbtl_learner.study.tuning import CATCH_PAIRS, ESCAPE_SEEDS, tune
 
 HERE = Path(__file__).parent
-SEEDS = (0, 1, 7, 8, 9, 10, 11)
-CATCH_PAIRS = tuple((source, target) for target in FAMILIES if target != "reach" for source in FAMILIES)
 
 if __name__ == "__main__":
-    tune(HERE, {"keeps": ("shaped", {**SHAPED_OPTIONS, "escape_keeps": True})}, seeds=SEEDS, pairs=CATCH_PAIRS)
+    tune(HERE, {"keeps": ("shaped", {**SHAPED_OPTIONS, "escape_keeps": True})}, seeds=ESCAPE_SEEDS, pairs=CATCH_PAIRS)

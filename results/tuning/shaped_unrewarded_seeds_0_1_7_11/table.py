@@ -5,13 +5,10 @@ escape_none3's runs (no catch term there: the option cannot act, so they were no
 
 from pathlib import Path
 
-from tbtl_learner.study.tuning import journal, pair_table
+from tbtl_learner.study.tuning import escape_baselines, journal, pair_table
 
 HERE = Path(__file__).parent
-before = (journal(HERE.parent / "shaped_escape_seeds_0_1", ("escape_none3",))
-          + journal(HERE.parent / "shaped_escape_seeds_7_11", ("escape_none3",)))
-scratch = journal(HERE.parent / "shaped_guard_seeds_0_1", ("scratch",)) + journal(HERE.parent / "shaped_escape_seeds_7_11",
-                                                                                 ("scratch",))
+before, scratch = escape_baselines(HERE.parent)
 variants = ("unrewarded10", "unrewarded50")
 reach = [{**r, "variant": v} for r in before if r["target"] == "reach" for v in variants]
 print(pair_table(before + scratch + journal(HERE, variants) + reach, ("escape_none3", *variants)))

@@ -12,16 +12,13 @@ journal (runs.jsonl here) and resumes from it. Sources: the study's, cached in o
 from pathlib import Path
 
 from tbtl_learner.core.learning import SHAPED_OPTIONS
-from tbtl_learner.study.tuning import tune
-from tbtl_sim.core.families import FAMILIES
+from tbtl_learner.study.tuning import CATCH_PAIRS, ESCAPE_SEEDS, tune
 
 HERE = Path(__file__).parent
-SEEDS = (0, 1, 7, 8, 9, 10, 11)
-CATCH_PAIRS = tuple((source, target) for target in FAMILIES if target != "reach" for source in FAMILIES)
 
 if __name__ == "__main__":
     # check: SHAPED_OPTIONS as they were before this record (escape_unrewarded 0)
     tune(HERE, {"check": ("shaped", {**SHAPED_OPTIONS, "escape_unrewarded": 0.0})}, seeds=(10,), pairs=(("cast", "throw"),))
     tune(HERE, {"unrewarded10": ("shaped", {**SHAPED_OPTIONS, "escape_unrewarded": 0.1}),
                 "unrewarded50": ("shaped", {**SHAPED_OPTIONS, "escape_unrewarded": 0.5})},
-         seeds=SEEDS, pairs=CATCH_PAIRS)
+         seeds=ESCAPE_SEEDS, pairs=CATCH_PAIRS)

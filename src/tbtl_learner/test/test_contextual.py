@@ -130,10 +130,37 @@ def test_of_two_policy_sets_for_the_same_tasks_the_one_the_left_out_tasks_confir
         unseen = target_variants("reach", 3)
         assert np.allclose(contextual.weights_for(unseen), [linear_policy(v) for v in unseen], atol=2e-3)
         assert set(contextual.selection["sets"]) == {"rough", "smooth"}
+        assert np.array_equal(contextual.neighbours[0], contextual.search_weights)  # the chosen set first
+        assert np.allclose(contextual.neighbours[1], ((rough - RBF_PD.default) / RBF_PD.row_scales).reshape(12, -1))
         assert contextual.selection["sets"]["rough"]["linear"]["loo_success"] == 0.0
         assert evaluator.jobs == 2 * 3 * 12 == contextual.selection["rollouts"]
     with pytest.raises(ValueError, match="at least one set"):
         fit_contextual_sets("reach", variants, {}, _MatchEvaluator(linear_policy))
+
+
+def test_starts_for_gives_w_of_c_then_the_nearest_learned_tasks_policies_each_set_in_turn(tmp_path):
+    """Three learned reach tasks at x = -0.5, 0, 0.5 (normalised 0, 0.5, 1), two policy sets A (chosen) and B; a
+    variant at x = 0.1 (normalised 0.6) is nearest to task 1, then 2, then 0. Nearest regression: W(c) is A's
+    task 1, so the starts are A1, B1, A2, B2, A0 (A1 not twice); saved and loaded, the same."""
+    from tbtl_learner.core.contextual import ContextualWeights
+
+    learned = [TaskVariant("reach", (x, 0.0)) for x in (-0.5, 0.0, 0.5)]
+    sets = np.zeros((2, 3, RBF_PD.default.size))
+    sets[0, :, 0] = [0.1, 0.2, 0.3]  # A: Theta[0, 0] of 0.1, 0.2, 0.3 search units
+    sets[1, :, 0] = [-0.1, -0.2, -0.3]  # B
+    contextual = ContextualWeights("reach", "nearest", normalised_parameters("reach", learned), sets[0],
+                                   neighbours=sets)
+    query = [TaskVariant("reach", (0.1, 0.0))]
+    theta = contextual.starts_for(query, 5)[0, :, 0, 0] - RBF_PD.default[0, 0]
+    assert np.allclose(theta / RBF_PD.row_scales[0, 0], [0.2, -0.2, 0.3, -0.3, 0.1])
+    assert np.array_equal(contextual.starts_for(query, 1)[:, 0], contextual.weights_for(query))
+    loaded = load_contextual(save_contextual(contextual, tmp_path / "c.npz"))
+    assert np.array_equal(loaded.starts_for(query, 6), contextual.starts_for(query, 6))
+    with pytest.raises(ValueError, match="7 starts asked, but the 2 policy set"):
+        contextual.starts_for(query, 7)
+    alone = ContextualWeights("reach", "nearest", contextual.parameters, sets[0])  # no other set: A's alone
+    assert np.allclose((alone.starts_for(query, 3)[0, :, 0, 0] - RBF_PD.default[0, 0]) / RBF_PD.row_scales[0, 0],
+                       [0.2, 0.3, 0.1])
 
 
 class _ScriptedEvaluator:

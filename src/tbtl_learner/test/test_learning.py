@@ -326,6 +326,39 @@ class _SolvedWithinEvaluator(_DistanceEvaluator):
             super().evaluate(jobs), (float((((j.weights - self.goal) / RBF_PD.row_scales) ** 2).sum()) for j in jobs))]
 
 
+def test_several_given_starts_are_tried_in_rounds_while_a_task_fails_and_its_search_starts_from_the_best():
+    """s_init=given with n starts per task (e.g. W(c), then the nearest learned tasks' policies): the first round rolls
+    out every task's first start; each later round one rollout of the next start of each task that still fails, until
+    it succeeds or has none left; then each task's W search starts from the best start it tried. With one start per
+    task it is the single given start, to the bit."""
+    sources = imitation_sources("reach", 4)
+    targets = target_variants("reach", 3)
+    goal = default_weights()
+    near, off, far = goal.copy(), goal.copy(), goal.copy()
+    near[:26] += 0.3 * RBF_PD.row_scales[:26]  # squared distance 4.68 in search units: solved (radius 10)
+    off[:26] += 0.5 * RBF_PD.row_scales[:26]  # 13: fails
+    far[:26] += 1.0 * RBF_PD.row_scales[:26]  # 52: fails
+    starts = np.array([[near, far, far], [far, off, near], [far, off, far]])  # T x n x D x A
+    evaluator = _SolvedWithinEvaluator(goal, radius=10.0)
+    config = dict(method="shaped", budget=200, seed=0, s_init="given", sigma_w=0.3)
+    learner = TransferLearner(targets, LearnConfig(**config), sources, start_weights=starts)
+    per_round = []
+    while learner.phase == "pick":
+        before = learner.task_rollouts.copy()
+        learner.step(evaluator)
+        per_round.append((learner.task_rollouts - before).tolist())
+    assert per_round == [[1, 1, 1], [0, 1, 1], [0, 1, 1]]  # task 1 solved by its third start; task 2 never
+    assert learner.best_success.tolist() == [True, True, False] and learner.rollouts_used == 7
+    assert [np.array_equal(r, w) for r, w in zip(learner.reference, (near, near, off))] == [True] * 3
+    assert learner.phase == "w"
+    one = TransferLearner(targets, LearnConfig(**config), sources, start_weights=starts[:, :1])
+    single = TransferLearner(targets, LearnConfig(**config), sources, start_weights=starts[:, 0])
+    assert one.run(evaluator).total_cost == single.run(evaluator).total_cost
+    assert np.array_equal(one.result().weights, single.result().weights)
+    with pytest.raises(ValueError, match=r"start_weights of shape \(3, 28, 2\) or \(T, n, 28, 2\)"):
+        TransferLearner(targets, LearnConfig(**config), sources, start_weights=starts[:2])
+
+
 def test_focus_unsolved_pauses_the_searches_of_solved_tasks_until_every_task_is_solved():
     """focus_unsolved: from given starts of which the first already succeeds, every generation's rollouts go to
     the unsolved task (the solved one's ES is not asked, its incumbent kept), and once both succeed both search

@@ -106,7 +106,8 @@ def save_contextual(weights: ContextualWeights, path: str | Path) -> Path:
     return save_npz(path, {"kind": "contextual_weights", "family": weights.family, "regression": weights.regression,
                            "ridge": weights.ridge, "length_scale": weights.length_scale, "policy": weights.policy,
                            "selection": weights.selection},
-                    parameters=weights.parameters, search_weights=weights.search_weights)
+                    parameters=weights.parameters, search_weights=weights.search_weights,
+                    **({} if weights.neighbours is None else {"neighbours": weights.neighbours}))
 
 
 def load_contextual(path: str | Path) -> ContextualWeights:
@@ -117,9 +118,13 @@ def load_contextual(path: str | Path) -> ContextualWeights:
         raise ValueError(f"{path}: 'parameters' (P x n) and 'search_weights' (P x m) must be finite and match")
     if metadata.get("regression") not in REGRESSIONS:
         raise ValueError(f"{path}: unknown regression {metadata.get('regression')!r}")
+    neighbours = arrays.get("neighbours")  # absent before fine-tuning took several starts (2026-12-18)
+    if neighbours is not None and (neighbours.ndim != 3 or neighbours.shape[1:] != y.shape or not np.array_equal(
+            neighbours[0], y) or not np.isfinite(neighbours).all()):
+        raise ValueError(f"{path}: 'neighbours' must be finite S x P x m policy sets, 'search_weights' the first")
     return ContextualWeights(metadata["family"], metadata["regression"], c, y, float(metadata["ridge"]),
                              float(metadata["length_scale"]), metadata.get("policy", "rbf_pd"),
-                             metadata.get("selection", {}))
+                             metadata.get("selection", {}), neighbours)
 
 
 def save_library(library: SkillLibrary, path: str | Path) -> Path:

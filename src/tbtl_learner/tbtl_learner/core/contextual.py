@@ -99,6 +99,8 @@ class ContextualWeights:
     length_scale: float = 0.0
     policy: str = "rbf_pd"
     selection: dict = field(default_factory=dict)  # the selection rule's numbers per candidate
+    # S x P x (D A): every policy set offered for the learned tasks (this one's first), the starts of starts_for
+    neighbours: np.ndarray | None = None
 
     def weights_for(self, variants: list[TaskVariant]) -> np.ndarray:
         """Zero-shot policies W(c) (V x D x A) for variants of the family (repaired to stable gains)."""
@@ -109,6 +111,30 @@ class ContextualWeights:
         queries = normalised_parameters(self.family, variants)
         flat = _predict(self.regression, self.parameters, self.search_weights, queries, self.ridge, self.length_scale)
         return np.array([pc.repair(pc.default + pc.row_scales * z.reshape(pc.shape))[0] for z in flat])
+
+    def starts_for(self, variants: list[TaskVariant], count: int) -> np.ndarray:
+        """``count`` starts per variant (V x count x D x A) for fine-tuning: W(c) first, then the learned policies of
+        the nearest learned tasks, nearest first, each task's policy sets in turn (this one's first; ``neighbours``),
+        skipping a policy equal to W(c) (the nearest task's, for the nearest regression)."""
+        if count < 1:
+            raise ValueError(f"count must be >= 1 start per variant, got {count}")
+        pc = policy_class(self.policy)
+        sets = self.search_weights[None] if self.neighbours is None else self.neighbours
+        zero_shot = self.weights_for(variants)
+        distances = ((normalised_parameters(self.family, variants)[:, None, :] - self.parameters[None]) ** 2).sum(-1)
+        starts = []
+        for w, order in zip(zero_shot, distances.argsort(axis=1, kind="stable")):
+            chosen = [w]
+            for p in order:
+                chosen += [start for start in (pc.repair(pc.default + pc.row_scales * z.reshape(pc.shape))[0]
+                                               for z in sets[:, p]) if not np.array_equal(start, w)]
+                if len(chosen) >= count:
+                    break
+            if len(chosen) < count:
+                raise ValueError(f"{count} starts asked, but the {sets.shape[0]} policy set(s) of {sets.shape[1]} "
+                                 f"learned tasks give {len(chosen)}")
+            starts.append(chosen[:count])
+        return np.array(starts)
 
 
 def fit_contextual(family_name: str, variants: list[TaskVariant], weights: np.ndarray, evaluator: Evaluator,
@@ -156,6 +182,8 @@ def fit_contextual_sets(family_name: str, variants: list[TaskVariant], policy_se
 
     best = min(fits, key=score)
     winner = fits[best]
+    winner.neighbours = np.stack([fits[best].search_weights] + [fit.search_weights for name, fit in fits.items()
+                                                                 if name != best])
     winner.selection = {**winner.selection, "policy_set": best,
                         "sets": {name: fit.selection["candidates"] for name, fit in fits.items()},
                         "rollouts": sum(fit.selection["rollouts"] for fit in fits.values())}

@@ -123,7 +123,8 @@ class LearnConfig:
     l_generations: int = 3  # generations of a phase on L
     s_init: str = "random"  # matrix/tensor/direct: "random" source (Algorithm 1) or the "best" source per target;
     # direct also "own": target t starts from source t (refining sources on their own tasks);
-    # direct and shaped also "given": from the start_weights handed to the learner (e.g. contextual weights)
+    # direct and shaped also "given": from the start_weights handed to the learner (e.g. contextual weights; several
+    # per target are tried in rounds while the target fails)
     weight_decay: float = 1e-3
     latent_init_scale: float = 0.3  # latent: std of the random L, in row-scale units
     sigma_f: float = 0.1  # mtl: sigma0 on the factors, in units of each factor's initial spread
@@ -225,7 +226,9 @@ class LearnResult:
 
 class TransferLearner:
     """Learns ``targets`` by ``config.method``; ``sources`` is needed by direct, matrix and tensor;
-    ``start_weights`` (T x D x A) by ``s_init="given"``."""
+    ``start_weights`` by ``s_init="given"``: T x D x A, or T x n x D x A (n starts per target: the first of each
+    target rolled out first, then in rounds of one rollout the next start of each target that still fails; its
+    W search from the best it tried)."""
 
     def __init__(self, targets: list[TaskVariant], config: LearnConfig, sources: LatentSkills | None = None,
                  start_weights: np.ndarray | None = None) -> None:
@@ -300,10 +303,14 @@ class TransferLearner:
                     raise ValueError(f"s_init=own needs one source per target; got {len(sources.source_weights)} "
                                      f"sources for {T} targets")
                 if config.s_init == "given":
-                    if start_weights is None or np.shape(start_weights) != (T, *pc.shape):
-                        raise ValueError(f"s_init=given needs start_weights of shape {(T, *pc.shape)}, got "
-                                         f"{None if start_weights is None else np.shape(start_weights)}")
-                    starts = np.asarray(start_weights, dtype=float)
+                    shape = None if start_weights is None else np.shape(start_weights)
+                    if shape not in ((T, *pc.shape),) and not (shape and len(shape) == 4 and shape[0] == T
+                                                                and shape[1] >= 1 and shape[2:] == pc.shape):
+                        raise ValueError(f"s_init=given needs start_weights of shape {(T, *pc.shape)} or (T, n, "
+                                         f"{', '.join(map(str, pc.shape))}) with T = {T}, got {shape}")
+                    given = np.asarray(start_weights, dtype=float).reshape(T, -1, *pc.shape)
+                    self._given_starts = [[pc.repair(w)[0] for w in task] for task in given]
+                    starts = given[:, 0]
                 else:
                     picks = (np.arange(T) if config.s_init == "own"
                              else self.rng.integers(len(sources.source_weights), size=T))
@@ -333,8 +340,11 @@ class TransferLearner:
             self._picked = np.asarray(choices if on_w else coefficients)
             self.phase = "pick"
         elif config.s_init == "given":
-            # One generation that rolls out each target's given start: its incumbent from the first rollout.
+            # Rounds of one rollout per target: each target's first given start, then, while it fails, its next
+            # (_next_given_round); its W search starts from the best of those it tried.
             self._choices = [[w] for w in self.reference]
+            self._given_tried = [[] for _ in range(T)]  # (pick fitness, start) of each start rolled out
+            self._given_round = 0
             self._picked = None
             self.phase = "pick"
         self._start_phase()
@@ -654,8 +664,8 @@ class TransferLearner:
 
     def _pick(self, evaluator: Evaluator) -> Progress:
         """s_init = best: every source (its task weights, or its policy for direct) on every target; each
-        target starts from the source with the lowest penalised cost. s_init = given: each target's given
-        start, rolled out once (its first incumbent)."""
+        target starts from the source with the lowest penalised cost. s_init = given: a round of the given
+        starts, one rollout per target (the first round: every target's first start, its first incumbent)."""
         cfg = self.config
         pc = self.policy_class
         jobs, policies = [], []
@@ -674,6 +684,8 @@ class TransferLearner:
             fitness[t, c] = objective + excess + pc.weight_penalty(w, cfg.weight_decay)
             if j is not None:
                 task_costs[t, c] = float(result.task_cost)
+            if self._picked is None:  # given
+                self._given_tried[t].append((fitness[t, c], w))
         if cfg.guard:  # the last choice is the default policy: taken where it does the task better than every source
             # (its task cost, not only its fitness: where no source earns any catch reward, the default's lower
             # action cost alone would win, and the sources' reconstructions are still the better start)
@@ -684,9 +696,11 @@ class TransferLearner:
         if cfg.hedge_starts:  # every second target from a random source (Algorithm 1's start) instead of its pick
             picks[1::2] = self.rng.integers(len(self._picked), size=len(picks[1::2]))
         on_w = cfg.method == "direct" or (cfg.method == "shaped" and not self._tensor_stage)
-        if self._picked is not None and on_w:  # given: each target keeps its start
+        if self._picked is None:  # given: each target from the best start it tried (so far)
+            self.reference = [min(tried, key=lambda pair: pair[0])[1].copy() for tried in self._given_tried]
+        elif on_w:
             self.reference = [pc.default.copy() if d else self._picked[j].copy() for j, d in zip(picks, self.from_default)]
-        elif self._picked is not None:
+        else:
             self.task_weights = self._picked[picks].copy()
             if self.from_default.any():
                 self._guard_tensor_stage()
@@ -695,9 +709,20 @@ class TransferLearner:
                             float(self.best_cost.min()), float(self.best_success.mean()),
                             self.best_cost.tolist(), self.best_success.tolist())
         self.history.append(progress)
-        self.phase = self._next_phase
-        self._start_phase()
+        if not (self._picked is None and self._next_given_round()):
+            self.phase = self._next_phase
+            self._start_phase()
         return progress
+
+    def _next_given_round(self) -> bool:
+        """s_init = given with several starts per target: the next round's choices, each failing target's next
+        start (cut to the budget left); False when there is none (every target succeeds or has tried them all)."""
+        self._given_round += 1
+        j = self._given_round
+        failing = [t for t, starts in enumerate(self._given_starts) if not self.best_success[t] and j < len(starts)]
+        failing = failing[:self.config.budget - self.rollouts_used]
+        self._choices = [[self._given_starts[t][j]] if t in failing else [] for t in range(len(self.targets))]
+        return bool(failing)
 
     def _guard_tensor_stage(self) -> None:
         """shaped with guard: the targets the default won leave the Tensor stage; each gets its own W search

@@ -6,13 +6,14 @@ the policy set and the regression chosen by its selection rule on the sources al
 variants are target variants no other experiment uses (variants 28 .. 28 + N - 1 of the family's 50;
 tuning used 0-7, the full scale 8-27). Zero-shot: each held-out variant's W(c) rolled out once.
 Fine-tuning, in groups of ``scale.targets`` variants, each group with the study's budget: Shaped's W
-search (ours, ``tensor_share`` 0) from the zero-shot policies (``s_init="given"``, whose first
-generation is those rollouts; with ``focus_unsolved`` the searches of tasks already solved pause while
-others are not) against Tensor (Algorithm 1, s from a random source) of the same family's (refined)
-sources. Reported per group: the rollouts until 90% of its tasks succeed (None if never), counted by
-rollout (:class:`TurnCounter`: a generation's rollouts taken in turn over the tasks, as optimisation
-benchmarks count evaluations to a target) and at generation ends (a generation of the W search is 16
-rollouts per task, so from a zero-shot start that count can only be 4 or >= 68). Written to
+search (ours, ``tensor_share`` 0) from ``FINE_TUNE_STARTS`` starts per task (``s_init="given"``: the zero-shot
+policy W(c) first, whose rollouts are the first generation, then, in rounds of one rollout per task that still
+fails, the policies of the nearest learned tasks; the W search from each task's best start; with
+``focus_unsolved`` the searches of tasks already solved pause while others are not) against Tensor (Algorithm 1,
+s from a random source) of the same family's (refined) sources. Reported per group: the rollouts until 90% of
+its tasks succeed (None if never), counted by rollout (:class:`TurnCounter`: a generation's rollouts taken in
+turn over the tasks, as optimisation benchmarks count evaluations to a target) and at generation ends (a round
+of starts is one rollout per failing task, a generation of the W search 16 per task). Written to
 ``<out>/contextual.json`` with the fitted weights (``contextual_<family>.npz``).
 """
 
@@ -44,6 +45,9 @@ FINE_TUNE = "shaped"  # the zero-shot policies are fine-tuned by Shaped's W sear
 FINE_TUNE_OPTIONS = {**SHAPED_OPTIONS, "s_init": "given", "tensor_share": 0.0, "guard": False, "focus_unsolved": True,
                      "share_solved": False, "hedge_starts": False, "escape": "off",
                      "escape_unrewarded": 0.0}
+# starts per task (ContextualWeights.starts_for: W(c), then the nearest learned tasks' policies, tried in rounds while
+# the task fails): tuned on target variants 0-27 of BIC and casting (results/tuning/contextual_starts)
+FINE_TUNE_STARTS = 4
 
 
 def first_at(history, share: float = 0.9) -> int | None:
@@ -107,7 +111,7 @@ def contextual_study(scale: Scale, evaluator: Evaluator, out: Path, cache: str |
             group = {"variants": [v.named() for v in targets]}
             for method, config, starts in (
                     ("contextual", LearnConfig(method=FINE_TUNE, budget=scale.budget, seed=g, **FINE_TUNE_OPTIONS),
-                     zero_shot[start:start + scale.targets]),
+                     contextual.starts_for(targets, FINE_TUNE_STARTS)),
                     ("tensor", LearnConfig(method="tensor", budget=scale.budget, seed=g), None)):
                 counter = TurnCounter(evaluator, targets)
                 run = TransferLearner(targets, config, skills, start_weights=starts).run(counter)
@@ -128,7 +132,7 @@ def contextual_study(scale: Scale, evaluator: Evaluator, out: Path, cache: str |
                 f"{families[family]['zero_shot_success']:.0%} on {len(held)} held-out variants; rollouts to 90% "
                 f"from it {ours_90}, Tensor {tensor_90}")
     study = {"scale": scale.__dict__, "families": families, "fine_tune": FINE_TUNE,
-             "fine_tune_options": FINE_TUNE_OPTIONS, "budget": scale.budget,
+             "fine_tune_options": FINE_TUNE_OPTIONS, "fine_tune_starts": FINE_TUNE_STARTS, "budget": scale.budget,
              "wall_s": time.perf_counter() - started}
     (out / CONTEXTUAL_FILE).write_text(json.dumps(study))
     return study

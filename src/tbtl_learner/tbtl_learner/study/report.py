@@ -471,6 +471,16 @@ def library_section(folder: Path, transfer: dict) -> list[str]:
     return lines
 
 
+def _fine_tune_starts(study: dict) -> str:
+    """How the contextual study's fine-tuning started (its starts per task; 1 before 2026-12-18)."""
+    count = study.get("fine_tune_starts", 1)
+    if count == 1:
+        return "W(c) (its first generation is the zero-shot rollouts)"
+    return (f"{count} starts per task: W(c) first (its first generation is the zero-shot rollouts), then, while a task "
+            "fails, one rollout per round of the next of the policies of the nearest learned tasks (both policy sets "
+            "in turn, `ContextualWeights.starts_for`), the W search from each task's best start")
+
+
 def contextual_section(folder: Path) -> list[str]:
     """Contextual task weights: zero-shot success on held-out variants, then fine-tuning against Tensor."""
     path = folder / CONTEXTUAL_FILE
@@ -494,7 +504,7 @@ def contextual_section(folder: Path) -> list[str]:
              f"Zero-shot: W(c) of {n} held-out target variants per family (variants {HELD_OUT_FIRST}-"
              f"{HELD_OUT_FIRST + n - 1}, used by no other experiment) rolled out once. Fine-tuning: groups of "
              f"{study['scale']['targets']} of them, {budget} rollouts each, {LABELS[study['fine_tune']]}'s W search "
-             "(no Tensor stage) from W(c) (its first generation is the zero-shot rollouts) against Tensor "
+             f"(no Tensor stage) from {_fine_tune_starts(study)} against Tensor "
              f"(Algorithm 1, s from a random source of the family); rollouts until 90% of a group's tasks succeed, "
              f"{counted}. Fine-tuning options: {study.get('fine_tune_options', {})}. `python -m tbtl_learner.study "
              "contextual`.", "",

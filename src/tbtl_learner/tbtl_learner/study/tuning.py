@@ -5,8 +5,8 @@ LearnConfig options each), pairs and seeds and calls :func:`tune`, and a README 
 decision and its numbers. :func:`tune` keeps the folder's journal (``runs.jsonl``, one row per run) and
 resumes from it, so a record stopped half-way goes on where it stopped. The study's seeds
 (``FULL.seeds``) are refused: tuning on them would make the study's tests meaningless.
-:func:`contextual_fine_tuning` is the same for one option of the contextual study's fine-tuning, on its tuning
-variants.
+:func:`contextual_fine_tuning` is the same for one option (or the count of starts) of the contextual study's
+fine-tuning, on its tuning variants.
 """
 
 from __future__ import annotations
@@ -17,16 +17,19 @@ from pathlib import Path
 
 import numpy as np
 
-from tbtl_learner.core.artifacts import load_contextual, load_latent_skills
+from tbtl_learner.core.artifacts import load_latent_skills
+from tbtl_learner.core.contextual import fit_contextual_sets
 from tbtl_learner.core.learning import LearnConfig, TransferLearner
 from tbtl_learner.ros.evaluators import make_evaluator
 from tbtl_learner.study.contextual import FINE_TUNE, FINE_TUNE_OPTIONS, TurnCounter, first_at
 from tbtl_learner.study.schema import FULL, Scale, seed_targets, timed_learn
 from tbtl_learner.study.transfer import journal_rows, study_sources
 from tbtl_sim.core.families import FAMILIES
-from tbtl_sim.core.tasks import target_variants
+from tbtl_sim.core.tasks import source_variants, target_variants
 
 ALL_PAIRS = tuple((source, target) for target in FAMILIES for source in FAMILIES)
+CATCH_PAIRS = tuple(pair for pair in ALL_PAIRS if pair[1] != "reach")  # the 12 pairs whose target has a catch term
+ESCAPE_SEEDS = (0, 1, 7, 8, 9, 10, 11)  # every tuning seed: targets 0-7 and 28-47 (the study's seeds take 8-27)
 
 
 def tune(folder: Path, variants: dict[str, tuple[str, dict]], seeds: Iterable[int],
@@ -80,6 +83,16 @@ def journal(folder: Path, variants: Iterable[str] | None = None) -> list[dict]:
     return [r for r in rows if variants is None or r["variant"] in variants]
 
 
+def escape_baselines(tuning: Path) -> tuple[list[dict], list[dict]]:
+    """Over ESCAPE_SEEDS, from the journals under ``tuning``: Shaped with escape none_solved at sigma 3 and
+    escape_unrewarded 0 ("escape_none3"), and Scratch: the rows the records since then compare with."""
+    before = journal(tuning / "shaped_escape_seeds_0_1", ("escape_none3",)) + journal(
+        tuning / "shaped_escape_seeds_7_11", ("escape_none3",))
+    scratch = journal(tuning / "shaped_guard_seeds_0_1", ("scratch",)) + journal(
+        tuning / "shaped_escape_seeds_7_11", ("scratch",))
+    return before, scratch
+
+
 def pair_table(rows: list[dict], variants: Iterable[str]) -> str:
     """A record's table: per pair, success at the end / mean cost per rollout over its (seed, target) units for
     each variant and Scratch (variant ``scratch``, source ``-``); then per variant the pairs at >= 90% and the
@@ -110,34 +123,39 @@ def pair_table(rows: list[dict], variants: Iterable[str]) -> str:
     return "\n".join(lines)
 
 
-def contextual_fine_tuning(folder: Path, option: str, families: Iterable[str] = ("bic", "cast"),
-                           cache: Path = Path("out/sources"), results: Path = Path("results/study")) -> list[dict]:
-    """The contextual study's fine-tuning with ``option`` (a LearnConfig flag) off and on, on its tuning variants:
-    target variants 0-27 of each family in 7 groups of 4 (the study holds out 28-47), from the study's zero-shot
-    weights (``results/contextual_{family}.npz``, fitted to the sources alone), the study's learner and seed per
-    group; rollouts until 90% of a group's tasks have a successful incumbent, counted by rollout (the study's
-    ``TurnCounter``) and at generation ends, each run stopped at that generation end (or at the budget). The
-    refined sources are read from ``cache`` as they are. Writes and returns ``folder/runs.json``."""
+def contextual_fine_tuning(folder: Path, option: str | None = None, families: Iterable[str] = ("bic", "cast"),
+                           cache: Path = Path("out/sources"), starts: Iterable[int] = (1,)) -> list[dict]:
+    """The contextual study's fine-tuning with ``option`` (a LearnConfig flag) off and on, and with each count of
+    ``starts`` per task (``ContextualWeights.starts_for``; 1: W(c) alone), on its tuning variants: target variants
+    0-27 of each family in 7 groups of 4 (the study holds out 28-47), from the contextual weights the study fits to
+    the sources alone (the refined and imitation sources read from ``cache`` as they are), the study's learner and
+    seed per group; rollouts until 90% of a group's tasks have a successful incumbent, counted by rollout (the
+    study's ``TurnCounter``) and at generation ends, each run stopped at that generation end (or at the budget).
+    Writes and returns ``folder/runs.json``."""
     pool = make_evaluator("pool", 2)
     runs = []
     try:
         for family in families:
+            imitation = load_latent_skills(Path(cache) / f"{family}_imitation_{FULL.sources}.npz")
             skills = load_latent_skills(Path(cache) / f"{family}_refined_{FULL.sources}.npz")
+            contextual = fit_contextual_sets(family, source_variants(family, FULL.sources), {
+                "imitation": np.asarray(imitation.source_weights), "refined": np.asarray(skills.source_weights)}, pool)
             tuning = target_variants(family)[0:28]
-            zero_shot = load_contextual(Path(results) / f"contextual_{family}.npz").weights_for(tuning)
             for g, start in enumerate(range(0, len(tuning), FULL.targets)):
                 targets = tuning[start:start + FULL.targets]
-                for on in (False, True):
-                    counter = TurnCounter(pool, targets)
-                    learner = TransferLearner(targets, LearnConfig(
-                        method=FINE_TUNE, budget=FULL.budget, seed=g, **{**FINE_TUNE_OPTIONS, option: on}),
-                        skills, start_weights=zero_shot[start:start + FULL.targets])
-                    result = learner.run(counter, should_stop=lambda r=learner: first_at(r.history) is not None)
-                    runs.append({"family": family, "group": g, option: on,
-                                 "zero_shot_success": float(np.mean(learner.history[0].task_success)),
-                                 "first_90_at_generation": first_at(result.history),
-                                 "first_90_at_rollout": counter.reached_at})
-                    print(runs[-1], flush=True)
+                for on in (False, True) if option else (None,):
+                    for count in starts:
+                        counter = TurnCounter(pool, targets)
+                        learner = TransferLearner(targets, LearnConfig(
+                            method=FINE_TUNE, budget=FULL.budget, seed=g,
+                            **{**FINE_TUNE_OPTIONS, **({option: on} if option else {})}),
+                            skills, start_weights=contextual.starts_for(targets, count))
+                        result = learner.run(counter, should_stop=lambda r=learner: first_at(r.history) is not None)
+                        runs.append({"family": family, "group": g, **({option: on} if option else {}), "starts": count,
+                                     "zero_shot_success": float(np.mean(learner.history[0].task_success)),
+                                     "first_90_at_generation": first_at(result.history),
+                                     "first_90_at_rollout": counter.reached_at})
+                        print(runs[-1], flush=True)
     finally:
         pool.close()
     (Path(folder) / "runs.json").write_text(json.dumps(runs, indent=1) + "\n")
