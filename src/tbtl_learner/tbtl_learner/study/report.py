@@ -509,9 +509,20 @@ def contextual_section(folder: Path) -> list[str]:
              f"{counted}. Fine-tuning options: {study.get('fine_tune_options', {})}. `python -m tbtl_learner.study "
              "contextual`.", "",
              "| family | policies and regression chosen | leave-one-out success of nearest / linear / kernel, by "
-             "policy set | zero-shot success | zero-shot mean cost | rollouts to 90%: from W(c) | rollouts to 90%: "
-             "Tensor |",
-             "|---|---|---|---|---|---|---|"]
+             "policy set | zero-shot success | zero-shot mean cost | rollouts to 90%: fine-tuned from W(c) | rollouts to "
+             "90%: Tensor | ours / Tensor (medians of all groups; goal <= 0.25) |",
+             "|---|---|---|---|---|---|---|---|"]
+
+    def median_all(runs: list[dict]) -> float:
+        """The median over every group, a group that never reaches 90% counted as never (infinite)."""
+        values = [r["first_90_at_rollout" if by_rollout else "first_90_at"] for r in runs]
+        return float(np.median([np.inf if v is None else v for v in values]))
+
+    def ratio_text(ours: float, tensor: float) -> str:
+        if not np.isfinite(ours):
+            return "- (ours not reached in most groups)"
+        ratio = ours / tensor
+        return f"{ratio:.3f} ({ours:g} / {tensor:g}): {'met' if ratio <= 0.25 else 'not met'}"
 
     def reached_at(value: int | None, run: dict) -> str:
         if value is None:
@@ -537,7 +548,8 @@ def contextual_section(folder: Path) -> list[str]:
                      f"{_ci_text([z['success'] for z in f['zero_shot']], True)} | "
                      f"{cost_text(np.mean([z['cost'] for z in f['zero_shot']]))} | "
                      f"{reached([g['contextual'] for g in f['groups']])} | "
-                     f"{reached([g['tensor'] for g in f['groups']])} |")
+                     f"{reached([g['tensor'] for g in f['groups']])} | "
+                     f"{ratio_text(*(median_all([g[m] for g in f['groups']]) for m in ('contextual', 'tensor')))} |")
     lines += ["", "Goals: zero-shot >= 80% on reach and throw and >= 50% on BIC and casting; fine-tuning from W(c) "
               "reaches 90% in at most a quarter of Tensor's rollouts."]
     return lines
