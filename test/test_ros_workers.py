@@ -40,7 +40,9 @@ def test_two_worker_pairs_share_a_population_and_give_the_in_process_results(tmp
         if evaluator is not None:
             evaluator.close()
         rclpy.try_shutdown(context=context)
-        code = workers.stop()
+        # children.sh gives each node up to 30 s (a node's own teardown bound is 15 s: lifecycle.TEARDOWN_LIMIT);
+        # a shorter wait here SIGKILLed the script during a node's rare bounded teardown hang (-9, 2026-12-18)
+        code = workers.stop(timeout=40.0)
     log = workers.log_path.read_text()
     assert code == 0, log
     assert "/w0: sim_node" in log and "/w1: sim_node" in log
