@@ -10,7 +10,11 @@
    sequential rate of the same episodes (each family's imitation policy on B distinct source variants).
 3. Scaling of the process-pool evaluator with 1 and 2 workers on the same batch of ball-in-cup
    jobs (distinct variants, so scene caching is exercised as in learning), sequential and batched.
-4. With ``--equivalence N``: batched vs sequential on N random RBF+PD policies per family and on the
+4. The ball stopped at t_m (``stop_ball_at_catch``, what learners without keep_in ask for): episodes/s of the
+   sequential engine with and without it on the same jobs (the family's imitation policies perturbed, on distinct
+   target variants: catches, misses and balls that never come down, as in learning), and how many of those
+   jobs end with the same cost and success (all must).
+5. With ``--equivalence N``: batched vs sequential on N random RBF+PD policies per family and on the
    golden episodes: success agreement, the share of equal costs, and the cost differences.
 
 Run: ``. scripts/setup.sh && python scripts/bench_inprocess.py [--episodes N] [--batch M] [--sizes B ...]
@@ -116,6 +120,26 @@ def equivalence(count: int) -> None:
     batched.close()
 
 
+def stop_ball_rates(rollout: InProcessRollout, family: str, base: np.ndarray, count: int) -> tuple[float, float, int, float]:
+    """(episodes/s to the end, episodes/s with the ball stopped at t_m, jobs with equal cost and success, share of
+    them stopped) on ``count`` perturbations of ``base`` (a third at 0.1, the rest at 0.5 search units)."""
+    pc = policy_class("rbf_pd")
+    rng = np.random.default_rng(1)
+    variants = target_variants(family)
+    jobs = [(variants[i % len(variants)], pc.repair(base + pc.row_scales * rng.normal(0, 0.1 if i % 3 == 0 else 0.5,
+                                                                                       pc.shape))[0])
+            for i in range(count)]
+    for v, w in jobs[:4]:
+        rollout(v, w)  # builds the scenes
+    start = time.perf_counter()
+    full = [rollout(v, w).result for v, w in jobs]
+    middle = time.perf_counter()
+    stopped = [rollout(v, w, stop_ball_at_catch=True).result for v, w in jobs]
+    end = time.perf_counter()
+    equal = sum(a.cost == b.cost and a.success == b.success for a, b in zip(full, stopped))
+    return count / (middle - start), count / (end - middle), equal, float(np.mean([not r.ball_to_end for r in stopped]))
+
+
 def pool_rate(workers: int, jobs: list[RolloutJob], engine: str = "sequential") -> float:
     evaluator = ProcessPoolEvaluator(workers, engine=engine)
     try:
@@ -150,6 +174,15 @@ def main() -> None:
               flush=True)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"peak memory of this process: {rss:.0f} MiB")
+    count = max(args.episodes, 30) * 3
+    print(f"the ball stopped at t_m (sequential engine, {count} perturbed imitation policies per catch family):")
+    print(f"{'family':8s} {'to the end/s':>13s} {'stopped/s':>10s} {'speed-up':>9s} {'equal J':>8s} {'stopped':>8s}")
+    for family in FAMILIES:
+        if family == "reach":
+            continue
+        full, stopped, equal, share = stop_ball_rates(rollout, family, weights_by_family[family], count)
+        print(f"{family:8s} {full:13.1f} {stopped:10.1f} {stopped / full:8.2f}x {equal:4d}/{count:<3d} {share:8.0%}",
+              flush=True)
     print(f"batched engine, {args.batch // 4} episodes per family and batch size (same run, distinct variants):")
     print(f"{'family':8s} {'B':>4s} {'batched/s':>10s} {'sequential/s':>13s} {'speed-up':>9s}")
     for family in FAMILIES:

@@ -673,3 +673,39 @@ def test_a_checkpoint_of_an_older_learner_is_refused_with_the_reason(tmp_path):
     learner.save(tmp_path / "old.pkl")
     with pytest.raises(ValueError, match="checkpoint of an older tbtl"):
         TransferLearner.load(tmp_path / "old.pkl")
+
+
+class _ToEndEvaluator:
+    """An in-process evaluator that runs every job's ball to the end (to_end forced on); counts the jobs asked with
+    to_end off."""
+
+    def __init__(self, force: bool) -> None:
+        self.inner, self.force, self.lazy_jobs, self.jobs = InProcessEvaluator(), force, 0, 0
+
+    def evaluate(self, jobs):
+        self.jobs += len(jobs)
+        self.lazy_jobs += sum(not j.to_end for j in jobs)
+        return self.inner.evaluate([dataclasses.replace(j, to_end=True) if self.force else j for j in jobs])
+
+    def close(self):
+        self.inner.close()
+
+
+def test_a_run_whose_balls_stop_at_the_catch_time_learns_the_same_and_reports_the_same_ball_in_cup():
+    """Without keep_in, a learner's rollouts may stop a catch family's ball at t_m (RolloutJob.to_end False): the run
+    is the same to the bit as with every ball simulated to the end (costs, policies, success), and at its end each
+    incumbent is rolled out once more to the end (settle_in_cup, not charged), so in_cup_at_end is the same too.
+    With keep_in the fitness needs the ball at the end: every job asks for it."""
+    sources = imitation_sources("bic", 4)
+    targets = target_variants("bic", 2)
+    config = LearnConfig(method="direct", budget=60, seed=3, s_init="best")
+    lazy, full = _ToEndEvaluator(force=False), _ToEndEvaluator(force=True)
+    a = TransferLearner(targets, config, sources).run(lazy)
+    b = TransferLearner(targets, config, sources).run(full)
+    assert a.total_cost == b.total_cost and np.array_equal(a.weights, b.weights) and a.rollouts_used == 60
+    assert a.success.tolist() == b.success.tolist() and a.in_cup_at_end.tolist() == b.in_cup_at_end.tolist()
+    assert lazy.lazy_jobs == 60 and 60 < lazy.jobs <= 62 and full.jobs == 60  # settled: at most one per target
+    assert a.in_cup_at_end.any()  # a source's catch keeps its ball: the settled value, not the stopped rollout's False
+    keep = _ToEndEvaluator(force=False)
+    TransferLearner(targets, dataclasses.replace(config, keep_in=1.0), sources).run(keep)
+    assert keep.lazy_jobs == 0 and keep.jobs == 60

@@ -105,3 +105,32 @@ def test_results_equal_the_golden_episodes(rollout):
         assert episode.result.cost == record["cost"], record["family"]
         assert episode.result.success == record["success"]
         assert trajectory_digest(episode.trajectory) == record["digest"], record["family"]
+
+
+def test_stopping_the_ball_at_the_catch_time_changes_no_cost_or_success(rollout):
+    """stop_ball_at_catch: a catch family's ball leaves the simulation once it first descends through the rim height
+    (t_m); J and everything it is made of are unchanged, to the bit, on the golden episodes (catches, basket throws,
+    misses) and on random policies, while the end-effector's trajectory is the same and the ball is NaN after t_m;
+    in_cup_at_end and end_distance are then unknown (``ball_to_end`` False). Reach (no ball) is not affected."""
+    from make_golden_episodes import OUT
+
+    records = json.loads(OUT.read_text())
+    episodes = [(source_variants(r["family"])[r["source_index"]], np.array(r["weights"])) for r in records]
+    episodes += [(v, random_weights(seed)) for seed in range(9) for v in source_variants(("throw", "bic", "cast")[seed % 3], 3)]
+    stopped = 0
+    for variant, w in episodes:
+        full, lazy = rollout(variant, w), rollout(variant, w, stop_ball_at_catch=True)
+        a, b = full.result, lazy.result
+        unknown = dict(in_cup_at_end=False, end_distance=float("nan"), ball_to_end=False)  # all else as the full one
+        assert same_result(a if b.ball_to_end else dataclasses.replace(a, **unknown), b), (variant, a, b)
+        assert np.array_equal(full.trajectory.ee_position, lazy.trajectory.ee_position)
+        assert np.array_equal(full.trajectory.actions, lazy.trajectory.actions)
+        if variant.family == "reach" or not a.heights_matched:
+            assert b.ball_to_end
+            continue
+        stopped += 1
+        k = int(np.ceil(a.match_time / rollout.control_period))  # the tick at or below the rim: the last recorded
+        ball = lazy.trajectory.ball_position
+        assert not b.ball_to_end
+        assert np.array_equal(ball[:k + 1], full.trajectory.ball_position[:k + 1]) and np.isnan(ball[k + 1:]).all()
+    assert stopped >= 10

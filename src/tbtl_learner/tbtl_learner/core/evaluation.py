@@ -34,6 +34,9 @@ class RolloutJob:
     variant: TaskVariant
     weights: np.ndarray
     policy: str = "rbf_pd"  # tbtl_learner.core.policy_classes
+    # False: a catch family's ball may leave the simulation at t_m (the same J and success; in_cup_at_end and
+    # end_distance unknown, ``ball_to_end`` False) where the engine can do it (the sequential one)
+    to_end: bool = True
 
 
 EVALUATOR_KINDS = ("inprocess", "pool", "ray", "ros")  # what tbtl_learner.ros.evaluators.make_evaluator builds
@@ -88,7 +91,8 @@ class JobRunner:
             if self._batches(job):
                 batches.setdefault(job.policy, []).append(i)
             else:
-                results[i] = self.rollout(job.variant, job.weights, duration=self.duration, policy=job.policy).result
+                results[i] = self.rollout(job.variant, job.weights, duration=self.duration, policy=job.policy,
+                                          stop_ball_at_catch=not job.to_end).result
         for policy, indices in batches.items():
             episodes = self.batched([jobs[i].variant for i in indices], [jobs[i].weights for i in indices],
                                     self.duration, policy)

@@ -250,6 +250,10 @@ class TransferLearner:
         self.best_weights = [pc.default.copy() for _ in range(T)]
         self.best_success = np.zeros(T, dtype=bool)
         self.best_in_cup = np.zeros(T, dtype=bool)
+        # each incumbent's best_in_cup was simulated (its ball to the episode's end); see settle_in_cup
+        self.in_cup_known = np.ones(T, dtype=bool)
+        # the fitness needs the ball at the end only with keep_in: else a catch family's ball may stop at t_m
+        self._to_end = config.keep_in > 0
         self.best_task_cost = np.full(T, np.nan)  # the task cost (catch term) of each incumbent
         self.total_cost = 0.0
         self.task_total_cost = np.zeros(T)  # the part of total_cost spent on each task's rollouts
@@ -557,11 +561,11 @@ class TransferLearner:
                     fitness_offsets[(e, c)] = self._factor_penalty(np.asarray(x))
                 for t, raw in self._candidate_policies(np.asarray(x), e):
                     w, excess = pc.repair(raw)
-                    jobs.append(RolloutJob(self.targets[t], w, cfg.policy))
+                    jobs.append(RolloutJob(self.targets[t], w, cfg.policy, self._to_end))
                     owners.append((e, c, t, w, excess))
         offers = self._offers()
         for u, t in offers:  # after the searches' candidates: an offer that wins restarts the search it beats
-            jobs.append(RolloutJob(self.targets[t], self.best_weights[u], cfg.policy))
+            jobs.append(RolloutJob(self.targets[t], self.best_weights[u], cfg.policy, self._to_end))
             owners.append((None, -1, t, self.best_weights[u], 0.0))
         remaining = cfg.budget - self.rollouts_used
         last = len(jobs) > remaining
@@ -650,6 +654,7 @@ class TransferLearner:
             self.best_objective[t], self.best_cost[t] = objective, j
             self.best_weights[t], self.best_success[t] = w, bool(result.success)
             self.best_in_cup[t] = bool(getattr(result, "in_cup_at_end", False))
+            self.in_cup_known[t] = bool(getattr(result, "ball_to_end", True))
             self.best_task_cost[t] = float(result.task_cost)
         return j, objective
 
@@ -673,7 +678,7 @@ class TransferLearner:
             for c, choice in enumerate(choices):
                 w, excess = pc.repair(choice)
                 policies.append((t, c, w, excess))
-                jobs.append(RolloutJob(self.targets[t], w, cfg.policy))
+                jobs.append(RolloutJob(self.targets[t], w, cfg.policy, self._to_end))
         results = evaluator.evaluate(jobs)
         fitness = np.full((len(self.targets), max(len(c) for c in self._choices)), np.inf)
         task_costs = np.full_like(fitness, np.inf)
@@ -787,7 +792,20 @@ class TransferLearner:
                 self.save(checkpoint)
             if on_progress is not None and progress is not None:
                 on_progress(progress)
+        self.settle_in_cup(evaluator)
         return self.result()
+
+    def settle_in_cup(self, evaluator: Evaluator) -> None:
+        """Each incumbent whose episode stopped its ball at t_m is rolled out once more to the end, for
+        ``best_in_cup`` (what the learner reports, never what it learns from: not charged to the budget, not in
+        the costs; the episode is deterministic, so it is the incumbent's own episode, its ball simulated on)."""
+        unknown = np.flatnonzero(~self.in_cup_known)
+        if unknown.size:
+            results = evaluator.evaluate([RolloutJob(self.targets[t], self.best_weights[t], self.config.policy)
+                                          for t in unknown])
+            for t, result in zip(unknown, results):
+                self.best_in_cup[t] = bool(getattr(result, "in_cup_at_end", False))
+                self.in_cup_known[t] = bool(getattr(result, "ball_to_end", True))
 
     def save(self, path: str | Path) -> None:
         """Checkpoint the whole state (atomically: a kill mid-write leaves the previous checkpoint)."""
@@ -803,6 +821,8 @@ class TransferLearner:
         learner.__dict__.setdefault("_isotropic", set())  # ... before escape
         learner.__dict__.setdefault("_escaping", False)
         learner.__dict__.setdefault("best_task_cost", np.full(len(learner.targets), np.nan))  # ... escape_unrewarded
+        learner.__dict__.setdefault("in_cup_known", np.ones(len(learner.targets), dtype=bool))  # ... stopped balls
+        learner.__dict__.setdefault("_to_end", True)
         if not hasattr(learner, "_own_es"):
             raise ValueError(f"{path} is a checkpoint of an older tbtl (before Shaped's guard); it cannot "
                              "resume here: remove it to start the run again")

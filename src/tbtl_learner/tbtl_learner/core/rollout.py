@@ -35,11 +35,12 @@ class InProcessRollout:
         duration: float = EPISODE_DURATION,
         observation_noise: float = 0.0,
         policy: str = "rbf_pd",
+        stop_ball_at_catch: bool = False,
     ) -> Episode:
         """One episode of ``variant`` under the policy with weights ``weights`` (RBF+PD: 28 x 2; other
-        classes of :mod:`tbtl_learner.core.policy_classes` by name)."""
+        classes of :mod:`tbtl_learner.core.policy_classes` by name); ``stop_ball_at_catch``: see ``run_episode``."""
         controller = policy_class(policy).make_controller(weights, self.control_period)
-        return run_episode(self.world, variant, controller, duration, seed, observation_noise)
+        return run_episode(self.world, variant, controller, duration, seed, observation_noise, stop_ball_at_catch)
 
     def close(self) -> None:
         self.world.close()

@@ -65,6 +65,7 @@ class EpisodeResult:
     fault: str = ""
     in_cup_at_end: bool = False  # catch families: the ball is inside the cup/basket when the episode ends
     end_distance: float = float("nan")  # m, catch families: ball to the cup's inner centre when the episode ends
+    ball_to_end: bool = True  # False: the ball was stopped at t_m (stop_ball_at_catch), so the two above are unknown
 
 
 @dataclass(frozen=True)
@@ -106,7 +107,7 @@ class EpisodeRecorder:
     the runner ends the episode with :meth:`end_for_lost_policy` (brake to rest, a fault)."""
 
     def __init__(self, world: ArmWorld, variant: TaskVariant, duration: float = EPISODE_DURATION,
-                 max_consecutive_missing: int = MAX_CONSECUTIVE_MISSING) -> None:
+                 max_consecutive_missing: int = MAX_CONSECUTIVE_MISSING, stop_ball_at_catch: bool = False) -> None:
         if max_consecutive_missing < 1:
             raise ValueError(f"max_consecutive_missing must be >= 1, got {max_consecutive_missing}")
         self.max_consecutive_missing = int(max_consecutive_missing)
@@ -127,6 +128,10 @@ class EpisodeRecorder:
         self._commands = np.full((self.ticks, 2), np.nan)
         self.tick = 0
         self.command_timeouts = 0
+        # stop_ball_at_catch: a catch family's ball leaves the simulation once it first descends through the rim
+        # height (t_m), which settles J and success; in_cup_at_end and end_distance are then unknown
+        self._catch = variant.spec if stop_ball_at_catch and variant.spec.b1 else None
+        self._values = variant.named()
         self._record_state(0)
 
     @property
@@ -166,6 +171,15 @@ class EpisodeRecorder:
         self._actions[k] = applied
         self.tick = k + 1
         self._record_state(self.tick)
+        if self._catch is not None and not self.world.ball_stopped and self._descended_through_rim(k):
+            self.world.stop_ball()
+
+    def _descended_through_rim(self, k: int) -> bool:
+        """The ball went from above the rim height at tick k to at or below it at tick k + 1: the first such
+        tick pair is t_m's (``first_descending_crossing``, the same arithmetic), after which J is settled."""
+        rim = self._catch.cup_floor(self._values, self._ee_pos[k:k + 2])[:, 1] + self._catch.cup.depth
+        height = self._ball_pos[k:k + 2, 1] - rim
+        return bool(height[0] > 0.0 and height[1] <= 0.0)
 
     def brake_to_rest(self, on_tick=None) -> int:
         """The watchdog's end of a faulted episode: safe-stop ticks (``step(None)``) until the
@@ -199,7 +213,7 @@ class EpisodeRecorder:
         result = EpisodeResult(
             self.variant.family, breakdown.cost, breakdown.action_cost, breakdown.task_cost, breakdown.success,
             breakdown.heights_matched, breakdown.match_time, breakdown.miss_distance, self.tick,
-            self.command_timeouts, fault, breakdown.in_cup_at_end, breakdown.end_distance,
+            self.command_timeouts, fault, breakdown.in_cup_at_end, breakdown.end_distance, not self.world.ball_stopped,
         )
         return Episode(result, traj)
 
@@ -217,12 +231,15 @@ def run_episode(
     duration: float = EPISODE_DURATION,
     seed: int = 0,
     observation_noise: float = 0.0,
+    stop_ball_at_catch: bool = False,
 ) -> Episode:
     """Run one whole episode in-process. ``observation_noise`` (m, m/s; default 0) adds Gaussian
-    noise to what the controller observes, drawn from ``numpy`` Generator ``seed``."""
+    noise to what the controller observes, drawn from ``numpy`` Generator ``seed``. ``stop_ball_at_catch``: a
+    catch family's ball leaves the simulation at t_m (:class:`EpisodeRecorder`): the same J and success, faster,
+    without in_cup_at_end and end_distance."""
     if not (np.isfinite(observation_noise) and observation_noise >= 0.0):
         raise ValueError(f"observation_noise must be >= 0, got {observation_noise}")
-    recorder = EpisodeRecorder(world, variant, duration)
+    recorder = EpisodeRecorder(world, variant, duration, stop_ball_at_catch=stop_ball_at_catch)
     controller.start(recorder.times[:-1])
     noise = None
     if observation_noise > 0.0:

@@ -181,6 +181,7 @@ class ArmWorld:
         self.ball_position = np.full(2, np.nan)
         self.ball_velocity = np.full(2, np.nan)
         self.string_stretch = np.nan  # m, distance - rest length (> 0: taut)
+        self.ball_stopped = False  # stop_ball: the ball is out of the simulation until the next reset
 
     def close(self) -> None:
         """Disconnect every pybullet client of this world."""
@@ -292,6 +293,16 @@ class ArmWorld:
         return [float(home_xz[0]), 0.0, float(home_xz[1]) + HOME_HEIGHT]
 
     # ----------------------------------------------------------------------------- stepping
+    def stop_ball(self) -> None:
+        """Take the ball out of the simulation for the rest of the episode: from now on its position, velocity
+        and the string's stretch are NaN, and a step moves the end-effector alone, without pybullet (the
+        end-effector never depends on the ball: its state is what was commanded). For rollouts whose cost is
+        settled (a catch family's t_m has passed)."""
+        self.ball_stopped = True
+        self.ball_position = np.full(2, np.nan)
+        self.ball_velocity = np.full(2, np.nan)
+        self.string_stretch = np.nan
+
     def clamp_command(self, acceleration: np.ndarray) -> np.ndarray:
         """The command the end-effector executes: per-axis clamp to the acceleration limit; a
         command that is not two finite numbers becomes zero acceleration."""
@@ -345,7 +356,7 @@ class ArmWorld:
         x, z = float(self.ee_position[0]), float(self.ee_position[1])
         vx, vz = float(self.ee_velocity[0]), float(self.ee_velocity[1])
         substeps = self.config.substeps
-        ball = built.ball
+        ball = None if self.ball_stopped else built.ball
         scene = self.scene
         cup = built.cup
         string_length = scene.string_length
@@ -410,7 +421,7 @@ class ArmWorld:
         self.ee_velocity = np.array([vx, vz])
         self.tick += 1
         self.time = self.tick * self.config.control_period
-        if string_length is not None:
+        if string_length is not None and ball is not None:
             self._update_stretch()
         return a
 
