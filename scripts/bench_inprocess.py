@@ -8,12 +8,12 @@
    the ball's state back (what any string model driven from Python needs). Ratio = rate / bound.
 2. The batched engine (``tbtl_sim.core.batch``): episodes/s per family and batch size B, next to the
    sequential rate of the same episodes (each family's imitation policy on B distinct source variants).
-3. Scaling of the process-pool evaluator with 1 and 2 workers on the same batch of ball-in-cup
-   jobs (distinct variants, so scene caching is exercised as in learning), sequential and batched.
-4. The ball stopped at t_m (``stop_ball_at_catch``, what learners without keep_in ask for): episodes/s of the
+3. The ball stopped at t_m (``stop_ball_at_catch``, what learners without keep_in ask for): episodes/s of the
    sequential engine with and without it on the same jobs (the family's imitation policies perturbed, on distinct
    target variants: catches, misses and balls that never come down, as in learning), and how many of those
    jobs end with the same cost and success (all must).
+4. Scaling of the process-pool evaluator with 1 and 2 workers on the same batch of ball-in-cup
+   jobs (distinct variants, so scene caching is exercised as in learning), sequential and batched.
 5. With ``--equivalence N``: batched vs sequential on N random RBF+PD policies per family and on the
    golden episodes: success agreement, the share of equal costs, and the cost differences.
 
@@ -174,15 +174,6 @@ def main() -> None:
               flush=True)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"peak memory of this process: {rss:.0f} MiB")
-    count = max(args.episodes, 30) * 3
-    print(f"the ball stopped at t_m (sequential engine, {count} perturbed imitation policies per catch family):")
-    print(f"{'family':8s} {'to the end/s':>13s} {'stopped/s':>10s} {'speed-up':>9s} {'equal J':>8s} {'stopped':>8s}")
-    for family in FAMILIES:
-        if family == "reach":
-            continue
-        full, stopped, equal, share = stop_ball_rates(rollout, family, weights_by_family[family], count)
-        print(f"{family:8s} {full:13.1f} {stopped:10.1f} {stopped / full:8.2f}x {equal:4d}/{count:<3d} {share:8.0%}",
-              flush=True)
     print(f"batched engine, {args.batch // 4} episodes per family and batch size (same run, distinct variants):")
     print(f"{'family':8s} {'B':>4s} {'batched/s':>10s} {'sequential/s':>13s} {'speed-up':>9s}")
     for family in FAMILIES:
@@ -191,6 +182,16 @@ def main() -> None:
             print(f"{family:8s} {size:4d} {fast:10.1f} {slow:13.1f} {fast / slow:8.2f}x", flush=True)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"peak memory of this process after the batch worlds: {rss:.0f} MiB")
+    count = max(args.episodes, 30) * 3
+    print(f"the ball stopped at t_m (sequential engine, {count} perturbed imitation policies per catch family, "
+          "on the 50 target variants: their scenes raise the peak memory after this):")
+    print(f"{'family':8s} {'to the end/s':>13s} {'stopped/s':>10s} {'speed-up':>9s} {'equal J':>8s} {'stopped':>8s}")
+    for family in FAMILIES:
+        if family == "reach":
+            continue
+        full, stopped, equal, share = stop_ball_rates(rollout, family, weights_by_family[family], count)
+        print(f"{family:8s} {full:13.1f} {stopped:10.1f} {stopped / full:8.2f}x {equal:4d}/{count:<3d} {share:8.0%}",
+              flush=True)
     rng = np.random.default_rng(0)
     variants = target_variants("bic")
     base = weights_by_family["bic"]
