@@ -5,11 +5,13 @@
   (``ProcessPoolEvaluator.evaluate``; a barrier per generation, the learner's own work in the parent while
   the workers wait, every rollout's job and result shipped between processes);
 * whole runs: each run in one worker with that worker's world (``ProcessPoolEvaluator.map_runs``, what the
-  transfer study and the tuning records use).
+  transfer study and the tuning records use);
+* whole runs with every ball to the end: the same, every job's ``to_end`` on, so no catch family's ball stops at
+  t_m (the engine as it ran before 2026-12-18; the runs must come out the same, ball-in-cup included).
 
-The same runs both ways: at the study's scale (4 targets, 1500 rollouts), on the tuning seeds (not the
-study's), the pairs and methods below; it prints both wall times, their ratio, and whether every run's
-total cost and policies are identical.
+The same runs every way: at the study's scale (4 targets, 1500 rollouts), on the tuning seeds (not the
+study's), the pairs and methods below; it prints the wall times, their ratios, and whether every run's
+total cost, policies and ball-in-cup at the end are identical.
 
 Run: ``. scripts/setup.sh && python scripts/bench_study_runs.py [--workers 2] [--seeds 0 1]``.
 """
@@ -17,6 +19,7 @@ Run: ``. scripts/setup.sh && python scripts/bench_study_runs.py [--workers 2] [-
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from pathlib import Path
 
@@ -28,6 +31,21 @@ from tbtl_learner.study.transfer import study_sources
 
 PAIRS = (("throw", "bic"), ("bic", "cast"), ("cast", "throw"), ("throw", "reach"))  # one target of each family
 LABELS = ("direct", "tensor")
+
+
+class _BallToEnd:
+    """A worker's evaluator whose jobs all simulate the ball to the episode's end (``to_end`` on)."""
+
+    def __init__(self, inner) -> None:
+        self.inner = inner
+
+    def evaluate(self, jobs):
+        return self.inner.evaluate([dataclasses.replace(job, to_end=True) for job in jobs])
+
+
+def timed_learn_to_end(evaluator, *call):
+    """timed_learn with every ball simulated to the end (module docstring)."""
+    return timed_learn(_BallToEnd(evaluator), *call)
 
 
 def main() -> None:
@@ -51,14 +69,23 @@ def main() -> None:
         started = time.perf_counter()
         whole = dict(pool.map_runs(timed_learn, calls))
         whole_s = time.perf_counter() - started
+        started = time.perf_counter()
+        to_end = dict(pool.map_runs(timed_learn_to_end, calls))
+        to_end_s = time.perf_counter() - started
     finally:
         pool.close()
-    identical = all(whole[i][0].total_cost == r.total_cost and np.array_equal(whole[i][0].weights, r.weights)
-                    for i, r in enumerate(by_generation))
+
+    def same(a, b) -> bool:
+        return (a.total_cost == b.total_cost and np.array_equal(a.weights, b.weights)
+                and np.array_equal(a.in_cup_at_end, b.in_cup_at_end))
+
+    identical = all(same(whole[i][0], r) and same(to_end[i][0], r) for i, r in enumerate(by_generation))
     rollouts = len(calls) * scale.budget
-    print(f"by generation: {generation_s:.1f} s ({rollouts / generation_s:.0f} rollouts/s)")
-    print(f"whole runs:    {whole_s:.1f} s ({rollouts / whole_s:.0f} rollouts/s)")
-    print(f"ratio: {generation_s / whole_s:.2f}x; every run identical: {identical}")
+    print(f"by generation:              {generation_s:.1f} s ({rollouts / generation_s:.0f} rollouts/s)")
+    print(f"whole runs:                 {whole_s:.1f} s ({rollouts / whole_s:.0f} rollouts/s)")
+    print(f"whole runs, balls to end:   {to_end_s:.1f} s ({rollouts / to_end_s:.0f} rollouts/s)")
+    print(f"whole runs / by generation: {generation_s / whole_s:.2f}x; stopped balls / balls to the end: "
+          f"{to_end_s / whole_s:.2f}x; every run identical (cost, policies, ball in cup): {identical}")
 
 
 if __name__ == "__main__":

@@ -127,6 +127,15 @@ def timed_learn(evaluator: Evaluator, targets, method: str, budget: int, seed: i
     return result, time.perf_counter() - began
 
 
+def whole_runs(evaluator: Evaluator, function, calls: list[tuple]):
+    """``(index, function(evaluator, *call))`` for each of a study's independent runs, as they finish: whole runs
+    in the workers of an evaluator that offers it (the process pool's ``map_runs``: no barrier per generation),
+    else one by one through ``evaluator`` (in-process, Ray, ROS). ``function`` must be a module's top-level one."""
+    if hasattr(evaluator, "map_runs"):
+        return evaluator.map_runs(function, calls)
+    return ((i, function(evaluator, *call)) for i, call in enumerate(calls))
+
+
 def seed_targets(family: str, count: int, seed: int) -> list:
     """Seed ``seed``'s target variants: ``count`` consecutive ones of the family's 50, by seed."""
     variants = target_variants(family, TARGET_COUNT)

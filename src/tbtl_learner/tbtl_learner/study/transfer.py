@@ -44,6 +44,7 @@ from tbtl_learner.study.schema import (
     pair_rows,
     seed_targets,
     timed_learn,
+    whole_runs,
 )
 from tbtl_sim.core.families import FAMILIES
 
@@ -169,9 +170,7 @@ def transfer_study(scale: Scale, evaluator: Evaluator, out: Path, families=FAMIL
         method, policy, options = METHODS[label]
         calls.append((seed_targets(target, scale.targets, seed), method, scale.budget, seed,
                       None if source is None else sources[(source, policy)], policy, options))
-    # A pool runs whole runs in its workers (no barrier per generation); other evaluators run them one by one.
-    finished = (evaluator.map_runs(timed_learn, calls) if hasattr(evaluator, "map_runs") else
-                ((i, timed_learn(evaluator, *call)) for i, call in enumerate(calls)))
+    finished = whole_runs(evaluator, timed_learn, calls)
     with open(runs_path, "a") as journal:
         for i, (result, wall) in finished:
             source, target, label, seed = todo[i]
