@@ -158,6 +158,11 @@ def test_starts_for_gives_w_of_c_then_the_nearest_learned_tasks_policies_each_se
     assert np.array_equal(loaded.starts_for(query, 6), contextual.starts_for(query, 6))
     with pytest.raises(ValueError, match="7 starts asked, but the 2 policy set"):
         contextual.starts_for(query, 7)
+    same = sets.copy()
+    same[1, 2] = same[0, 2]  # task 2's policy the same in both sets (refinement left it): tried once
+    twin = ContextualWeights("reach", "nearest", contextual.parameters, same[0], neighbours=same)
+    assert np.allclose((twin.starts_for(query, 4)[0, :, 0, 0] - RBF_PD.default[0, 0]) / RBF_PD.row_scales[0, 0],
+                       [0.2, -0.2, 0.3, 0.1])
     alone = ContextualWeights("reach", "nearest", contextual.parameters, sets[0])  # no other set: A's alone
     assert np.allclose((alone.starts_for(query, 3)[0, :, 0, 0] - RBF_PD.default[0, 0]) / RBF_PD.row_scales[0, 0],
                        [0.2, 0.3, 0.1])

@@ -115,7 +115,8 @@ class ContextualWeights:
     def starts_for(self, variants: list[TaskVariant], count: int) -> np.ndarray:
         """``count`` starts per variant (V x count x D x A) for fine-tuning: W(c) first, then the learned policies of
         the nearest learned tasks, nearest first, each task's policy sets in turn (this one's first; ``neighbours``),
-        skipping a policy equal to W(c) (the nearest task's, for the nearest regression)."""
+        skipping a policy equal to an earlier start (W(c) is the nearest task's for the nearest regression, and a
+        source that refinement did not improve is the same in both sets)."""
         if count < 1:
             raise ValueError(f"count must be >= 1 start per variant, got {count}")
         pc = policy_class(self.policy)
@@ -126,8 +127,10 @@ class ContextualWeights:
         for w, order in zip(zero_shot, distances.argsort(axis=1, kind="stable")):
             chosen = [w]
             for p in order:
-                chosen += [start for start in (pc.repair(pc.default + pc.row_scales * z.reshape(pc.shape))[0]
-                                               for z in sets[:, p]) if not np.array_equal(start, w)]
+                for z in sets[:, p]:
+                    start = pc.repair(pc.default + pc.row_scales * z.reshape(pc.shape))[0]
+                    if not any(np.array_equal(start, earlier) for earlier in chosen):
+                        chosen.append(start)
                 if len(chosen) >= count:
                     break
             if len(chosen) < count:
