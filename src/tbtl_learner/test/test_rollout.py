@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 
 from tbtl_learner.core.rollout import InProcessRollout
+from tbtl_policy.core.network import RbfPdPolicy
+from tbtl_sim.core.episode import run_episode
 from tbtl_sim.core.tasks import TaskVariant, source_variants
 
 
@@ -134,3 +136,51 @@ def test_stopping_the_ball_at_the_catch_time_changes_no_cost_or_success(rollout)
         assert not b.ball_to_end
         assert np.array_equal(ball[:k + 1], full.trajectory.ball_position[:k + 1]) and np.isnan(ball[k + 1:]).all()
     assert stopped >= 10
+
+
+class _ActOnly:
+    """The same controller without ``tracking_plan``: the episode runner then steps every tick."""
+
+    def __init__(self, controller) -> None:
+        self.controller = controller
+
+    def start(self, times):
+        self.controller.start(times)
+
+    def act(self, tick, position, velocity):
+        return self.controller.act(tick, position, velocity)
+
+
+class _PlanWithGaps(RbfPdPolicy):
+    """An RBF+PD network whose plan is NaN at a few ticks (the watchdog's safe stop takes those)."""
+
+    def start(self, times):
+        super().start(times)
+        self._desired_position[[40, 41, 300]] = np.nan
+
+
+@pytest.mark.parametrize("family", ["reach", "bic", "cast"])
+def test_the_ticks_where_the_end_effector_moves_alone_run_the_same_as_tick_by_tick(rollout, family):
+    """run_episode takes the ticks without a ball (reach throughout; a catch family's after t_m) in
+    ArmWorld.track_alone's float loop when the controller is a PD tracking law: the episode (result and every
+    recorded array, commands included) equals the one stepped tick by tick, also when non-finite commands
+    (a plan with gaps) interrupt it and the watchdog brakes."""
+    from make_golden_episodes import OUT
+
+    world = rollout.world
+    cases = [(source_variants(family)[r["source_index"]], np.array(r["weights"]))
+             for r in json.loads(OUT.read_text()) if r["family"] == family]  # catches and misses
+    cases = cases[:1] + cases + [(v, random_weights(seed)) for seed, v in enumerate(source_variants(family, 2))]
+    stopped = 0
+    for i, (variant, w) in enumerate(cases):
+        make = _PlanWithGaps if i == 0 else RbfPdPolicy
+        fast = run_episode(world, variant, make(w, rollout.control_period), stop_ball_at_catch=True)
+        slow = run_episode(world, variant, _ActOnly(make(w, rollout.control_period)), stop_ball_at_catch=True)
+        assert same_result(fast.result, slow.result), (variant, fast.result, slow.result)
+        for name in ("times", "ee_position", "ee_velocity", "ball_position", "ball_velocity", "string_stretch",
+                     "actions", "commands"):
+            assert np.array_equal(getattr(fast.trajectory, name), getattr(slow.trajectory, name), equal_nan=True), name
+        if i == 0:
+            assert fast.result.command_timeouts == 3
+        stopped += not fast.result.ball_to_end
+    assert len(cases) >= 4 and (family == "reach" or stopped >= 2)

@@ -77,6 +77,42 @@ def test_limits_are_respected():
         assert world.ee_position.tolist() == [0.3, -0.2]
 
 
+def test_track_alone_equals_stepping_the_pd_law_tick_by_tick_and_stops_before_a_command_that_is_not_finite():
+    """ArmWorld.track_alone (the float loop for the ticks where the end-effector moves alone) gives what step() gives
+    under Eq. (4)'s law computed in numpy, to the bit, through the acceleration, speed and workspace clamps; it stops
+    before a tick whose command is not finite; a world whose ball still flies refuses it."""
+    limits = ArmLimits(max_acceleration=10.0, max_speed=1.0, workspace_x=(-0.3, 0.3), workspace_z=(-0.2, 0.2))
+    rng = np.random.default_rng(3)
+    ticks = 240
+    t = np.arange(ticks) / 120.0
+    x_d = np.stack([0.5 * np.sin(3.0 * t), 0.4 * np.cos(5.0 * t) - 0.4], axis=1) + rng.normal(0, 0.01, (ticks, 2))
+    v_d = rng.normal(0.0, 2.0, (ticks, 2))
+    kp, kd = np.array([300.0, 40.0]), np.array([20.0, 3.0])
+    x_d[200, 1] = np.nan
+    with ArmWorld(PhysicsConfig(limits=limits)) as reference, ArmWorld(PhysicsConfig(limits=limits)) as fast:
+        for w in (reference, fast):
+            w.reset(TaskVariant("reach", (0.0, 0.0)).scene())
+        expected = []
+        for k in range(200):
+            command = kp * (x_d[k] - reference.ee_position) + kd * (v_d[k] - reference.ee_velocity)
+            applied = reference.step(command)
+            expected.append((command.tolist(), applied.tolist(), reference.ee_position.tolist(),
+                             reference.ee_velocity.tolist()))
+        commands, applied, positions, velocities = fast.track_alone(kp, kd, x_d.tolist(), v_d.tolist())
+        assert len(commands) == 200  # stopped before tick 200, whose x_d is NaN
+        assert [list(map(list, row)) for row in zip(commands, applied, positions, velocities)] == [
+            list(row) for row in expected]
+        assert any(abs(a[0]) == 10.0 for _, a, _, _ in expected)  # the clamps were exercised
+        assert any(abs(v[0]) == 1.0 for _, _, _, v in expected) and any(abs(p[1]) == 0.2 for _, _, p, _ in expected)
+        assert fast.tick == reference.tick == 200 and fast.time == reference.time
+        assert fast.ee_position.tolist() == reference.ee_position.tolist()
+        fast.reset(TaskVariant("bic", (0.3, 0.05)).scene())
+        with pytest.raises(RuntimeError, match="alone"):
+            fast.track_alone(kp, kd, x_d.tolist(), v_d.tolist())
+        fast.stop_ball()
+        assert len(fast.track_alone(kp, kd, x_d[:10].tolist(), v_d[:10].tolist())[0]) == 10
+
+
 def test_bad_configuration_is_rejected():
     with pytest.raises(ValueError, match="whole multiple"):
         PhysicsConfig(physics_rate=250.0, control_rate=120.0)

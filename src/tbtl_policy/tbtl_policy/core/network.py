@@ -201,6 +201,11 @@ class RbfPdPolicy:
             self._desired_velocity[tick] - velocity
         )
 
+    def tracking_plan(self) -> tuple[list[float], list[float], list[list[float]], list[list[float]]]:
+        """(kp, kd, x_d, xdot_d) of the started episode as Python floats, one (x, z) pair per tick: :meth:`act` is
+        ``kp * (x_d[tick] - position) + kd * (xdot_d[tick] - velocity)`` (for ``ArmWorld.track_alone``)."""
+        return self.kp.tolist(), self.kd.tolist(), self._desired_position.tolist(), self._desired_velocity.tolist()
+
     def action_at(self, time: float, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         """Eqs. (1)-(4) at one time ``time`` (s), without a precomputed plan."""
         x_d, v_d = self.desired(np.array([time]))

@@ -210,6 +210,11 @@ class ArticulatedArmWorld(ArmWorld):
         return bool(np.all(np.abs(self.joint_velocities) < REST_JOINT_SPEED))
 
     # ----------------------------------------------------------------------------- stepping
+    @property
+    def moves_effector_alone(self) -> bool:
+        """Never: the arm's joints are pybullet bodies that every tick steps."""
+        return False
+
     def step(self, acceleration: np.ndarray) -> np.ndarray:
         """One control tick: the reference follows ``acceleration`` (clamped, as the ideal end-effector)
         and the arm tracks it (module docstring); returns the acceleration commanded to the reference."""

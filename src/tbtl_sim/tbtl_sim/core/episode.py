@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -27,6 +27,16 @@ class Controller(Protocol):
 
     def act(self, tick: int, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         """Acceleration command (m/s^2, [x, z]) for the observed end-effector state."""
+
+
+@runtime_checkable
+class TrackingController(Controller, Protocol):
+    """A controller whose law is Eq. (4)'s PD tracking of a plan made at ``start``; the runner may then take
+    the ticks where the end-effector moves alone in :meth:`ArmWorld.track_alone`'s float loop."""
+
+    def tracking_plan(self) -> tuple:
+        """(kp, kd, x_d, xdot_d): the gains (A,) and the plan, one (x, z) pair per tick of the started episode,
+        such that ``act(k, x, xdot) == kp * (x_d[k] - x) + kd * (xdot_d[k] - xdot)`` element by element."""
 
 
 @dataclass(frozen=True)
@@ -133,6 +143,7 @@ class EpisodeRecorder:
         self._catch = variant.spec if stop_ball_at_catch and variant.spec.b1 else None
         self._values = variant.named()
         self._record_state(0)
+        self._above_rim = self._height_above_rim() if self._catch is not None else 0.0
 
     @property
     def done(self) -> bool:
@@ -171,15 +182,37 @@ class EpisodeRecorder:
         self._actions[k] = applied
         self.tick = k + 1
         self._record_state(self.tick)
-        if self._catch is not None and not self.world.ball_stopped and self._descended_through_rim(k):
-            self.world.stop_ball()
+        if self._catch is not None and not self.world.ball_stopped:
+            # The ball went from above the rim height at tick k to at or below it at tick k + 1: the first such
+            # tick pair is t_m's (first_descending_crossing, the same arithmetic), after which J is settled.
+            above_rim, self._above_rim = self._above_rim, self._height_above_rim()
+            if above_rim > 0.0 and self._above_rim <= 0.0:
+                self.world.stop_ball()
 
-    def _descended_through_rim(self, k: int) -> bool:
-        """The ball went from above the rim height at tick k to at or below it at tick k + 1: the first such
-        tick pair is t_m's (``first_descending_crossing``, the same arithmetic), after which J is settled."""
-        rim = self._catch.cup_floor(self._values, self._ee_pos[k:k + 2])[:, 1] + self._catch.cup.depth
-        height = self._ball_pos[k:k + 2, 1] - rim
-        return bool(height[0] > 0.0 and height[1] <= 0.0)
+    def track_alone(self, kp, kd, desired_position, desired_velocity) -> None:
+        """The next ticks under Eq. (4)'s PD law (:meth:`ArmWorld.track_alone`, plans from tick 0), while the world
+        moves the end-effector alone: recorded as :meth:`step` records them tick by tick, bit for bit. Stops at the
+        episode's end or before a command that is not two finite numbers (then :meth:`step` takes that tick)."""
+        k = self.tick
+        commands, applied, positions, velocities = self.world.track_alone(
+            kp, kd, desired_position[k:self.ticks], desired_velocity[k:self.ticks])
+        n = len(commands)
+        if n == 0:
+            return
+        self.consecutive_missing = 0
+        self._commands[k:k + n] = commands
+        self._actions[k:k + n] = applied
+        self._ee_pos[k + 1:k + n + 1] = positions
+        self._ee_vel[k + 1:k + n + 1] = velocities
+        self._ball_pos[k + 1:k + n + 1] = self.world.ball_position
+        self._ball_vel[k + 1:k + n + 1] = self.world.ball_velocity
+        self._stretch[k + 1:k + n + 1] = self.world.string_stretch
+        self.tick = k + n
+
+    def _height_above_rim(self) -> float:
+        """m: the ball's height above the cup's rim now (Python floats, as the cost's arithmetic)."""
+        w = self.world
+        return float(w.ball_position[1]) - self._catch.rim_height(self._values, float(w.ee_position[1]))
 
     def brake_to_rest(self, on_tick=None) -> int:
         """The watchdog's end of a faulted episode: safe-stop ticks (``step(None)``) until the
@@ -244,7 +277,16 @@ def run_episode(
     noise = None
     if observation_noise > 0.0:
         noise = np.random.default_rng(seed).normal(0.0, observation_noise, size=(recorder.ticks, 2, 2))
-    for k in range(recorder.ticks):
+    # A PD tracking law without observation noise: the ticks where the end-effector moves alone (no ball, or
+    # it was stopped at t_m) run in the world's float loop, the same to the bit (tested), several times faster.
+    plan = controller.tracking_plan() if noise is None and isinstance(controller, TrackingController) else None
+    while not recorder.done:
+        k = recorder.tick
+        if plan is not None and world.moves_effector_alone:
+            recorder.track_alone(*plan)
+            if recorder.done:
+                break
+            k = recorder.tick
         position, velocity = world.ee_position, world.ee_velocity
         if noise is not None:
             position, velocity = position + noise[k, 0], velocity + noise[k, 1]

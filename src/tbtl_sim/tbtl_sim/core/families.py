@@ -181,6 +181,11 @@ class CatchFamily(SkillFamily):
         """(S+1, 2) m: the cup's floor centre at every tick (a fixed cup: its position throughout)."""
         return np.broadcast_to(np.asarray(self.target(values), dtype=float), np.shape(ee_position))
 
+    def rim_height(self, values: dict[str, float], ee_z: float) -> float:
+        """m: the rim's height at one tick with the end-effector at height ``ee_z``, in Python floats (what
+        ``cup_floor(...)[:, 1] + cup.depth`` gives that tick, to the bit)."""
+        return float(self.target(values)[1]) + self.cup.depth
+
     def cost(self, values, ee_position, ball_position, actions, control_period) -> CostBreakdown:
         """``J = gamma^(t_m/tau) min(b1 (x_b - x_c)^2 - b, 0) + sum_k w alpha |a_k|`` (module docstring)."""
         cup_positions = self.cup_floor(values, ee_position)
@@ -287,6 +292,9 @@ class BallInCup(CatchFamily):
 
     def cup_floor(self, values: dict[str, float], ee_position: np.ndarray) -> np.ndarray:
         return ee_position
+
+    def rim_height(self, values: dict[str, float], ee_z: float) -> float:
+        return ee_z + self.cup.depth
 
 
 @dataclass(frozen=True)

@@ -45,6 +45,37 @@ class ArmLimits:
                 raise ValueError(f"{name} must be a finite interval containing 0 (home), got {(low, high)}")
 
 
+def effector_substeps(x: float, z: float, vx: float, vz: float, ax: float, az: float, h: float, substeps: int,
+                      limits: ArmLimits) -> tuple[float, float, float, float]:
+    """Ideal IK (paper Sec. 4.1): ``substeps`` physics steps of length ``h`` of semi-implicit Euler on the
+    end-effector under the acceleration (ax, az), speed and workspace clamped. Python floats: every rollout's
+    hot path. Returns x, z, vx, vz."""
+    x_low, x_high = limits.workspace_x
+    z_low, z_high = limits.workspace_z
+    vmax = limits.max_speed
+    for _ in range(substeps):
+        # min(max(v, -vmax), vmax) written out: the same for finite numbers, and half the time
+        vx += ax * h
+        if vx > vmax:
+            vx = vmax
+        elif vx < -vmax:
+            vx = -vmax
+        vz += az * h
+        if vz > vmax:
+            vz = vmax
+        elif vz < -vmax:
+            vz = -vmax
+        x += vx * h
+        z += vz * h
+        if x < x_low or x > x_high:
+            x = min(max(x, x_low), x_high)
+            vx = 0.0
+        if z < z_low or z > z_high:
+            z = min(max(z, z_low), z_high)
+            vz = 0.0
+    return x, z, vx, vz
+
+
 @dataclass(frozen=True)
 class StringModel:
     """One-sided spring-damper string: tension = k * stretch + c * stretch_rate when stretched, else 0."""
@@ -350,9 +381,6 @@ class ArmWorld:
         p, c = self._p, built.client
         h = self.config.physics_period
         limits = self.config.limits
-        x_low, x_high = limits.workspace_x
-        z_low, z_high = limits.workspace_z
-        vmax = limits.max_speed
         x, z = float(self.ee_position[0]), float(self.ee_position[1])
         vx, vz = float(self.ee_velocity[0]), float(self.ee_velocity[1])
         substeps = self.config.substeps
@@ -371,45 +399,36 @@ class ArmWorld:
         world_frame = p.WORLD_FRAME
         step_simulation, reset_pose, reset_velocity = p.stepSimulation, p.resetBasePositionAndOrientation, p.resetBaseVelocity
         get_pose, get_velocity, apply_force = p.getBasePositionAndOrientation, p.getBaseVelocity, p.applyExternalForce
-        for _ in range(substeps):
-            # Ideal IK: semi-implicit Euler on the end-effector, speed and workspace clamped.
-            vx = min(max(vx + ax * h, -vmax), vmax)
-            vz = min(max(vz + az * h, -vmax), vmax)
-            x += vx * h
-            z += vz * h
-            if x < x_low or x > x_high:
-                x = min(max(x, x_low), x_high)
-                vx = 0.0
-            if z < z_low or z > z_high:
-                z = min(max(z, z_low), z_high)
-                vz = 0.0
-            if ball is None:
-                continue
-            if cup is not None:
-                reset_pose(cup, (x, 0.0, z + HOME_HEIGHT), identity, physicsClientId=c)
-                reset_velocity(cup, (vx, 0.0, vz), zero, physicsClientId=c)
-            if time < held_until - 1e-12:
-                reset_pose(ball, (x, 0.0, z + HOME_HEIGHT), identity, physicsClientId=c)
-                reset_velocity(ball, (vx, 0.0, vz), zero, physicsClientId=c)
-            elif string_length is not None:
-                # One-sided spring-damper: pulls the ball towards the end-effector when stretched.
-                dx, dz = x - bx, z - bz
-                distance = (dx * dx + dz * dz) ** 0.5
-                stretch = distance - string_length
-                if stretch > 0.0:
-                    ux, uz = dx / distance, dz / distance
-                    tension = k * stretch + damping * (ux * (vx - bvx) + uz * (vz - bvz))
-                    if tension > 0.0:
-                        apply_force(
-                            ball, -1, (tension * ux, 0.0, tension * uz), (bx, 0.0, bz + HOME_HEIGHT),
-                            world_frame, physicsClientId=c,
-                        )
-            step_simulation(physicsClientId=c)
-            time += h
-            if read_each_substep:
-                (bx, _, bz), _ = get_pose(ball, physicsClientId=c)
-                bz -= HOME_HEIGHT
-                (bvx, _, bvz), _ = get_velocity(ball, physicsClientId=c)
+        if ball is None:
+            x, z, vx, vz = effector_substeps(x, z, vx, vz, ax, az, h, substeps, limits)
+        else:
+            for _ in range(substeps):
+                x, z, vx, vz = effector_substeps(x, z, vx, vz, ax, az, h, 1, limits)
+                if cup is not None:
+                    reset_pose(cup, (x, 0.0, z + HOME_HEIGHT), identity, physicsClientId=c)
+                    reset_velocity(cup, (vx, 0.0, vz), zero, physicsClientId=c)
+                if time < held_until - 1e-12:
+                    reset_pose(ball, (x, 0.0, z + HOME_HEIGHT), identity, physicsClientId=c)
+                    reset_velocity(ball, (vx, 0.0, vz), zero, physicsClientId=c)
+                elif string_length is not None:
+                    # One-sided spring-damper: pulls the ball towards the end-effector when stretched.
+                    dx, dz = x - bx, z - bz
+                    distance = (dx * dx + dz * dz) ** 0.5
+                    stretch = distance - string_length
+                    if stretch > 0.0:
+                        ux, uz = dx / distance, dz / distance
+                        tension = k * stretch + damping * (ux * (vx - bvx) + uz * (vz - bvz))
+                        if tension > 0.0:
+                            apply_force(
+                                ball, -1, (tension * ux, 0.0, tension * uz), (bx, 0.0, bz + HOME_HEIGHT),
+                                world_frame, physicsClientId=c,
+                            )
+                step_simulation(physicsClientId=c)
+                time += h
+                if read_each_substep:
+                    (bx, _, bz), _ = get_pose(ball, physicsClientId=c)
+                    bz -= HOME_HEIGHT
+                    (bvx, _, bvz), _ = get_velocity(ball, physicsClientId=c)
         if ball is not None:
             if not read_each_substep:
                 (bx, _, bz), _ = get_pose(ball, physicsClientId=c)
@@ -424,6 +443,45 @@ class ArmWorld:
         if string_length is not None and ball is not None:
             self._update_stretch()
         return a
+
+    @property
+    def moves_effector_alone(self) -> bool:
+        """A step moves nothing but the end-effector (the scene has no ball, or it was stopped), so
+        :meth:`track_alone` may run the ticks."""
+        return self._built is not None and (self.ball_stopped or self._built.ball is None)
+
+    def track_alone(self, kp, kd, desired_position, desired_velocity) -> tuple[list, list, list, list]:
+        """Control ticks of the end-effector alone (:attr:`moves_effector_alone`) under the PD law of Eq. (4),
+        a_k = kp (x_d[k] - x) + kd (xdot_d[k] - xdot), with x_d and xdot_d given for each tick from now on (pairs
+        of floats): per tick the same arithmetic as the law in numpy and :meth:`step`, in Python floats, several
+        times faster. Runs ``len(desired_position)`` ticks, or stops before the first command that is not two
+        finite numbers (the caller's watchdog takes that tick). Returns the commands, the accelerations applied
+        (clamped), and the positions and velocities after each tick."""
+        if not self.moves_effector_alone:
+            raise RuntimeError("track_alone needs a reset world whose steps move the end-effector alone")
+        (kpx, kpz), (kdx, kdz) = (float(v) for v in kp), (float(v) for v in kd)
+        limits = self.config.limits
+        limit, h, substeps = limits.max_acceleration, self.config.physics_period, self.config.substeps
+        x, z = float(self.ee_position[0]), float(self.ee_position[1])
+        vx, vz = float(self.ee_velocity[0]), float(self.ee_velocity[1])
+        commands, applied, positions, velocities = [], [], [], []
+        isfinite = math.isfinite
+        for (xdx, xdz), (vdx, vdz) in zip(desired_position, desired_velocity):
+            cx = kpx * (xdx - x) + kdx * (vdx - vx)
+            cz = kpz * (xdz - z) + kdz * (vdz - vz)
+            if not (isfinite(cx) and isfinite(cz)):
+                break
+            ax, az = min(max(cx, -limit), limit), min(max(cz, -limit), limit)
+            x, z, vx, vz = effector_substeps(x, z, vx, vz, ax, az, h, substeps, limits)
+            commands.append((cx, cz))
+            applied.append((ax, az))
+            positions.append((x, z))
+            velocities.append((vx, vz))
+        self.ee_position = np.array([x, z])
+        self.ee_velocity = np.array([vx, vz])
+        self.tick += len(commands)
+        self.time = self.tick * self.config.control_period
+        return commands, applied, positions, velocities
 
     def _update_stretch(self) -> None:
         if self.scene.string_length is None or self._ball is None:
