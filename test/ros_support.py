@@ -31,8 +31,9 @@ def ros_env(domain_id: int) -> dict[str, str]:
 
 
 def node_process(argv: list[str], domain_id: int, log_dir: Path, name: str) -> NodeProcess:
-    """A node (or tool) started as a subprocess on its own domain, its log ``log_dir/name.log``; stopped by PID."""
-    return NodeProcess(argv, log_dir / f"{name}.log", ros_env(domain_id))
+    """A node (or tool) started as a subprocess on its own domain, its log ``log_dir/name.log``; stopped by PID,
+    in a process group of its own, so a script's nodes do not outlive it when a test has to SIGKILL it."""
+    return NodeProcess(argv, log_dir / f"{name}.log", ros_env(domain_id), own_group=True)
 
 
 def start_sim(domain_id: int, log_dir: Path, *params: str, name: str = "sim_node") -> NodeProcess:

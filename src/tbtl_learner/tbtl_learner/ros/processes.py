@@ -6,6 +6,8 @@ No rclpy here: the processes are the ROS programs; this only starts and stops th
 
 from __future__ import annotations
 
+import contextlib
+import os
 import shutil
 import signal
 import subprocess
@@ -19,24 +21,37 @@ def command(name: str, module: str) -> list[str]:
     return [found] if found else [sys.executable, "-m", module]
 
 
-def wait_or_kill(proc: subprocess.Popen, timeout: float = 10.0) -> int:
-    """Wait up to ``timeout`` s for a signalled process to end, then SIGKILL it; its return code."""
+def wait_or_kill(proc: subprocess.Popen, timeout: float = 10.0, group: bool = False) -> int:
+    """Wait up to ``timeout`` s for a signalled process to end, then SIGKILL it; its return code. ``group``: the
+    process leads a process group of its own, and what is left of that group (the programs a script started) is
+    SIGKILLed too, once it has ended or been killed, so nothing it started outlives it."""
     try:
-        return proc.wait(timeout)
+        code = proc.wait(timeout)
     except subprocess.TimeoutExpired:
         proc.kill()
-        return proc.wait(5)
+        code = proc.wait(5)
+    if group:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(proc.pid, signal.SIGKILL)
+    return code
 
 
 class NodeProcess:
-    """One program, its output in ``log`` (None: discarded), in ``env`` (None: this process's environment)."""
+    """One program, its output in ``log`` (None: discarded), in ``env`` (None: this process's environment).
 
-    def __init__(self, argv: list[str], log: Path | None = None, env: dict[str, str] | None = None) -> None:
+    ``own_group``: the program leads a process group of its own (tests and scripts that start scripts): a
+    terminal's Ctrl-C then reaches it only through whoever stops it, and :meth:`stop` leaves nothing of the group
+    running (:func:`wait_or_kill`)."""
+
+    def __init__(self, argv: list[str], log: Path | None = None, env: dict[str, str] | None = None,
+                 own_group: bool = False) -> None:
         self.log_path = log
+        self.own_group = own_group
         if log is not None:
             log.parent.mkdir(parents=True, exist_ok=True)
         self._log = open(log, "w") if log is not None else None  # noqa: SIM115 - closed in stop()
-        self.proc = subprocess.Popen(argv, env=env, stdout=self._log or subprocess.DEVNULL, stderr=subprocess.STDOUT)
+        self.proc = subprocess.Popen(argv, env=env, stdout=self._log or subprocess.DEVNULL, stderr=subprocess.STDOUT,
+                                     process_group=0 if own_group else None)
 
     @property
     def pid(self) -> int:
@@ -52,7 +67,7 @@ class NodeProcess:
     def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
         """Send ``sig``, wait up to ``timeout`` s, then SIGKILL; the return code."""
         self.send(sig)
-        code = wait_or_kill(self.proc, timeout)
+        code = wait_or_kill(self.proc, timeout, self.own_group)
         if self._log is not None and not self._log.closed:
             self._log.close()
         return code
