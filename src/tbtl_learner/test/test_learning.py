@@ -181,6 +181,38 @@ def test_best_source_initialisation_starts_every_target_from_its_best_source(met
     assert learner.step(_DistanceEvaluator(goal)).phase in ("s", "w")  # then the method's own search
 
 
+def test_a_raced_pick_tries_each_source_on_one_target_then_the_best_on_the_others():
+    """pick_race k (ours): round 1 rolls out source c on target c mod T only (and the guard's default on every
+    target), round 2 the k sources best in round 1 on the targets they were not tried on, cut to the budget; each
+    target starts from the best source it was tried with; 0 is the full pick (every source on every target)."""
+    sources = imitation_sources("reach", 6)
+    targets = target_variants("reach", 3)
+    goal = repair(sources.source_weights[4])[0]
+    learner = TransferLearner(targets, LearnConfig(method="direct", budget=200, seed=0, s_init="best", pick_race=2),
+                              sources)
+    assert learner._pick_columns == [[0, 3], [1, 4], [2, 5]]
+    first = learner.step(_DistanceEvaluator(goal))
+    assert first.phase == "pick" and first.rollouts_used == 6 and learner.phase == "pick"
+    raced = sorted(set(sum(learner._pick_columns, [])))
+    assert len(raced) == 2 and 4 in raced  # source 4 (the goal) and the runner-up of round 1
+    runner_up = raced[0] if raced[1] == 4 else raced[1]
+    assert learner._pick_columns == [[c for c in (4, runner_up) if c % 3 != t] for t in range(3)]
+    second = learner.step(_DistanceEvaluator(goal))
+    assert second.phase == "pick" and second.rollouts_used == 6 + 6 - 2 and learner.phase == "w"
+    assert all(np.array_equal(ref, goal) for ref in learner.reference)
+    guarded = TransferLearner(targets, LearnConfig(method="shaped", budget=200, seed=0, s_init="best", guard=True,
+                                                   pick_race=2), sources)
+    assert guarded._pick_columns == [[0, 3, 6], [1, 4, 6], [2, 5, 6]]  # column 6: the default policy
+    cut = TransferLearner(targets, LearnConfig(method="direct", budget=8, seed=0, s_init="best", pick_race=2), sources)
+    cut.step(_DistanceEvaluator(goal))
+    assert cut.step(_DistanceEvaluator(goal)).rollouts_used == 8 and cut.finished
+    assert np.array_equal(cut.reference[0], goal)  # the cut round's first rollout: target 0 tries source 4
+    full = TransferLearner(targets, LearnConfig(method="direct", budget=200, seed=0, s_init="best"), sources)
+    assert full.step(_DistanceEvaluator(goal)).rollouts_used == 18 and full.phase == "w"
+    with pytest.raises(ValueError, match="pick_race"):
+        LearnConfig(method="direct", pick_race=2)
+
+
 class _EndDistanceEvaluator(_DistanceEvaluator):
     """As _DistanceEvaluator, and every episode ends with the ball ``end`` m from the cup's centre."""
 

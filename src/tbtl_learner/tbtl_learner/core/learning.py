@@ -138,6 +138,8 @@ class LearnConfig:
     focus_from: float = 0.0  # ours: share of the budget used before focus_unsolved applies
     share_solved: bool = False  # ours: a solved task's incumbent is tried on each unsolved task, restarting its W search
     hedge_starts: bool = False  # ours, s_init=best: every second target starts from a random source, not its pick
+    pick_race: int = 0  # ours, s_init=best: 0 tries every source on every target; k >= 1 races them: each source on
+    # one target (round robin; the guard's default on all), then the k best of that round on the other targets
     escape: str = "off"  # ours: "unsolved": a W search (re)started after the Tensor stage from a failing incumbent
     # explores W isotropically; "none_solved": the same, only in a run where no task succeeds at the switch
     escape_sigma: float = 1.0  # ours, escape: that search's sigma0 (Scratch's and Direct's sigma_w)
@@ -167,6 +169,9 @@ class LearnConfig:
                              f"s_init={self.s_init}")
         if self.focus_unsolved and self.method not in ("scratch", "direct", "shaped"):
             raise ValueError(f"focus_unsolved pauses per-task W searches (scratch, direct, shaped), not {self.method}")
+        if self.pick_race < 0 or (self.pick_race and self.s_init != "best"):
+            raise ValueError(f"pick_race is a number of sources >= 0 for s_init=best's pick, got {self.pick_race} "
+                             f"with s_init={self.s_init}")
         if self.hedge_starts and self.s_init != "best":
             raise ValueError(f"hedge_starts replaces some picks of s_init=best, not s_init={self.s_init}")
         if self.escape not in ("off", "unsolved", "none_solved"):
@@ -342,15 +347,22 @@ class TransferLearner:
             choices = self._source_policies(sources) if on_w else [contract(self.latent, s) for s in coefficients]
             self._choices = [list(choices) + ([pc.default.copy()] if config.guard else []) for _ in range(T)]
             self._picked = np.asarray(choices if on_w else coefficients)
+            self._pick_columns = [list(range(len(c))) for c in self._choices]
+            if config.pick_race:  # round 1 of the race: source c on target c mod T, the guard's default on every one
+                self._pick_columns = [[c for c in range(len(choices)) if c % T == t] + ([len(choices)] if config.guard
+                                                                                          else []) for t in range(T)]
             self.phase = "pick"
         elif config.s_init == "given":
             # Rounds of one rollout per target: each target's first given start, then, while it fails, its next
             # (_next_given_round); its W search starts from the best of those it tried.
             self._choices = [[w] for w in self.reference]
+            self._pick_columns = [[0] for _ in range(T)]
             self._given_tried = [[] for _ in range(T)]  # (pick fitness, start) of each start rolled out
             self._given_round = 0
             self._picked = None
             self.phase = "pick"
+        self._pick_fitness: np.ndarray | None = None  # the pick's penalised costs, T x choices (inf: not tried)
+        self._pick_task_costs: np.ndarray | None = None
         self._start_phase()
         if self.phase == "pick" and self._generation_size() > config.budget:
             raise ValueError(f"a budget of {config.budget} rollouts is less than the {self._generation_size()} "
@@ -531,7 +543,7 @@ class TransferLearner:
 
     def _generation_size(self) -> int:
         if self.phase == "pick":
-            return sum(len(choices) for choices in self._choices)
+            return sum(len(columns) for columns in self._pick_columns)
         beside = sum(es.popsize for es in self._searches()[len(self.es):])
         if self.phase in ("l", "f"):
             return self.es[0].popsize * len(self._s_tasks if self.phase == "l" else self.targets) + beside
@@ -668,20 +680,23 @@ class TransferLearner:
         return float(np.mean(ran)) if ran else float("nan")
 
     def _pick(self, evaluator: Evaluator) -> Progress:
-        """s_init = best: every source (its task weights, or its policy for direct) on every target; each
-        target starts from the source with the lowest penalised cost. s_init = given: a round of the given
-        starts, one rollout per target (the first round: every target's first start, its first incumbent)."""
+        """s_init = best: every source (its task weights, or its policy for direct) on every target (with pick_race,
+        in two rounds: each source on one target, then the best pick_race of them on the others); each target
+        starts from the source with the lowest penalised cost it was tried with. s_init = given: a round of the
+        given starts, one rollout per target (the first round: every target's first start, its first incumbent)."""
         cfg = self.config
         pc = self.policy_class
         jobs, policies = [], []
-        for t, choices in enumerate(self._choices):
-            for c, choice in enumerate(choices):
-                w, excess = pc.repair(choice)
+        for t, (choices, columns) in enumerate(zip(self._choices, self._pick_columns)):
+            for c in columns:
+                w, excess = pc.repair(choices[c])
                 policies.append((t, c, w, excess))
                 jobs.append(RolloutJob(self.targets[t], w, cfg.policy, self._to_end))
         results = evaluator.evaluate(jobs)
-        fitness = np.full((len(self.targets), max(len(c) for c in self._choices)), np.inf)
-        task_costs = np.full_like(fitness, np.inf)
+        if self._pick_fitness is None:  # the pick's first round (given: each round's column 0, afresh)
+            self._pick_fitness = np.full((len(self.targets), max(len(c) for c in self._choices)), np.inf)
+            self._pick_task_costs = np.full_like(self._pick_fitness, np.inf)
+        fitness, task_costs = self._pick_fitness, self._pick_task_costs
         costs = []
         for (t, c, w, excess), result in zip(policies, results):
             j, objective = self._record(t, w, result)
@@ -691,6 +706,14 @@ class TransferLearner:
                 task_costs[t, c] = float(result.task_cost)
             if self._picked is None:  # given
                 self._given_tried[t].append((fitness[t, c], w))
+        mean_cost = self._account(costs)
+        progress = Progress(self.generation, "pick", self.rollouts_used, mean_cost,
+                            float(self.best_cost.min()), float(self.best_success.mean()),
+                            self.best_cost.tolist(), self.best_success.tolist())
+        self.history.append(progress)
+        if self._picked is not None and cfg.pick_race and self._next_race_round():
+            return progress
+        self._pick_fitness = None
         if cfg.guard:  # the last choice is the default policy: taken where it does the task better than every source
             # (its task cost, not only its fitness: where no source earns any catch reward, the default's lower
             # action cost alone would win, and the sources' reconstructions are still the better start)
@@ -709,15 +732,26 @@ class TransferLearner:
             self.task_weights = self._picked[picks].copy()
             if self.from_default.any():
                 self._guard_tensor_stage()
-        mean_cost = self._account(costs)
-        progress = Progress(self.generation, "pick", self.rollouts_used, mean_cost,
-                            float(self.best_cost.min()), float(self.best_success.mean()),
-                            self.best_cost.tolist(), self.best_success.tolist())
-        self.history.append(progress)
         if not (self._picked is None and self._next_given_round()):
             self.phase = self._next_phase
             self._start_phase()
         return progress
+
+    def _next_race_round(self) -> bool:
+        """pick_race after its first round: the pick_race sources with the lowest fitness there (each was tried on
+        one target) go on to the targets they were not tried on, cut to the budget left; False after round 2."""
+        sources = len(self._picked)
+        tried = np.isfinite(self._pick_fitness[:, :sources])
+        if tried.sum() > sources:
+            return False  # round 2 is done
+        best = np.argsort(np.where(tried, self._pick_fitness[:, :sources], np.inf).min(axis=0), kind="stable")
+        best = best[:self.config.pick_race]
+        self._pick_columns = [[int(c) for c in best if not tried[t, c]] for t in range(len(self.targets))]
+        left = self.config.budget - self.rollouts_used
+        for columns in self._pick_columns:
+            del columns[max(left, 0):]
+            left -= len(columns)
+        return any(self._pick_columns)
 
     def _next_given_round(self) -> bool:
         """s_init = given with several starts per target: the next round's choices, each failing target's next
@@ -727,6 +761,7 @@ class TransferLearner:
         failing = [t for t, starts in enumerate(self._given_starts) if not self.best_success[t] and j < len(starts)]
         failing = failing[:self.config.budget - self.rollouts_used]
         self._choices = [[self._given_starts[t][j]] if t in failing else [] for t in range(len(self.targets))]
+        self._pick_columns = [[0] if choices else [] for choices in self._choices]
         return bool(failing)
 
     def _guard_tensor_stage(self) -> None:
