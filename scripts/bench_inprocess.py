@@ -12,9 +12,12 @@
    sequential engine with and without it on the same jobs (the family's imitation policies perturbed, on distinct
    target variants: catches, misses and balls that never come down, as in learning), and how many of those
    jobs end with the same cost and success (all must).
-4. Scaling of the process-pool evaluator with 1 and 2 workers on the same batch of ball-in-cup
+4. The end-effector alone in floats (``ArmWorld.track_alone``, where no ball is simulated: reach throughout, a
+   catch family after t_m): episodes/s of the same jobs stepped tick by tick and in the float loop, and how many
+   are identical (all must).
+5. Scaling of the process-pool evaluator with 1 and 2 workers on the same batch of ball-in-cup
    jobs (distinct variants, so scene caching is exercised as in learning), sequential and batched.
-5. With ``--equivalence N``: batched vs sequential on N random RBF+PD policies per family and on the
+6. With ``--equivalence N``: batched vs sequential on N random RBF+PD policies per family and on the
    golden episodes: success agreement, the share of equal costs, and the cost differences.
 
 Run: ``. scripts/setup.sh && python scripts/bench_inprocess.py [--episodes N] [--batch M] [--sizes B ...]
@@ -24,6 +27,7 @@ Run: ``. scripts/setup.sh && python scripts/bench_inprocess.py [--episodes N] [-
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import resource
@@ -36,6 +40,8 @@ from tbtl_learner.core.demonstrations import imitation_policy
 from tbtl_learner.core.evaluation import ProcessPoolEvaluator, RolloutJob
 from tbtl_learner.core.policy_classes import policy_class
 from tbtl_learner.core.rollout import BatchedRollout, InProcessRollout
+from tbtl_policy.core.network import RbfPdPolicy
+from tbtl_sim.core.episode import TickByTick, run_episode
 from tbtl_sim.core.families import FAMILIES
 from tbtl_sim.core.tasks import sample_variants, source_variants, target_variants
 
@@ -120,15 +126,20 @@ def equivalence(count: int) -> None:
     batched.close()
 
 
-def stop_ball_rates(rollout: InProcessRollout, family: str, base: np.ndarray, count: int) -> tuple[float, float, int, float]:
-    """(episodes/s to the end, episodes/s with the ball stopped at t_m, jobs with equal cost and success, share of
-    them stopped) on ``count`` perturbations of ``base`` (a third at 0.1, the rest at 0.5 search units)."""
+def perturbed_jobs(family: str, base: np.ndarray, count: int) -> list[tuple]:
+    """``count`` (target variant, W): perturbations of ``base`` (a third at 0.1, the rest at 0.5 search units)."""
     pc = policy_class("rbf_pd")
     rng = np.random.default_rng(1)
     variants = target_variants(family)
-    jobs = [(variants[i % len(variants)], pc.repair(base + pc.row_scales * rng.normal(0, 0.1 if i % 3 == 0 else 0.5,
-                                                                                       pc.shape))[0])
+    return [(variants[i % len(variants)], pc.repair(base + pc.row_scales * rng.normal(0, 0.1 if i % 3 == 0 else 0.5,
+                                                                                      pc.shape))[0])
             for i in range(count)]
+
+
+def stop_ball_rates(rollout: InProcessRollout, family: str, base: np.ndarray, count: int) -> tuple[float, float, int, float]:
+    """(episodes/s to the end, episodes/s with the ball stopped at t_m, jobs with equal cost and success, share of
+    them stopped) on ``count`` perturbed jobs (:func:`perturbed_jobs`)."""
+    jobs = perturbed_jobs(family, base, count)
     for v, w in jobs[:4]:
         rollout(v, w)  # builds the scenes
     start = time.perf_counter()
@@ -138,6 +149,27 @@ def stop_ball_rates(rollout: InProcessRollout, family: str, base: np.ndarray, co
     end = time.perf_counter()
     equal = sum(a.cost == b.cost and a.success == b.success for a, b in zip(full, stopped))
     return count / (middle - start), count / (end - middle), equal, float(np.mean([not r.ball_to_end for r in stopped]))
+
+
+def alone_rates(rollout: InProcessRollout, family: str, base: np.ndarray, count: int) -> tuple[float, float, int]:
+    """(episodes/s stepped tick by tick, episodes/s with the end-effector's ticks alone in ArmWorld.track_alone's
+    float loop, episodes identical in result and trajectory) on ``count`` perturbed jobs, balls stopped at t_m."""
+    jobs = perturbed_jobs(family, base, count)
+    dt = rollout.control_period
+
+    def run(wrap) -> tuple[float, list]:
+        start = time.perf_counter()
+        episodes = [run_episode(rollout.world, v, wrap(RbfPdPolicy(w, dt)), stop_ball_at_catch=True) for v, w in jobs]
+        return count / (time.perf_counter() - start), episodes
+
+    run(lambda c: c)  # builds the scenes
+    slow, reference = run(TickByTick)
+    fast, episodes = run(lambda c: c)
+    same = sum(str(a.result) == str(b.result) and all(
+        np.array_equal(x, y, equal_nan=True) for x, y in zip(dataclasses.astuple(a.trajectory),
+                                                              dataclasses.astuple(b.trajectory)))
+        for a, b in zip(reference, episodes))
+    return slow, fast, same
 
 
 def pool_rate(workers: int, jobs: list[RolloutJob], engine: str = "sequential") -> float:
@@ -192,6 +224,12 @@ def main() -> None:
         full, stopped, equal, share = stop_ball_rates(rollout, family, weights_by_family[family], count)
         print(f"{family:8s} {full:13.1f} {stopped:10.1f} {stopped / full:8.2f}x {equal:4d}/{count:<3d} {share:8.0%}",
               flush=True)
+    print(f"the end-effector alone in floats (ArmWorld.track_alone: reach throughout, a catch family after t_m; the "
+          f"same {count} perturbed jobs per family, balls stopped at t_m, against the same episodes stepped tick by tick):")
+    print(f"{'family':8s} {'tick by tick/s':>15s} {'float loop/s':>13s} {'speed-up':>9s} {'identical':>10s}")
+    for family in FAMILIES:
+        slow, fast, same = alone_rates(rollout, family, weights_by_family[family], count)
+        print(f"{family:8s} {slow:15.1f} {fast:13.1f} {fast / slow:8.2f}x {same:5d}/{count:<3d}", flush=True)
     rng = np.random.default_rng(0)
     variants = target_variants("bic")
     base = weights_by_family["bic"]

@@ -8,7 +8,7 @@ import pytest
 
 from tbtl_learner.core.rollout import InProcessRollout
 from tbtl_policy.core.network import RbfPdPolicy
-from tbtl_sim.core.episode import run_episode
+from tbtl_sim.core.episode import TickByTick, run_episode
 from tbtl_sim.core.tasks import TaskVariant, source_variants
 
 
@@ -138,19 +138,6 @@ def test_stopping_the_ball_at_the_catch_time_changes_no_cost_or_success(rollout)
     assert stopped >= 10
 
 
-class _ActOnly:
-    """The same controller without ``tracking_plan``: the episode runner then steps every tick."""
-
-    def __init__(self, controller) -> None:
-        self.controller = controller
-
-    def start(self, times):
-        self.controller.start(times)
-
-    def act(self, tick, position, velocity):
-        return self.controller.act(tick, position, velocity)
-
-
 class _PlanWithGaps(RbfPdPolicy):
     """An RBF+PD network whose plan is NaN at a few ticks (the watchdog's safe stop takes those)."""
 
@@ -175,7 +162,7 @@ def test_the_ticks_where_the_end_effector_moves_alone_run_the_same_as_tick_by_ti
     for i, (variant, w) in enumerate(cases):
         make = _PlanWithGaps if i == 0 else RbfPdPolicy
         fast = run_episode(world, variant, make(w, rollout.control_period), stop_ball_at_catch=True)
-        slow = run_episode(world, variant, _ActOnly(make(w, rollout.control_period)), stop_ball_at_catch=True)
+        slow = run_episode(world, variant, TickByTick(make(w, rollout.control_period)), stop_ball_at_catch=True)
         assert same_result(fast.result, slow.result), (variant, fast.result, slow.result)
         for name in ("times", "ee_position", "ee_velocity", "ball_position", "ball_velocity", "string_stretch",
                      "actions", "commands"):

@@ -665,10 +665,14 @@ class TransferLearner:
         if objective < self.best_objective[t]:
             self.best_objective[t], self.best_cost[t] = objective, j
             self.best_weights[t], self.best_success[t] = w, bool(result.success)
-            self.best_in_cup[t] = bool(getattr(result, "in_cup_at_end", False))
-            self.in_cup_known[t] = bool(getattr(result, "ball_to_end", True))
+            self._note_in_cup(t, result)
             self.best_task_cost[t] = float(result.task_cost)
         return j, objective
+
+    def _note_in_cup(self, t: int, result) -> None:
+        """Task t's incumbent's ball in the cup at the end, and whether that is known (its ball went to the end)."""
+        self.best_in_cup[t] = bool(getattr(result, "in_cup_at_end", False))
+        self.in_cup_known[t] = bool(getattr(result, "ball_to_end", True))
 
     def _account(self, costs: list[float | None]) -> float:
         """Charge a generation's rollouts to the budget; the mean J of those that ran."""
@@ -839,8 +843,7 @@ class TransferLearner:
             results = evaluator.evaluate([RolloutJob(self.targets[t], self.best_weights[t], self.config.policy)
                                           for t in unknown])
             for t, result in zip(unknown, results):
-                self.best_in_cup[t] = bool(getattr(result, "in_cup_at_end", False))
-                self.in_cup_known[t] = bool(getattr(result, "ball_to_end", True))
+                self._note_in_cup(t, result)
 
     def save(self, path: str | Path) -> None:
         """Checkpoint the whole state (atomically: a kill mid-write leaves the previous checkpoint)."""
@@ -858,6 +861,10 @@ class TransferLearner:
         learner.__dict__.setdefault("best_task_cost", np.full(len(learner.targets), np.nan))  # ... escape_unrewarded
         learner.__dict__.setdefault("in_cup_known", np.ones(len(learner.targets), dtype=bool))  # ... stopped balls
         learner.__dict__.setdefault("_to_end", True)
+        learner.__dict__.setdefault("_pick_fitness", None)  # ... pick_race
+        learner.__dict__.setdefault("_pick_task_costs", None)
+        if "_pick_columns" not in learner.__dict__ and learner.phase == "pick":
+            learner._pick_columns = [list(range(len(choices))) for choices in learner._choices]
         if not hasattr(learner, "_own_es"):
             raise ValueError(f"{path} is a checkpoint of an older tbtl (before Shaped's guard); it cannot "
                              "resume here: remove it to start the run again")

@@ -39,6 +39,20 @@ class TrackingController(Controller, Protocol):
         such that ``act(k, x, xdot) == kp * (x_d[k] - x) + kd * (xdot_d[k] - xdot)`` element by element."""
 
 
+class TickByTick:
+    """``controller`` without its tracking plan: the runner then steps every tick (the reference that
+    :meth:`ArmWorld.track_alone`'s float loop is tested and benchmarked against)."""
+
+    def __init__(self, controller: Controller) -> None:
+        self.controller = controller
+
+    def start(self, times: np.ndarray) -> None:
+        self.controller.start(times)
+
+    def act(self, tick: int, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        return self.controller.act(tick, position, velocity)
+
+
 @dataclass(frozen=True)
 class Trajectory:
     """Everything recorded at ticks 0..S (states) and 0..S-1 (actions), tbtl_home frame, SI units."""
