@@ -1,5 +1,5 @@
-"""Shaped (ours) with LearnConfig.pick_race 2 and 4 ("race2", "race4": the pick tries each source on one target,
-round robin, and the default on every target, then the 2 or 4 best sources of that round on the other targets),
+"""Shaped (ours) with LearnConfig.pick_race 4 ("race4": the pick tries each source on one target, round robin, and
+the default on every target, then the 4 best sources of that round on the other targets),
 on all 16 pairs, seeds 0, 1 and 7-11 (targets 0-7 and 28-47; the transfer study's seeds 2-6 take targets 8-27).
 SHAPED_OPTIONS as they are ("current") and Scratch are the journals of ../shaped_unrewarded_seeds_0_1_7_11
 (unrewarded50, the 12 catch pairs), ../shaped_escape_seeds_0_1 and ../shaped_escape_seeds_7_11 (escape_none3 on the
@@ -19,5 +19,4 @@ BEFORE = {**SHAPED_OPTIONS, "pick_race": 0}  # SHAPED_OPTIONS before this record
 
 if __name__ == "__main__":
     tune(HERE, {"check": ("shaped", BEFORE)}, seeds=(10,), pairs=(("cast", "throw"),))
-    tune(HERE, {"race2": ("shaped", {**BEFORE, "pick_race": 2}), "race4": ("shaped", {**BEFORE, "pick_race": 4})},
-         seeds=ESCAPE_SEEDS)
+    tune(HERE, {"race4": ("shaped", {**BEFORE, "pick_race": 4})}, seeds=ESCAPE_SEEDS)
