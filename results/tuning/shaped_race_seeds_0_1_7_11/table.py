@@ -1,5 +1,5 @@
 """The tuning journals as a table over seeds 0, 1 and 7-11 (28 units per pair): Shaped as it was ("current"),
-with pick_race 4, and Scratch; per variant the pairs at >= 90% and cheaper than Scratch; then per variant
+with pick_race 4 and 8, and Scratch; per variant the pairs at >= 90% and cheaper than Scratch; then per variant
 the pairs whose total cost is lower / higher than current's, the pick's rollouts, and whether the check unit
 re-ran its journal row to the bit."""
 
@@ -11,7 +11,7 @@ HERE = Path(__file__).parent
 before, scratch = escape_baselines(HERE.parent)
 current = [{**r, "variant": "current"} for r in before if r["target"] == "reach"] + [
     {**r, "variant": "current"} for r in journal(HERE.parent / "shaped_unrewarded_seeds_0_1_7_11", ("unrewarded50",))]
-variants = ("race4",)
+variants = tuple(v for v in ("race4", "race8") if journal(HERE, (v,)))
 raced = journal(HERE, variants)
 print(pair_table(current + scratch + raced, ("current", *variants)))
 print()

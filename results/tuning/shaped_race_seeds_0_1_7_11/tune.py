@@ -20,3 +20,5 @@ BEFORE = {**SHAPED_OPTIONS, "pick_race": 0}  # SHAPED_OPTIONS before this record
 if __name__ == "__main__":
     tune(HERE, {"check": ("shaped", BEFORE)}, seeds=(10,), pairs=(("cast", "throw"),))
     tune(HERE, {"race4": ("shaped", {**BEFORE, "pick_race": 4})}, seeds=ESCAPE_SEEDS)
+    # added after race4's result, its rule fixed before its runs (README): a wider second round
+    tune(HERE, {"race8": ("shaped", {**BEFORE, "pick_race": 8})}, seeds=ESCAPE_SEEDS)
