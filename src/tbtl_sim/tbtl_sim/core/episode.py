@@ -292,7 +292,7 @@ def run_episode(
     if observation_noise > 0.0:
         noise = np.random.default_rng(seed).normal(0.0, observation_noise, size=(recorder.ticks, 2, 2))
     # A PD tracking law without observation noise: the ticks where the end-effector moves alone (no ball, or
-    # it was stopped at t_m) run in the world's float loop, the same to the bit (tested), several times faster.
+    # it was stopped at t_m) run in the world's float loop, the same to the bit (tested), faster (bench_inprocess).
     plan = controller.tracking_plan() if noise is None and isinstance(controller, TrackingController) else None
     while not recorder.done:
         k = recorder.tick

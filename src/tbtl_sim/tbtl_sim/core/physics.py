@@ -453,10 +453,10 @@ class ArmWorld:
     def track_alone(self, kp, kd, desired_position, desired_velocity) -> tuple[list, list, list, list]:
         """Control ticks of the end-effector alone (:attr:`moves_effector_alone`) under the PD law of Eq. (4),
         a_k = kp (x_d[k] - x) + kd (xdot_d[k] - xdot), with x_d and xdot_d given for each tick from now on (pairs
-        of floats): per tick the same arithmetic as the law in numpy and :meth:`step`, in Python floats, several
-        times faster. Runs ``len(desired_position)`` ticks, or stops before the first command that is not two
-        finite numbers (the caller's watchdog takes that tick). Returns the commands, the accelerations applied
-        (clamped), and the positions and velocities after each tick."""
+        of floats): per tick the same arithmetic as the law in numpy and :meth:`step`, in Python floats, faster
+        (whole episodes 1.3-1.8x: scripts/bench_inprocess.py). Runs ``len(desired_position)`` ticks, or stops before
+        the first command that is not two finite numbers (the caller's watchdog takes that tick). Returns the
+        commands, the accelerations applied (clamped), and the positions and velocities after each tick."""
         if not self.moves_effector_alone:
             raise RuntimeError("track_alone needs a reset world whose steps move the end-effector alone")
         (kpx, kpz), (kdx, kdz) = (float(v) for v in kp), (float(v) for v in kd)
