@@ -54,7 +54,7 @@ def effector_substeps(x: float, z: float, vx: float, vz: float, ax: float, az: f
     z_low, z_high = limits.workspace_z
     vmax = limits.max_speed
     for _ in range(substeps):
-        # min(max(v, -vmax), vmax) written out: the same for finite numbers, and half the time
+        # min(max(v, -vmax), vmax) written out: the same for finite numbers, without two calls per axis
         vx += ax * h
         if vx > vmax:
             vx = vmax
