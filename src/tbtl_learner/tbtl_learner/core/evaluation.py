@@ -14,6 +14,9 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import signal
+import threading
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
@@ -127,9 +130,24 @@ class InProcessEvaluator:
         self.runner.close()
 
 
-def _init_worker(config: PhysicsConfig | None, duration: float, engine: str, batch_size: int) -> None:
+def _init_worker(parent: int, config: PhysicsConfig | None, duration: float, engine: str, batch_size: int) -> None:
     global _WORKER_RUNNER
+    # Ctrl-C reaches the whole process group: the parent alone takes it and stops the workers (close), which
+    # would otherwise each print a KeyboardInterrupt's traceback
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_exit_without, args=(parent,), name="exit-without-parent", daemon=True).start()
     _WORKER_RUNNER = JobRunner(config, duration, engine, batch_size)
+
+
+PARENT_CHECK_PERIOD = 0.5  # s between a pool worker's checks that its parent still runs
+
+
+def _exit_without(parent: int) -> None:
+    """In a pool worker: end this process as soon as the pool's process ``parent`` is gone (killed, by any
+    signal, SIGKILL too). Without it an orphaned worker ran on to the end of its whole run, minutes at full CPU."""
+    while os.getppid() == parent:
+        time.sleep(PARENT_CHECK_PERIOD)
+    os._exit(1)
 
 
 def _run_jobs(jobs: list[RolloutJob]) -> list[EpisodeResult]:
@@ -185,8 +203,8 @@ class ProcessPoolEvaluator:
         # The workers must see the thread limits before they import numpy, i.e. in the environment
         # they are spawned with; the parent's environment is restored at once.
         with _environment(WORKER_THREAD_LIMITS):
-            self.pool = context.Pool(self.workers, initializer=_init_worker, initargs=(config, duration, engine,
-                                                                                      batch_size))
+            self.pool = context.Pool(self.workers, initializer=_init_worker,
+                                     initargs=(os.getpid(), config, duration, engine, batch_size))
 
     @property
     def description(self) -> str:

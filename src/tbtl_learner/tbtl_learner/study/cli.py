@@ -33,6 +33,10 @@ Results are JSON (every run, with learning curves) and CSV (one row per pair and
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
+import sys
+import threading
 from pathlib import Path
 
 from tbtl_learner.core.evaluation import DEFAULT_ENGINE, ENGINES
@@ -100,6 +104,38 @@ def main(argv: list[str] | None = None) -> int:
 
         validate_over_ros(out)
         return 0
+    with _sigterm_as_ctrl_c() as received:
+        try:
+            return _run(args, out, quick)
+        except KeyboardInterrupt:
+            signum = received[0] if received else signal.SIGINT
+            print(f"study: stopped by {signal.Signals(signum).name}; the runs that finished are kept in {out}, and "
+                  "the same command resumes from them", file=sys.stderr)
+            return 128 + signum
+
+
+@contextlib.contextmanager
+def _sigterm_as_ctrl_c():
+    """SIGTERM (``kill``, ``timeout``, a job scheduler) stops a study as Ctrl-C does, by KeyboardInterrupt: the
+    evaluator is closed (the pool's workers stopped at once) and the journals keep the finished runs. Yields the
+    signals received; restores the previous handler (``main`` also runs inside other programs, such as the tests)."""
+    received: list[int] = []
+
+    def interrupt(signum, _frame) -> None:
+        received.append(signum)
+        raise KeyboardInterrupt
+
+    installed = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, interrupt) if installed else None
+    try:
+        yield received
+    finally:
+        if installed:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args: argparse.Namespace, out: Path, quick: bool) -> int:
+    """The study ``args.command`` asks for (every command but report and validate), into ``out``."""
     scale = QUICK if quick else FULL
     if args.seeds:
         scale = Scale(**{**scale.__dict__, "name": "custom", "seeds": tuple(args.seeds),
