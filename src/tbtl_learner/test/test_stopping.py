@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.e2e  # each test runs a program of its own and stops it
+
 KILLED_PARENT = """
 from tbtl_learner.core.evaluation import ProcessPoolEvaluator
 from tbtl_learner.study.schema import timed_learn

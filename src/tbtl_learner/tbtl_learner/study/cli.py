@@ -117,8 +117,9 @@ def main(argv: list[str] | None = None) -> int:
 @contextlib.contextmanager
 def _sigterm_as_ctrl_c():
     """SIGTERM (``kill``, ``timeout``, a job scheduler) stops a study as Ctrl-C does, by KeyboardInterrupt: the
-    evaluator is closed (the pool's workers stopped at once) and the journals keep the finished runs. Yields the
-    signals received; restores the previous handler (``main`` also runs inside other programs, such as the tests)."""
+    evaluator is closed (the pool's workers stopped: at once in whole runs, after their chunk of a generation's
+    rollouts otherwise) and the journals keep the finished runs. Yields the signals received; restores the previous
+    handler (``main`` also runs inside other programs, such as the tests)."""
     received: list[int] = []
 
     def interrupt(signum, _frame) -> None:
@@ -131,7 +132,7 @@ def _sigterm_as_ctrl_c():
         yield received
     finally:
         if installed:
-            signal.signal(signal.SIGTERM, previous)
+            signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
 
 
 def _run(args: argparse.Namespace, out: Path, quick: bool) -> int:
