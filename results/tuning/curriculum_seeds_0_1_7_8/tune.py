@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from tbtl_learner.core.learning import SHAPED_OPTIONS
+from tbtl_learner.core.learning import SHAPED_OPTIONS as STUDY_OPTIONS
 from tbtl_learner.ros.evaluators import make_evaluator
 from tbtl_learner.study.curriculum import curriculum
 from tbtl_learner.study.schema import FULL, METHODS
@@ -31,6 +32,8 @@ METHODS["shaped_share"] = ("shaped", "rbf_pd", {**SHAPED_OPTIONS, "hedge_starts"
 METHODS["shaped_hedge"] = ("shaped", "rbf_pd", {**SHAPED_OPTIONS, "escape": "off"})
 # ... and LearnConfig.escape none_solved at escape_sigma 3 (adopted from results/tuning/shaped_escape_seeds_7_11).
 METHODS["shaped_escape"] = ("shaped", "rbf_pd", dict(SHAPED_OPTIONS))
+# ... and LearnConfig.escape_unrewarded 0.5: SHAPED_OPTIONS as the curriculum study runs them (checked 2026-12-21).
+METHODS["shaped_unrewarded"] = ("shaped", "rbf_pd", dict(STUDY_OPTIONS))
 SEEDS = (0, 1, 7, 8)
 
 if __name__ == "__main__":
