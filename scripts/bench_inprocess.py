@@ -15,9 +15,14 @@
 4. The end-effector alone in floats (``ArmWorld.track_alone``, where no ball is simulated: reach throughout, a
    catch family after t_m): episodes/s of the same jobs stepped tick by tick and in the float loop, and how many
    are identical (all must).
-5. Scaling of the process-pool evaluator with 1 and 2 workers on the same batch of ball-in-cup
+5. What learners get, against the issue's baseline: the same perturbed jobs run as every rollout ran when issue 13
+   was filed (the ball to the end, the end-effector stepped tick by tick, one episode at a time) and as the
+   learners' evaluators run them now (``RolloutJob(to_end=False)`` on the in-process evaluator's default ``auto``
+   engine: the ball stopped at t_m, the end-effector alone in floats, reach lanes batched), with how many end with
+   the same cost and success (all must), against the issue's goals (ball-in-cup >= 5x, every family >= 4x).
+6. Scaling of the process-pool evaluator with 1 and 2 workers on the same batch of ball-in-cup
    jobs (distinct variants, so scene caching is exercised as in learning), sequential and batched.
-6. With ``--equivalence N``: batched vs sequential on N random RBF+PD policies per family and on the
+7. With ``--equivalence N``: batched vs sequential on N random RBF+PD policies per family and on the
    golden episodes: success agreement, the share of equal costs, and the cost differences.
 
 Run: ``. scripts/setup.sh && python scripts/bench_inprocess.py [--episodes N] [--batch M] [--sizes B ...]
@@ -37,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from tbtl_learner.core.demonstrations import imitation_policy
-from tbtl_learner.core.evaluation import ProcessPoolEvaluator, RolloutJob
+from tbtl_learner.core.evaluation import InProcessEvaluator, ProcessPoolEvaluator, RolloutJob
 from tbtl_learner.core.policy_classes import policy_class
 from tbtl_learner.core.rollout import BatchedRollout, InProcessRollout
 from tbtl_policy.core.network import RbfPdPolicy
@@ -172,6 +177,31 @@ def alone_rates(rollout: InProcessRollout, family: str, base: np.ndarray, count:
     return slow, fast, same
 
 
+def baseline_rates(rollout: InProcessRollout, family: str, base: np.ndarray, count: int,
+                   rounds: int = 3) -> tuple[float, float, int]:
+    """(episodes/s as when issue 13 was filed: ball to the end, tick by tick; episodes/s as the learners' in-process
+    evaluator runs them now; jobs with equal cost and success) on ``count`` perturbed jobs (:func:`perturbed_jobs`),
+    the two ways in turn ``rounds`` times (so a slower spell of the machine falls on both)."""
+    jobs = perturbed_jobs(family, base, count)
+    learners_jobs = [RolloutJob(v, w, to_end=False) for v, w in jobs]
+    dt = rollout.control_period
+    evaluator = InProcessEvaluator()
+    spent = [0.0, 0.0]
+    try:
+        evaluator.evaluate(learners_jobs)  # builds its world's scenes (the baseline's world built them above)
+        for _ in range(rounds):
+            start = time.perf_counter()
+            then = [run_episode(rollout.world, v, TickByTick(RbfPdPolicy(w, dt))).result for v, w in jobs]
+            middle = time.perf_counter()
+            now = evaluator.evaluate(learners_jobs)
+            spent[0] += middle - start
+            spent[1] += time.perf_counter() - middle
+    finally:
+        evaluator.close()
+    equal = sum(a.cost == b.cost and a.success == b.success for a, b in zip(then, now))
+    return rounds * count / spent[0], rounds * count / spent[1], equal
+
+
 def pool_rate(workers: int, jobs: list[RolloutJob], engine: str = "sequential") -> float:
     evaluator = ProcessPoolEvaluator(workers, engine=engine)
     try:
@@ -230,6 +260,14 @@ def main() -> None:
     for family in FAMILIES:
         slow, fast, same = alone_rates(rollout, family, weights_by_family[family], count)
         print(f"{family:8s} {slow:15.1f} {fast:13.1f} {fast / slow:8.2f}x {same:5d}/{count:<3d}", flush=True)
+    print(f"what learners get, against issue 13's baseline (the same {count} perturbed jobs per family: ball to the "
+          "end and tick by tick, one at a time, as when the issue was filed; RolloutJob(to_end=False) on the "
+          "in-process evaluator's default engine, as learners run them now; the two in turn, 3 times):")
+    print(f"{'family':8s} {'baseline/s':>11s} {'now/s':>8s} {'speed-up':>9s} {'goal':>5s} {'equal J':>8s}")
+    for family in FAMILIES:
+        then, now, equal = baseline_rates(rollout, family, weights_by_family[family], count)
+        goal = 5 if family == "bic" else 4
+        print(f"{family:8s} {then:11.1f} {now:8.1f} {now / then:8.2f}x {goal:4d}x {equal:4d}/{count:<3d}", flush=True)
     rng = np.random.default_rng(0)
     variants = target_variants("bic")
     base = weights_by_family["bic"]
