@@ -1,6 +1,7 @@
 """Stopping what runs rollouts in other processes: no pool worker outlives its parent, however the parent ends,
 and SIGTERM stops a study as Ctrl-C does (its workers stopped, its finished runs kept)."""
 
+import json
 import os
 import signal
 import subprocess
@@ -86,7 +87,7 @@ def test_a_study_stopped_by_sigterm_or_ctrl_c_stops_its_workers_keeps_its_journa
                "--out", str(out), "--cache", str(tmp_path / "cache")]
     # its own process group, as a terminal's foreground job, with SIGINT's default action (a background job of a
     # shell ignores SIGINT, and so would the study)
-    study = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    study = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                              start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     children: list[int] = []
     try:
@@ -108,6 +109,8 @@ def test_a_study_stopped_by_sigterm_or_ctrl_c_stops_its_workers_keeps_its_journa
         assert f"stopped by {sent.name}" in stderr and "the same command resumes" in stderr
         assert "Traceback" not in stderr and "leaked semaphore" not in stderr, stderr
         assert not [pid for pid in children if _running(pid)]  # stopped by the study, not left to end by themselves
+        journal = (out / "transfer.runs.jsonl").read_text().splitlines()
+        assert "study_key" in json.loads(journal[0])  # the journal the same command resumes from
     finally:
         study.kill()
         for pid in children:
