@@ -48,6 +48,13 @@ def _running(pid: int) -> bool:
         return False
 
 
+def _assert_gone(pids: list[int], within: float = 10.0) -> None:
+    deadline = time.monotonic() + within
+    while any(_running(pid) for pid in pids) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not [pid for pid in pids if _running(pid)], "a child outlived its parent"
+
+
 def test_a_pools_workers_end_with_their_parent_even_when_it_is_killed(tmp_path):
     """A study killed in the middle of its whole runs (SIGKILL: no handler of its own can run) used to leave its
     pool's workers running on to the end of those runs, minutes at full CPU (found 12-21 when a timing study was
@@ -63,10 +70,7 @@ def test_a_pools_workers_end_with_their_parent_even_when_it_is_killed(tmp_path):
         assert len(children) >= 2 and all(_running(pid) for pid in children)  # 2 workers (and the resource tracker)
         parent.kill()
         parent.wait(timeout=10)
-        deadline = time.monotonic() + 10.0
-        while any(_running(pid) for pid in children) and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert not [pid for pid in children if _running(pid)], "a worker outlived its killed parent"
+        _assert_gone(children)
     finally:
         parent.kill()
         for pid in children:
@@ -97,7 +101,8 @@ def test_a_study_stopped_by_sigterm_or_ctrl_c_stops_its_workers_keeps_its_journa
             time.sleep(0.2)
         time.sleep(2.0)
         children = _children(study.pid)
-        assert len(children) >= 2
+        workers = [pid for pid in children if b"spawn_main" in Path(f"/proc/{pid}/cmdline").read_bytes()]
+        assert len(workers) == 2  # (the other child is multiprocessing's resource tracker)
         if stop == "sigterm":
             sent = signal.SIGTERM
             study.send_signal(sent)
@@ -108,7 +113,8 @@ def test_a_study_stopped_by_sigterm_or_ctrl_c_stops_its_workers_keeps_its_journa
         assert study.returncode == 128 + sent, stderr
         assert f"stopped by {sent.name}" in stderr and "the same command resumes" in stderr
         assert "Traceback" not in stderr and "leaked semaphore" not in stderr, stderr
-        assert not [pid for pid in children if _running(pid)]  # stopped by the study, not left to end by themselves
+        assert not [pid for pid in workers if _running(pid)]  # stopped by the study, not left to end by themselves
+        _assert_gone(children)  # the resource tracker, too, once it has seen the study end
         journal = (out / "transfer.runs.jsonl").read_text().splitlines()
         assert "study_key" in json.loads(journal[0])  # the journal the same command resumes from
     finally:
