@@ -87,6 +87,27 @@ def wait_until(predicate, timeout: float, what: str, period: float = 0.05) -> No
         time.sleep(period)
 
 
+def gone(pid: int) -> bool:
+    """The process has exited (a zombie awaiting its reaper counts as gone)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] == "Z"
+    except OSError:
+        return True
+
+
+def children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (from /proc)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue  # ended while we looked
+        if int(fields[1]) == pid:
+            found.append(int(stat.parent.name))
+    return found
+
+
 TEARDOWN_TIMEOUT = "Timeout (0:00:"  # faulthandler's first line when run_node's teardown bound ends a node
 
 

@@ -21,6 +21,7 @@ import pytest
 import rclpy
 from ros_support import (
     command,
+    gone,
     new_domain_id,
     node_process,
     note_teardown_timeouts,
@@ -261,14 +262,6 @@ def test_a_node_whose_teardown_hangs_exits_by_itself_with_its_stacks():
     assert "Timeout (0:00:01)!" in out and "in destroy_node" in out, out
 
 
-def _gone(pid: int) -> bool:
-    """The process has exited (a zombie awaiting its reaper counts as gone)."""
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0] == "Z"
-    except FileNotFoundError:
-        return True
-
-
 def test_a_script_that_has_to_be_killed_leaves_none_of_its_programs_running(tmp_path):
     """NodeProcess(own_group=True), what the tests' node_process starts: a script that ignores SIGINT is SIGKILLed
     after the timeout, and so is what it started (killed by its process group), which would otherwise live on
@@ -277,6 +270,6 @@ def test_a_script_that_has_to_be_killed_leaves_none_of_its_programs_running(tmp_
     proc = node_process(["bash", "-c", script], new_domain_id(), tmp_path, "stubborn")
     wait_until(lambda: "child" in proc.log(), 10.0, "the script to start its child")
     child = int(proc.log().split()[-1])
-    assert not _gone(child)
+    assert not gone(child)
     assert proc.stop(timeout=1.0) == -signal.SIGKILL
-    wait_until(lambda: _gone(child), 5.0, "the orphan to be killed with its group")
+    wait_until(lambda: gone(child), 5.0, "the orphan to be killed with its group")

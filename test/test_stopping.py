@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
+from ros_support import children, gone, wait_until
 
 pytestmark = pytest.mark.e2e  # each test runs a program of its own and stops it
 
@@ -27,34 +28,6 @@ if __name__ == "__main__":
 """
 
 
-def _children(pid: int) -> list[int]:
-    """The processes whose parent is ``pid`` (from /proc)."""
-    found = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue  # ended while we looked
-        if int(fields[1]) == pid:
-            found.append(int(stat.parent.name))
-    return found
-
-
-def _running(pid: int) -> bool:
-    """``pid`` exists and is not a zombie (an orphan's zombie is nobody's to reap here)."""
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
-def _assert_gone(pids: list[int], within: float = 10.0) -> None:
-    deadline = time.monotonic() + within
-    while any(_running(pid) for pid in pids) and time.monotonic() < deadline:
-        time.sleep(0.1)
-    assert not [pid for pid in pids if _running(pid)], "a child outlived its parent"
-
-
 def test_a_pools_workers_end_with_their_parent_even_when_it_is_killed(tmp_path):
     """A study killed in the middle of its whole runs (SIGKILL: no handler of its own can run) used to leave its
     pool's workers running on to the end of those runs, minutes at full CPU (found 12-21 when a timing study was
@@ -62,19 +35,19 @@ def test_a_pools_workers_end_with_their_parent_even_when_it_is_killed(tmp_path):
     script = tmp_path / "parent.py"
     script.write_text(KILLED_PARENT)
     parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
-    children: list[int] = []
+    kids: list[int] = []
     try:
         assert parent.stdout.readline().strip() == "running"
         time.sleep(3.0)  # the workers are in their runs
-        children = _children(parent.pid)
-        assert len(children) >= 2 and all(_running(pid) for pid in children)  # 2 workers (and the resource tracker)
+        kids = children(parent.pid)
+        assert len(kids) >= 2 and not any(gone(pid) for pid in kids)  # 2 workers (and the resource tracker)
         parent.kill()
         parent.wait(timeout=10)
-        _assert_gone(children)
+        wait_until(lambda: all(gone(pid) for pid in kids), 10.0, "every child to end with its killed parent")
     finally:
         parent.kill()
-        for pid in children:
-            if _running(pid):
+        for pid in kids:
+            if not gone(pid):
                 os.kill(pid, signal.SIGKILL)
 
 
@@ -93,15 +66,15 @@ def test_a_study_stopped_by_sigterm_or_ctrl_c_stops_its_workers_keeps_its_journa
     # shell ignores SIGINT, and so would the study)
     study = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                              start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    children: list[int] = []
+    kids: list[int] = []
     try:
         deadline = time.monotonic() + 120.0
         while not (out / "transfer.runs.jsonl").exists():  # the journal opens when the runs start
             assert study.poll() is None and time.monotonic() < deadline, "the study ended before its runs began"
             time.sleep(0.2)
         time.sleep(2.0)
-        children = _children(study.pid)
-        workers = [pid for pid in children if b"spawn_main" in Path(f"/proc/{pid}/cmdline").read_bytes()]
+        kids = children(study.pid)
+        workers = [pid for pid in kids if b"spawn_main" in Path(f"/proc/{pid}/cmdline").read_bytes()]
         assert len(workers) == 2  # (the other child is multiprocessing's resource tracker)
         if stop == "sigterm":
             sent = signal.SIGTERM
@@ -113,12 +86,12 @@ def test_a_study_stopped_by_sigterm_or_ctrl_c_stops_its_workers_keeps_its_journa
         assert study.returncode == 128 + sent, stderr
         assert f"stopped by {sent.name}" in stderr and "the same command resumes" in stderr
         assert "Traceback" not in stderr and "leaked semaphore" not in stderr, stderr
-        assert not [pid for pid in workers if _running(pid)]  # stopped by the study, not left to end by themselves
-        _assert_gone(children)  # the resource tracker, too, once it has seen the study end
+        assert all(gone(pid) for pid in workers)  # stopped by the study, not left to end by themselves
+        wait_until(lambda: all(gone(pid) for pid in kids), 10.0, "the resource tracker, too, to see the study end")
         journal = (out / "transfer.runs.jsonl").read_text().splitlines()
         assert "study_key" in json.loads(journal[0])  # the journal the same command resumes from
     finally:
         study.kill()
-        for pid in children:
-            if _running(pid):
+        for pid in kids:
+            if not gone(pid):
                 os.kill(pid, signal.SIGKILL)
