@@ -146,12 +146,13 @@ class _PlanWithGaps(RbfPdPolicy):
         self._desired_position[[40, 41, 300]] = np.nan
 
 
-@pytest.mark.parametrize("family", ["reach", "bic", "cast"])
-def test_the_ticks_where_the_end_effector_moves_alone_run_the_same_as_tick_by_tick(rollout, family):
-    """run_episode takes the ticks without a ball (reach throughout; a catch family's after t_m) in
-    ArmWorld.track_alone's float loop when the controller is a PD tracking law: the episode (result and every
-    recorded array, commands included) equals the one stepped tick by tick, also when non-finite commands
-    (a plan with gaps) interrupt it and the watchdog brakes."""
+@pytest.mark.parametrize("family", ["reach", "throw", "bic", "cast"])
+@pytest.mark.parametrize("stop_ball_at_catch", [True, False])
+def test_an_episode_in_the_float_loop_runs_the_same_as_tick_by_tick(rollout, family, stop_ball_at_catch):
+    """run_episode runs a PD tracking law's ticks in ArmWorld.track's float loop, the ball's pybullet substeps with
+    them while it flies: the episode (result and every recorded array, commands included) equals the one stepped
+    tick by tick, with the ball to the end or stopped at t_m, also when non-finite commands (a plan with gaps)
+    interrupt it and the watchdog brakes."""
     from make_golden_episodes import OUT
 
     world = rollout.world
@@ -161,8 +162,9 @@ def test_the_ticks_where_the_end_effector_moves_alone_run_the_same_as_tick_by_ti
     stopped = 0
     for i, (variant, w) in enumerate(cases):
         make = _PlanWithGaps if i == 0 else RbfPdPolicy
-        fast = run_episode(world, variant, make(w, rollout.control_period), stop_ball_at_catch=True)
-        slow = run_episode(world, variant, TickByTick(make(w, rollout.control_period)), stop_ball_at_catch=True)
+        fast = run_episode(world, variant, make(w, rollout.control_period), stop_ball_at_catch=stop_ball_at_catch)
+        slow = run_episode(world, variant, TickByTick(make(w, rollout.control_period)),
+                           stop_ball_at_catch=stop_ball_at_catch)
         assert same_result(fast.result, slow.result), (variant, fast.result, slow.result)
         for name in ("times", "ee_position", "ee_velocity", "ball_position", "ball_velocity", "string_stretch",
                      "actions", "commands"):
@@ -170,4 +172,5 @@ def test_the_ticks_where_the_end_effector_moves_alone_run_the_same_as_tick_by_ti
         if i == 0:
             assert fast.result.command_timeouts == 3
         stopped += not fast.result.ball_to_end
-    assert len(cases) >= 4 and (family == "reach" or stopped >= 2)
+    assert len(cases) >= 4
+    assert stopped >= 2 if stop_ball_at_catch and family != "reach" else stopped == 0

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tbtl_sim.core.physics import BALL_RADIUS, GRAVITY, HOME_HEIGHT, ArmLimits, ArmWorld, PhysicsConfig
-from tbtl_sim.core.tasks import TaskVariant
+from tbtl_sim.core.tasks import TaskVariant, source_variants
 
 
 @pytest.fixture(scope="module")
@@ -77,10 +77,9 @@ def test_limits_are_respected():
         assert world.ee_position.tolist() == [0.3, -0.2]
 
 
-def test_track_alone_equals_stepping_the_pd_law_tick_by_tick_and_stops_before_a_command_that_is_not_finite():
-    """ArmWorld.track_alone (the float loop for the ticks where the end-effector moves alone) gives what step() gives
-    under Eq. (4)'s law computed in numpy, to the bit, through the acceleration, speed and workspace clamps; it stops
-    before a tick whose command is not finite; a world whose ball still flies refuses it."""
+def test_track_equals_stepping_the_pd_law_tick_by_tick_and_stops_before_a_command_that_is_not_finite():
+    """ArmWorld.track (the PD law's float loop) gives what step() gives under Eq. (4)'s law computed in numpy, to the
+    bit, through the acceleration, speed and workspace clamps; it stops before a tick whose command is not finite."""
     limits = ArmLimits(max_acceleration=10.0, max_speed=1.0, workspace_x=(-0.3, 0.3), workspace_z=(-0.2, 0.2))
     rng = np.random.default_rng(3)
     ticks = 240
@@ -98,7 +97,9 @@ def test_track_alone_equals_stepping_the_pd_law_tick_by_tick_and_stops_before_a_
             applied = reference.step(command)
             expected.append((command.tolist(), applied.tolist(), reference.ee_position.tolist(),
                              reference.ee_velocity.tolist()))
-        commands, applied, positions, velocities = fast.track_alone(kp, kd, x_d.tolist(), v_d.tolist())
+        ticks = fast.track(kp, kd, x_d.tolist(), v_d.tolist())
+        commands, applied, positions, velocities = ticks.commands, ticks.applied, ticks.positions, ticks.velocities
+        assert ticks.balls is None and ticks.stretches is None and not ticks.until_met
         assert len(commands) == 200  # stopped before tick 200, whose x_d is NaN
         assert [list(map(list, row)) for row in zip(commands, applied, positions, velocities)] == [
             list(row) for row in expected]
@@ -106,11 +107,44 @@ def test_track_alone_equals_stepping_the_pd_law_tick_by_tick_and_stops_before_a_
         assert any(abs(v[0]) == 1.0 for _, _, _, v in expected) and any(abs(p[1]) == 0.2 for _, _, p, _ in expected)
         assert fast.tick == reference.tick == 200 and fast.time == reference.time
         assert fast.ee_position.tolist() == reference.ee_position.tolist()
-        fast.reset(TaskVariant("bic", (0.3, 0.05)).scene())
-        with pytest.raises(RuntimeError, match="alone"):
-            fast.track_alone(kp, kd, x_d.tolist(), v_d.tolist())
-        fast.stop_ball()
-        assert len(fast.track_alone(kp, kd, x_d[:10].tolist(), v_d[:10].tolist())[0]) == 10
+
+
+def test_track_with_the_ball_equals_stepping_and_ends_after_the_tick_until_names():
+    """While the ball flies, ArmWorld.track runs its substeps as step() does: the same end-effector, ball and string
+    stretch after every tick, to the bit; ``until(ee_z, ball_z)`` is asked after each tick and ends the call after
+    the first tick it is true for; once the ball is stopped the ticks move the end-effector alone."""
+    rng = np.random.default_rng(5)
+    ticks = 120
+    x_d, v_d = rng.normal(0.0, 0.2, (ticks, 2)), rng.normal(0.0, 1.0, (ticks, 2))
+    kp, kd = np.array([200.0, 200.0]), np.array([25.0, 25.0])
+    for variant in (source_variants(family, 1)[0] for family in ("throw", "bic", "cast")):
+        with ArmWorld() as reference, ArmWorld() as fast:
+            for w in (reference, fast):
+                w.reset(variant.scene())
+            expected = []
+            for k in range(ticks):
+                reference.step(kp * (x_d[k] - reference.ee_position) + kd * (v_d[k] - reference.ee_velocity))
+                expected.append((*reference.ee_position.tolist(), *reference.ball_position.tolist(),
+                                 *reference.ball_velocity.tolist(), reference.string_stretch))
+            asked = []
+
+            def until(ee_z, ball_z, asked=asked):
+                asked.append((ee_z, ball_z))
+                return len(asked) == 70
+
+            first = fast.track(kp, kd, x_d.tolist(), v_d.tolist(), until)
+            assert first.until_met and len(first.commands) == 70 and asked[-1] == (first.positions[-1][1], first.balls[-1][1])
+            rest = fast.track(kp, kd, x_d[70:].tolist(), v_d[70:].tolist())
+            assert len(rest.commands) == 50 and not rest.until_met
+            got = [(*p, *b, s) for p, b, s in zip(first.positions + rest.positions, first.balls + rest.balls,
+                                                  (first.stretches + rest.stretches) if first.stretches is not None
+                                                  else [np.nan] * ticks)]
+            assert np.array_equal(np.array(got), np.array(expected), equal_nan=True), variant.family
+            assert fast.ball_position.tolist() == reference.ball_position.tolist() and fast.tick == reference.tick
+            assert np.isnan(fast.string_stretch) == (variant.family == "throw")
+            fast.stop_ball()
+            alone = fast.track(kp, kd, x_d[:10].tolist(), v_d[:10].tolist(), until)
+            assert len(alone.commands) == 10 and alone.balls is None and len(asked) == 70
 
 
 def test_bad_configuration_is_rejected():

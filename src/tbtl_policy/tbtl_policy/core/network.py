@@ -18,7 +18,7 @@ The weights of one task are ``W`` in ``R^{D x A}`` with ``D = N + 2``: rows ``0.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -156,6 +156,17 @@ def weights_from_message_fields(
     return PolicySpec(validate_weights(weights, basis_count), basis, float(control_period))
 
 
+@lru_cache(maxsize=16)
+def _basis_rows(basis: RbfBasis, dt: float, times: bytes) -> np.ndarray:
+    """(N, 2S), read-only: Phi(t) of Eq. (1) and Phi(t + dt) - Phi(t - dt) of Eq. (3) at the S float64 ``times``,
+    one basis call for the three; cached, since every episode of a length has the same tick times."""
+    t = np.frombuffer(times)
+    phi, phi_ahead, phi_behind = basis(np.stack([t, t + dt, t - dt])).reshape(3, len(t), -1)
+    rows = np.ascontiguousarray(np.concatenate([phi, phi_ahead - phi_behind]).T)
+    rows.flags.writeable = False
+    return rows
+
+
 class RbfPdPolicy:
     """The policy network for one task: W (D x A), a basis and the control period dt of Eq. (3).
 
@@ -174,7 +185,7 @@ class RbfPdPolicy:
         self.theta = w[: basis.count]  # N x A, m
         self.kp = w[basis.count].copy()  # (A,), 1/s^2
         self.kd = w[basis.count + 1].copy()  # (A,), 1/s
-        self._theta_by_actuator = self.theta.T[None, :, :]  # (1, A, N)
+        self._theta_by_actuator = self.theta.T.copy()  # (A, N)
         self._desired_position = np.zeros((0, ACTUATOR_COUNT))
         self._desired_velocity = np.zeros((0, ACTUATOR_COUNT))
 
@@ -182,14 +193,17 @@ class RbfPdPolicy:
         """x_d (Eq. 2) and xdot_d (Eq. 3) at ``times``, each of shape (len(times), A)."""
         t = np.asarray(times, dtype=float)
         dt = self.control_period
-        # Element-wise arithmetic and row-wise reductions rather than a matrix product: a row's value
-        # then does not depend on how many rows are computed at once, so the per-tick evaluation of a
-        # node (action_at) equals the precomputed episode plan (start/act) bit for bit. One basis call
-        # for t, t + dt and t - dt and one product for Eqs. (2) and (3): a node's tick is a few numpy calls.
-        phi, phi_ahead, phi_behind = self.basis(np.stack([t, t + dt, t - dt])).reshape(3, len(t), -1)
-        rows = np.concatenate([phi, phi_ahead - phi_behind])[:, None, :]  # (2S, 1, N)
-        sums = (rows * self._theta_by_actuator).sum(axis=-1)  # (2S, A)
-        return sums[: len(t)], sums[len(t):] / (2.0 * dt)
+        # One weighted sum of the basis rows for Eqs. (2) and (3), summed basis function
+        # by basis function in order n = 1..N (vectorised over the rows): a row's value then does not depend on how
+        # many rows are computed at once, so the per-tick evaluation of a node (action_at) equals the precomputed
+        # episode plan (start/act) bit for bit. (The same sums as numpy's reduction over the last axis of the
+        # broadcast product did, which laid the product out with N outermost; 10x faster.)
+        rows = _basis_rows(self.basis, dt, t.tobytes())  # (N, 2S)
+        products = self._theta_by_actuator[:, :, None] * rows[None]  # (A, N, 2S)
+        sums = products[:, 0].copy()
+        for n in range(1, products.shape[1]):
+            sums += products[:, n]
+        return sums[:, : len(t)].T, sums[:, len(t):].T / (2.0 * dt)
 
     def start(self, times: np.ndarray) -> None:
         """Precompute the feed-forward plan for an episode whose tick k happens at ``times[k]``."""
@@ -203,7 +217,7 @@ class RbfPdPolicy:
 
     def tracking_plan(self) -> tuple[list[float], list[float], list[list[float]], list[list[float]]]:
         """(kp, kd, x_d, xdot_d) of the started episode as Python floats, one (x, z) pair per tick: :meth:`act` is
-        ``kp * (x_d[tick] - position) + kd * (xdot_d[tick] - velocity)`` (for ``ArmWorld.track_alone``)."""
+        ``kp * (x_d[tick] - position) + kd * (xdot_d[tick] - velocity)`` (for ``ArmWorld.track``)."""
         return self.kp.tolist(), self.kd.tolist(), self._desired_position.tolist(), self._desired_velocity.tolist()
 
     def action_at(self, time: float, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:

@@ -211,7 +211,7 @@ class ArticulatedArmWorld(ArmWorld):
 
     # ----------------------------------------------------------------------------- stepping
     @property
-    def moves_effector_alone(self) -> bool:
+    def tracks_in_floats(self) -> bool:
         """Never: the arm's joints are pybullet bodies that every tick steps."""
         return False
 

@@ -32,7 +32,7 @@ class Controller(Protocol):
 @runtime_checkable
 class TrackingController(Controller, Protocol):
     """A controller whose law is Eq. (4)'s PD tracking of a plan made at ``start``; the runner may then take
-    the ticks where the end-effector moves alone in :meth:`ArmWorld.track_alone`'s float loop."""
+    its ticks in :meth:`ArmWorld.track`'s float loop."""
 
     def tracking_plan(self) -> tuple:
         """(kp, kd, x_d, xdot_d): the gains (A,) and the plan, one (x, z) pair per tick of the started episode,
@@ -41,7 +41,7 @@ class TrackingController(Controller, Protocol):
 
 class TickByTick:
     """``controller`` without its tracking plan: the runner then steps every tick (the reference that
-    :meth:`ArmWorld.track_alone`'s float loop is tested and benchmarked against)."""
+    :meth:`ArmWorld.track`'s float loop is tested and benchmarked against)."""
 
     def __init__(self, controller: Controller) -> None:
         self.controller = controller
@@ -157,7 +157,8 @@ class EpisodeRecorder:
         self._catch = variant.spec if stop_ball_at_catch and variant.spec.b1 else None
         self._values = variant.named()
         self._record_state(0)
-        self._above_rim = self._height_above_rim() if self._catch is not None else 0.0
+        self._above_rim = (float(world.ball_position[1]) - self._catch.rim_height(self._values, float(world.ee_position[1]))
+                           if self._catch is not None else 0.0)
 
     @property
     def done(self) -> bool:
@@ -196,37 +197,47 @@ class EpisodeRecorder:
         self._actions[k] = applied
         self.tick = k + 1
         self._record_state(self.tick)
-        if self._catch is not None and not self.world.ball_stopped:
-            # The ball went from above the rim height at tick k to at or below it at tick k + 1: the first such
-            # tick pair is t_m's (first_descending_crossing, the same arithmetic), after which J is settled.
-            above_rim, self._above_rim = self._above_rim, self._height_above_rim()
-            if above_rim > 0.0 and self._above_rim <= 0.0:
-                self.world.stop_ball()
-
-    def track_alone(self, kp, kd, desired_position, desired_velocity) -> None:
-        """The next ticks under Eq. (4)'s PD law (:meth:`ArmWorld.track_alone`, plans from tick 0), while the world
-        moves the end-effector alone: recorded as :meth:`step` records them tick by tick, bit for bit. Stops at the
-        episode's end or before a command that is not two finite numbers (then :meth:`step` takes that tick)."""
-        k = self.tick
-        commands, applied, positions, velocities = self.world.track_alone(
-            kp, kd, desired_position[k:self.ticks], desired_velocity[k:self.ticks])
-        n = len(commands)
-        if n == 0:
-            return
-        self.consecutive_missing = 0
-        self._commands[k:k + n] = commands
-        self._actions[k:k + n] = applied
-        self._ee_pos[k + 1:k + n + 1] = positions
-        self._ee_vel[k + 1:k + n + 1] = velocities
-        self._ball_pos[k + 1:k + n + 1] = self.world.ball_position
-        self._ball_vel[k + 1:k + n + 1] = self.world.ball_velocity
-        self._stretch[k + 1:k + n + 1] = self.world.string_stretch
-        self.tick = k + n
-
-    def _height_above_rim(self) -> float:
-        """m: the ball's height above the cup's rim now (Python floats, as the cost's arithmetic)."""
         w = self.world
-        return float(w.ball_position[1]) - self._catch.rim_height(self._values, float(w.ee_position[1]))
+        if self._catch is not None and not w.ball_stopped and self._descends_through_rim(float(w.ee_position[1]),
+                                                                                        float(w.ball_position[1])):
+            w.stop_ball()
+
+    def track(self, kp, kd, desired_position, desired_velocity) -> None:
+        """The next ticks under Eq. (4)'s PD law in the world's float loop (:meth:`ArmWorld.track`, plans from tick
+        0), the ball with them while it flies: recorded as :meth:`step` records them tick by tick, bit for bit, t_m's
+        stop of the ball included. Stops at the episode's end or before a command that is not two finite numbers
+        (then :meth:`step` takes that tick)."""
+        while not self.done:
+            k = self.tick
+            until = self._descends_through_rim if self._catch is not None and not self.world.ball_stopped else None
+            ticks = self.world.track(kp, kd, desired_position[k:self.ticks], desired_velocity[k:self.ticks], until)
+            n = len(ticks.commands)
+            if n == 0:
+                return
+            self.consecutive_missing = 0
+            self._commands[k:k + n] = ticks.commands
+            self._actions[k:k + n] = ticks.applied
+            self._ee_pos[k + 1:k + n + 1] = ticks.positions
+            self._ee_vel[k + 1:k + n + 1] = ticks.velocities
+            if ticks.balls is None:
+                self._ball_pos[k + 1:k + n + 1] = self.world.ball_position
+                self._ball_vel[k + 1:k + n + 1] = self.world.ball_velocity
+            else:
+                balls = np.array(ticks.balls)
+                self._ball_pos[k + 1:k + n + 1] = balls[:, :2]
+                self._ball_vel[k + 1:k + n + 1] = balls[:, 2:]
+            self._stretch[k + 1:k + n + 1] = self.world.string_stretch if ticks.stretches is None else ticks.stretches
+            self.tick = k + n
+            if not ticks.until_met:
+                return
+            self.world.stop_ball()
+
+    def _descends_through_rim(self, ee_z: float, ball_z: float) -> bool:
+        """After a tick with the ball at ``ball_z`` and the end-effector at ``ee_z`` (m): it went from above the rim
+        height at the tick before to at or below it now, the first such pair being t_m's (first_descending_crossing,
+        the same arithmetic), after which J is settled."""
+        above_rim, self._above_rim = self._above_rim, ball_z - self._catch.rim_height(self._values, ee_z)
+        return above_rim > 0.0 and self._above_rim <= 0.0
 
     def brake_to_rest(self, on_tick=None) -> int:
         """The watchdog's end of a faulted episode: safe-stop ticks (``step(None)``) until the
@@ -291,13 +302,13 @@ def run_episode(
     noise = None
     if observation_noise > 0.0:
         noise = np.random.default_rng(seed).normal(0.0, observation_noise, size=(recorder.ticks, 2, 2))
-    # A PD tracking law without observation noise: the ticks where the end-effector moves alone (no ball, or
-    # it was stopped at t_m) run in the world's float loop, the same to the bit (tested), faster (bench_inprocess).
+    # A PD tracking law without observation noise runs in the world's float loop (the ball with it), the same to
+    # the bit (tested), faster (bench_inprocess); the ticks of non-finite commands are stepped (the watchdog's).
     plan = controller.tracking_plan() if noise is None and isinstance(controller, TrackingController) else None
     while not recorder.done:
         k = recorder.tick
-        if plan is not None and world.moves_effector_alone:
-            recorder.track_alone(*plan)
+        if plan is not None and world.tracks_in_floats:
+            recorder.track(*plan)
             if recorder.done:
                 break
             k = recorder.tick

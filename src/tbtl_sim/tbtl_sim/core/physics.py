@@ -170,6 +170,21 @@ class SceneSpec:
 
 
 @dataclass
+class TrackedTicks:
+    """What :meth:`ArmWorld.track` ran, one entry per tick: the commands, the accelerations applied (clamped), the
+    end-effector's positions and velocities after each tick; while the ball flew, ``balls`` (x, z, vx, vz after
+    each tick; else None) and, on a string, its ``stretches`` (else None); ``until_met``: ``until`` ended it."""
+
+    commands: list
+    applied: list
+    positions: list
+    velocities: list
+    balls: list | None
+    stretches: list | None
+    until_met: bool = False
+
+
+@dataclass
 class _BuiltScene:
     """One scene built in its own pybullet DIRECT client, with the saved state it starts from."""
 
@@ -213,6 +228,7 @@ class ArmWorld:
         self.ball_velocity = np.full(2, np.nan)
         self.string_stretch = np.nan  # m, distance - rest length (> 0: taut)
         self.ball_stopped = False  # stop_ball: the ball is out of the simulation until the next reset
+        self._tick_function = None  # _ball_tick's, for the scene set up
 
     def close(self) -> None:
         """Disconnect every pybullet client of this world."""
@@ -366,48 +382,61 @@ class ArmWorld:
     def step(self, acceleration: np.ndarray) -> np.ndarray:
         """Advance one control tick under ``acceleration`` (m/s^2); return the acceleration applied.
 
-        The hot path of every rollout: the substep loop works on Python floats and makes only the
-        pybullet calls the scene needs. The end-effector's state is what was commanded (never
-        queried back); the ball is read back every step only when a string pulls it or a cup
-        rides on the end-effector; a scene without a ball is not stepped in pybullet at all.
-        (Moving the cup only while the ball is near it was tried: it changed trajectories whose
-        ball was 0.39 m away, so the cup is moved every step.)
+        The end-effector's state is what was commanded (never queried back); while the ball flies, each
+        substep makes the pybullet calls of :meth:`_ball_tick`; a scene without a ball (or whose ball was
+        stopped) is not stepped in pybullet at all.
         """
         a = self.clamp_command(acceleration)
         ax, az = float(a[0]), float(a[1])
-        built = self._built
-        if built is None:
+        if self._built is None:
             raise RuntimeError("reset() the world before stepping it")
-        p, c = self._p, built.client
-        h = self.config.physics_period
-        limits = self.config.limits
         x, z = float(self.ee_position[0]), float(self.ee_position[1])
         vx, vz = float(self.ee_velocity[0]), float(self.ee_velocity[1])
-        substeps = self.config.substeps
-        ball = None if self.ball_stopped else built.ball
-        scene = self.scene
-        cup = built.cup
+        if self.ball_stopped or self._built.ball is None:
+            x, z, vx, vz = effector_substeps(x, z, vx, vz, ax, az, self.config.physics_period, self.config.substeps,
+                                             self.config.limits)
+        else:
+            bx, bz = self.ball_position.tolist()
+            bvx, bvz = self.ball_velocity.tolist()
+            x, z, vx, vz, bx, bz, bvx, bvz = self._ball_tick()(x, z, vx, vz, ax, az, self.time, bx, bz, bvx, bvz)
+            self.ball_position = np.array([bx, bz])
+            self.ball_velocity = np.array([bvx, bvz])
+        self.ee_position = np.array([x, z])
+        self.ee_velocity = np.array([vx, vz])
+        self.tick += 1
+        self.time = self.tick * self.config.control_period
+        if self.scene.string_length is not None and not self.ball_stopped:
+            self._update_stretch()
+        return a
+
+    def _ball_tick(self):
+        """The function that runs one control tick's substeps while the ball flies, for :meth:`step` and
+        :meth:`track` alike: ``(x, z, vx, vz, ax, az, time, bx, bz, bvx, bvz) -> (x, z, vx, vz, bx, bz, bvx, bvz)``
+        in Python floats (end-effector, applied acceleration, the tick's start time, ball). Per substep: the
+        end-effector's semi-implicit Euler step, the cup on it moved there, the held ball put there (throw, until
+        its release) or the string's pull on it, then one pybullet step and, with a string or a cup, the ball read
+        back (otherwise once per tick). (Moving the cup only while the ball is near it was tried: it changed
+        trajectories whose ball was 0.39 m away, so the cup is moved every substep.) Built once per reset."""
+        if self._tick_function is not None:
+            return self._tick_function
+        built, scene = self._built, self.scene
+        p, c, ball, cup = self._p, built.client, built.ball, built.cup
+        h, substeps, limits = self.config.physics_period, self.config.substeps, self.config.limits
         string_length = scene.string_length
-        held_until = scene.ball_held_until if scene.ball_held_until is not None else -math.inf
+        held_until = scene.ball_held_until - 1e-12 if scene.ball_held_until is not None else -math.inf
         k, damping = self.config.string.stiffness, self.config.string.damping
         read_each_substep = string_length is not None or cup is not None
-        bx, bz = float(self.ball_position[0]), float(self.ball_position[1])
-        bvx, bvz = float(self.ball_velocity[0]), float(self.ball_velocity[1])
-        time = self.time
-        identity = (0.0, 0.0, 0.0, 1.0)
-        zero = (0.0, 0.0, 0.0)
-        world_frame = p.WORLD_FRAME
+        identity, zero, world_frame = (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0), p.WORLD_FRAME
         step_simulation, reset_pose, reset_velocity = p.stepSimulation, p.resetBasePositionAndOrientation, p.resetBaseVelocity
         get_pose, get_velocity, apply_force = p.getBasePositionAndOrientation, p.getBaseVelocity, p.applyExternalForce
-        if ball is None:
-            x, z, vx, vz = effector_substeps(x, z, vx, vz, ax, az, h, substeps, limits)
-        else:
+
+        def tick(x, z, vx, vz, ax, az, time, bx, bz, bvx, bvz):
             for _ in range(substeps):
                 x, z, vx, vz = effector_substeps(x, z, vx, vz, ax, az, h, 1, limits)
                 if cup is not None:
                     reset_pose(cup, (x, 0.0, z + HOME_HEIGHT), identity, physicsClientId=c)
                     reset_velocity(cup, (vx, 0.0, vz), zero, physicsClientId=c)
-                if time < held_until - 1e-12:
+                if time < held_until:
                     reset_pose(ball, (x, 0.0, z + HOME_HEIGHT), identity, physicsClientId=c)
                     reset_velocity(ball, (vx, 0.0, vz), zero, physicsClientId=c)
                 elif string_length is not None:
@@ -419,69 +448,84 @@ class ArmWorld:
                         ux, uz = dx / distance, dz / distance
                         tension = k * stretch + damping * (ux * (vx - bvx) + uz * (vz - bvz))
                         if tension > 0.0:
-                            apply_force(
-                                ball, -1, (tension * ux, 0.0, tension * uz), (bx, 0.0, bz + HOME_HEIGHT),
-                                world_frame, physicsClientId=c,
-                            )
+                            apply_force(ball, -1, (tension * ux, 0.0, tension * uz), (bx, 0.0, bz + HOME_HEIGHT),
+                                        world_frame, physicsClientId=c)
                 step_simulation(physicsClientId=c)
                 time += h
                 if read_each_substep:
                     (bx, _, bz), _ = get_pose(ball, physicsClientId=c)
                     bz -= HOME_HEIGHT
                     (bvx, _, bvz), _ = get_velocity(ball, physicsClientId=c)
-        if ball is not None:
             if not read_each_substep:
                 (bx, _, bz), _ = get_pose(ball, physicsClientId=c)
                 bz -= HOME_HEIGHT
                 (bvx, _, bvz), _ = get_velocity(ball, physicsClientId=c)
-            self.ball_position = np.array([bx, bz])
-            self.ball_velocity = np.array([bvx, bvz])
-        self.ee_position = np.array([x, z])
-        self.ee_velocity = np.array([vx, vz])
-        self.tick += 1
-        self.time = self.tick * self.config.control_period
-        if string_length is not None and ball is not None:
-            self._update_stretch()
-        return a
+            return x, z, vx, vz, bx, bz, bvx, bvz
+
+        self._tick_function = tick
+        return tick
 
     @property
-    def moves_effector_alone(self) -> bool:
-        """A step moves nothing but the end-effector (the scene has no ball, or it was stopped), so
-        :meth:`track_alone` may run the ticks."""
-        return self._built is not None and (self.ball_stopped or self._built.ball is None)
+    def tracks_in_floats(self) -> bool:
+        """:meth:`track` may run this world's ticks: it was reset, and its end-effector is the ideal one."""
+        return self._built is not None
 
-    def track_alone(self, kp, kd, desired_position, desired_velocity) -> tuple[list, list, list, list]:
-        """Control ticks of the end-effector alone (:attr:`moves_effector_alone`) under the PD law of Eq. (4),
-        a_k = kp (x_d[k] - x) + kd (xdot_d[k] - xdot), with x_d and xdot_d given for each tick from now on (pairs
-        of floats): per tick the same arithmetic as the law in numpy and :meth:`step`, in Python floats, faster
-        (whole episodes 1.3-1.8x: scripts/bench_inprocess.py). Runs ``len(desired_position)`` ticks, or stops before
-        the first command that is not two finite numbers (the caller's watchdog takes that tick). Returns the
-        commands, the accelerations applied (clamped), and the positions and velocities after each tick."""
-        if not self.moves_effector_alone:
-            raise RuntimeError("track_alone needs a reset world whose steps move the end-effector alone")
+    def track(self, kp, kd, desired_position, desired_velocity, until=None) -> TrackedTicks:
+        """Control ticks under the PD law of Eq. (4), a_k = kp (x_d[k] - x) + kd (xdot_d[k] - xdot), with x_d and
+        xdot_d given for each tick from now on (pairs of floats): per tick the same arithmetic as the law in numpy
+        and :meth:`step`, in Python floats, without a numpy array per tick (faster: scripts/bench_inprocess.py).
+        The end-effector never depends on the ball, so its law needs nothing from pybullet; while the ball flies,
+        each tick runs :meth:`_ball_tick`'s substeps. Runs ``len(desired_position)`` ticks, or stops before the
+        first command that is not two finite numbers (the caller's watchdog takes that tick), or after the first
+        tick for which ``until(ee_z, ball_z)`` (asked after every tick while the ball flies) is true."""
+        if not self.tracks_in_floats:
+            raise RuntimeError("track needs a reset world with the ideal end-effector")
         (kpx, kpz), (kdx, kdz) = (float(v) for v in kp), (float(v) for v in kd)
         limits = self.config.limits
-        limit, h, substeps = limits.max_acceleration, self.config.physics_period, self.config.substeps
+        limit, h, substeps, period = limits.max_acceleration, self.config.physics_period, self.config.substeps, \
+            self.config.control_period
         x, z = float(self.ee_position[0]), float(self.ee_position[1])
         vx, vz = float(self.ee_velocity[0]), float(self.ee_velocity[1])
-        commands, applied, positions, velocities = [], [], [], []
-        isfinite = math.isfinite
+        flies = not self.ball_stopped and self._built.ball is not None
+        ball_tick = self._ball_tick() if flies else None
+        bx, bz = self.ball_position.tolist()
+        bvx, bvz = self.ball_velocity.tolist()
+        string_length = self.scene.string_length if flies else None
+        ticks = TrackedTicks([], [], [], [], [] if flies else None, [] if string_length is not None else None)
+        tick, isfinite, hypot = self.tick, math.isfinite, math.hypot
         for (xdx, xdz), (vdx, vdz) in zip(desired_position, desired_velocity):
             cx = kpx * (xdx - x) + kdx * (vdx - vx)
             cz = kpz * (xdz - z) + kdz * (vdz - vz)
             if not (isfinite(cx) and isfinite(cz)):
                 break
-            ax, az = min(max(cx, -limit), limit), min(max(cz, -limit), limit)
-            x, z, vx, vz = effector_substeps(x, z, vx, vz, ax, az, h, substeps, limits)
-            commands.append((cx, cz))
-            applied.append((ax, az))
-            positions.append((x, z))
-            velocities.append((vx, vz))
+            # min(max(c, -limit), limit) written out, as in effector_substeps
+            ax = limit if cx > limit else (-limit if cx < -limit else cx)
+            az = limit if cz > limit else (-limit if cz < -limit else cz)
+            if ball_tick is None:
+                x, z, vx, vz = effector_substeps(x, z, vx, vz, ax, az, h, substeps, limits)
+            else:
+                x, z, vx, vz, bx, bz, bvx, bvz = ball_tick(x, z, vx, vz, ax, az, tick * period, bx, bz, bvx, bvz)
+                ticks.balls.append((bx, bz, bvx, bvz))
+                if string_length is not None:
+                    ticks.stretches.append(hypot(x - bx, z - bz) - string_length)
+            tick += 1
+            ticks.commands.append((cx, cz))
+            ticks.applied.append((ax, az))
+            ticks.positions.append((x, z))
+            ticks.velocities.append((vx, vz))
+            if ball_tick is not None and until is not None and until(z, bz):
+                ticks.until_met = True
+                break
         self.ee_position = np.array([x, z])
         self.ee_velocity = np.array([vx, vz])
-        self.tick += len(commands)
-        self.time = self.tick * self.config.control_period
-        return commands, applied, positions, velocities
+        if flies:
+            self.ball_position = np.array([bx, bz])
+            self.ball_velocity = np.array([bvx, bvz])
+            if string_length is not None:
+                self._update_stretch()
+        self.tick = tick
+        self.time = self.tick * period
+        return ticks
 
     def _update_stretch(self) -> None:
         if self.scene.string_length is None or self._ball is None:
