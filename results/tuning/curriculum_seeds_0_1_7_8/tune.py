@@ -47,7 +47,7 @@ if __name__ == "__main__":
                     continue
                 run = curriculum(target_count=FULL.curriculum_targets, pretrain=FULL.curriculum_pretrain,
                                  budget=FULL.curriculum_budget, seed=seed, evaluator=evaluator, log=None,
-                                 transfer_method=variant, baseline=False)
+                                 transfer_method=variant)
                 row = {"variant": variant, **run}
                 with journal.open("a") as f:
                     f.write(json.dumps(row) + "\n")

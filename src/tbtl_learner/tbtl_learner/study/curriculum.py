@@ -17,17 +17,15 @@ from tbtl_learner.core.evaluation import Evaluator
 from tbtl_learner.core.latent_skills import latent_skills_by_rule
 from tbtl_learner.core.policy_classes import policy_class
 from tbtl_learner.core.sources import SOURCE_RANK
-from tbtl_learner.study.schema import METHODS, Scale, learn, machine_description
+from tbtl_learner.study.schema import METHODS, Scale, learn, machine_description, whole_runs
 from tbtl_sim.core.tasks import target_variants
 
 
 def curriculum(families=("reach", "throw", "bic"), target_count: int = 8, pretrain: int = 6000, budget: int = 4000,
-               seed: int = 0, evaluator: Evaluator | None = None, log=print, transfer_method: str = "tensor",
-               baseline: bool = True) -> dict:
+               seed: int = 0, evaluator: Evaluator | None = None, log=print, transfer_method: str = "tensor") -> dict:
     """CL: multi-task RL on the first family from a random latent basis, then transfer family by family
     by ``transfer_method`` (a study method label; the pretraining budget split evenly), then ``budget``
-    on the last; NC (with ``baseline``): the same total on the last family alone, from a random latent
-    basis. No demonstrations anywhere."""
+    on the last. No demonstrations anywhere."""
     started = time.perf_counter()
     stages = list(families)
     per_stage = pretrain // (len(stages) - 1)
@@ -45,19 +43,28 @@ def curriculum(families=("reach", "throw", "bic"), target_count: int = 8, pretra
         offset += result.rollouts_used
         sources = latent_skills_by_rule(result.weights, SOURCE_RANK, policy_class("rbf_pd").row_scales, seed,
                                         metadata={"families": stages[: i + 1]})
-    cl_final = result
-    run = {"families": stages, "targets": target_count, "pretrain": pretrain, "budget": budget, "seed": seed,
-           "transfer_method": transfer_method, "cl_success": cl_final.success_rate,
-           "cl_first_90_at": next((r for r, fam, _, s in curve_cl if fam == stages[-1] and s >= 0.9), None),
-           "cl_last_stage_cost": cl_final.total_cost, "curve_cl": curve_cl}
-    if baseline:
-        nc = learn(target_variants(stages[-1], target_count), "latent", pretrain + budget, seed, evaluator, None, log)
-        curve_nc = [(p.rollouts_used, p.mean_cost, p.success_rate) for p in nc.history]
-        run.update({"nc_success": nc.success_rate, "nc_first_90_at": next((r for r, _, s in curve_nc if s >= 0.9), None),
-                    "nc_cost_same_trials": float(sum(c * n for (r, c, _), n in zip(
-                        curve_nc, np.diff([0] + [r for r, _, _ in curve_nc])) if r > pretrain)),
-                    "curve_nc": curve_nc})
-    return {**run, "wall_s": time.perf_counter() - started}
+    return {"families": stages, "targets": target_count, "pretrain": pretrain, "budget": budget, "seed": seed,
+            "transfer_method": transfer_method, "cl_success": result.success_rate,
+            "cl_first_90_at": next((r for r, fam, _, s in curve_cl if fam == stages[-1] and s >= 0.9), None),
+            "cl_last_stage_cost": result.total_cost, "curve_cl": curve_cl, "wall_s": time.perf_counter() - started}
+
+
+def no_curriculum(family: str = "bic", target_count: int = 8, pretrain: int = 6000, budget: int = 4000, seed: int = 0,
+                  evaluator: Evaluator | None = None, log=print) -> dict:
+    """NC, the curriculum's baseline: ``pretrain + budget`` trials of multi-task RL on the last family alone, from a
+    random latent basis; its cost over the trials past ``pretrain`` (those CL spends on that family)."""
+    started = time.perf_counter()
+    nc = learn(target_variants(family, target_count), "latent", pretrain + budget, seed, evaluator, None, log)
+    curve_nc = [(p.rollouts_used, p.mean_cost, p.success_rate) for p in nc.history]
+    trials = np.diff([0] + [r for r, _, _ in curve_nc])
+    return {"nc_success": nc.success_rate, "nc_first_90_at": next((r for r, _, s in curve_nc if s >= 0.9), None),
+            "nc_cost_same_trials": float(sum(c * n for (r, c, _), n in zip(curve_nc, trials) if r > pretrain)),
+            "curve_nc": curve_nc, "nc_wall_s": time.perf_counter() - started}
+
+
+def _curriculum_unit(evaluator: Evaluator, kind: str, options: dict) -> dict:
+    """One of the curriculum study's independent runs (a ``whole_runs`` call): a CL chain or an NC run."""
+    return (curriculum if kind == "cl" else no_curriculum)(evaluator=evaluator, log=None, **options)
 
 
 def curriculum_file(transfer_method: str = "tensor") -> str:
@@ -65,19 +72,29 @@ def curriculum_file(transfer_method: str = "tensor") -> str:
 
 
 def curriculum_study(scale: Scale, evaluator: Evaluator, out: Path, log=print, transfer_method: str = "tensor") -> dict:
+    """Every seed's CL chain and (for Tensor, the paper's) its NC run, each an independent whole run (in the pool's
+    workers where it offers them: no barrier per generation); writes ``curriculum_file(transfer_method)``. A seed's
+    ``wall_s`` is its CL chain's time plus its NC run's, on whatever worker ran them."""
     started = time.perf_counter()
-    runs = []
-    for seed in scale.curriculum_seeds:
-        runs.append(curriculum(target_count=scale.curriculum_targets, pretrain=scale.curriculum_pretrain,
-                               budget=scale.curriculum_budget, seed=seed, evaluator=evaluator, log=log,
-                               transfer_method=transfer_method, baseline=transfer_method == "tensor"))
+    sizes = {"target_count": scale.curriculum_targets, "pretrain": scale.curriculum_pretrain,
+             "budget": scale.curriculum_budget}
+    calls = [("cl", {**sizes, "seed": seed, "transfer_method": transfer_method}) for seed in scale.curriculum_seeds]
+    if transfer_method == "tensor":
+        calls += [("nc", {**sizes, "seed": seed}) for seed in scale.curriculum_seeds]
+    runs = {seed: {} for seed in scale.curriculum_seeds}
+    for i, result in whole_runs(evaluator, _curriculum_unit, calls):
+        kind, options = calls[i]
+        run = runs[options["seed"]]
+        run.update(result)
         if log:
-            r = runs[-1]
-            log(f"curriculum ({transfer_method}) seed {seed}: CL {r['cl_success']:.0%} (first >= 90% at "
-                f"{r['cl_first_90_at']})" + (f", NC {r['nc_success']:.0%} (first >= 90% at {r['nc_first_90_at']})"
-                                             if "nc_success" in r else "") + f", {r['wall_s'] / 60:.1f} min")
+            what = (f"CL {result['cl_success']:.0%} (first >= 90% at {result['cl_first_90_at']})" if kind == "cl" else
+                    f"NC {result['nc_success']:.0%} (first >= 90% at {result['nc_first_90_at']})")
+            log(f"curriculum ({transfer_method}) seed {options['seed']}: {what}, "
+                f"{result.get('wall_s', result.get('nc_wall_s', 0.0)) / 60:.1f} min")
+    for run in runs.values():
+        run["wall_s"] = run.get("wall_s", 0.0) + run.pop("nc_wall_s", 0.0)
     study = {"scale": scale.__dict__, "machine": machine_description(evaluator), "transfer_method": transfer_method,
-             "wall_s": time.perf_counter() - started, "runs": runs}
+             "wall_s": time.perf_counter() - started, "runs": list(runs.values())}
     out.mkdir(parents=True, exist_ok=True)
     (out / curriculum_file(transfer_method)).write_text(json.dumps(study))
     return study
