@@ -78,9 +78,10 @@ def curriculum_study(scale: Scale, evaluator: Evaluator, out: Path, log=print, t
     started = time.perf_counter()
     sizes = {"target_count": scale.curriculum_targets, "pretrain": scale.curriculum_pretrain,
              "budget": scale.curriculum_budget}
-    calls = [("cl", {**sizes, "seed": seed, "transfer_method": transfer_method}) for seed in scale.curriculum_seeds]
-    if transfer_method == "tensor":
-        calls += [("nc", {**sizes, "seed": seed}) for seed in scale.curriculum_seeds]
+    # The NC runs first: the longest runs first (all their trials on the last family, ball-in-cup's, the dearest),
+    # so that the workers finish about together
+    calls = [("nc", {**sizes, "seed": seed}) for seed in scale.curriculum_seeds] if transfer_method == "tensor" else []
+    calls += [("cl", {**sizes, "seed": seed, "transfer_method": transfer_method}) for seed in scale.curriculum_seeds]
     runs = {seed: {} for seed in scale.curriculum_seeds}
     for i, result in whole_runs(evaluator, _curriculum_unit, calls):
         kind, options = calls[i]
