@@ -12,13 +12,13 @@
    sequential engine with and without it on the same jobs (the family's imitation policies perturbed, on distinct
    target variants: catches, misses and balls that never come down, as in learning), and how many of those
    jobs end with the same cost and success (all must).
-4. The end-effector alone in floats (``ArmWorld.track_alone``, where no ball is simulated: reach throughout, a
-   catch family after t_m): episodes/s of the same jobs stepped tick by tick and in the float loop, and how many
-   are identical (all must).
+4. The float loop (``ArmWorld.track``: a PD tracking law's ticks in Python floats, the ball's pybullet substeps in
+   them while it flies, the end-effector alone after t_m and on reach): episodes/s of the same jobs stepped tick by
+   tick and in the float loop, and how many are identical (all must).
 5. What learners get, against the issue's baseline: the same perturbed jobs run as every rollout ran when issue 13
    was filed (the ball to the end, the end-effector stepped tick by tick, one episode at a time) and as the
    learners' evaluators run them now (``RolloutJob(to_end=False)`` on the in-process evaluator's default ``auto``
-   engine: the ball stopped at t_m, the end-effector alone in floats, reach lanes batched), with how many end with
+   engine: the ball stopped at t_m, the float loop, reach lanes batched), with how many end with
    the same cost and success (all must), against the issue's goals (ball-in-cup >= 5x, every family >= 4x).
 6. Scaling of the process-pool evaluator with 1 and 2 workers on the same batch of ball-in-cup
    jobs (distinct variants, so scene caching is exercised as in learning), sequential and batched.
@@ -157,8 +157,8 @@ def stop_ball_rates(rollout: InProcessRollout, family: str, base: np.ndarray, co
 
 
 def alone_rates(rollout: InProcessRollout, family: str, base: np.ndarray, count: int) -> tuple[float, float, int]:
-    """(episodes/s stepped tick by tick, episodes/s with the end-effector's ticks alone in ArmWorld.track_alone's
-    float loop, episodes identical in result and trajectory) on ``count`` perturbed jobs, balls stopped at t_m."""
+    """(episodes/s stepped tick by tick, episodes/s in ArmWorld.track's float loop, episodes identical in result and
+    trajectory) on ``count`` perturbed jobs, balls stopped at t_m."""
     jobs = perturbed_jobs(family, base, count)
     dt = rollout.control_period
 
@@ -254,8 +254,8 @@ def main() -> None:
         full, stopped, equal, share = stop_ball_rates(rollout, family, weights_by_family[family], count)
         print(f"{family:8s} {full:13.1f} {stopped:10.1f} {stopped / full:8.2f}x {equal:4d}/{count:<3d} {share:8.0%}",
               flush=True)
-    print(f"the end-effector alone in floats (ArmWorld.track_alone: reach throughout, a catch family after t_m; the "
-          f"same {count} perturbed jobs per family, balls stopped at t_m, against the same episodes stepped tick by tick):")
+    print(f"the float loop (ArmWorld.track: the PD law in floats, the ball's substeps in it while it flies; the same "
+          f"{count} perturbed jobs per family, balls stopped at t_m, against the same episodes stepped tick by tick):")
     print(f"{'family':8s} {'tick by tick/s':>15s} {'float loop/s':>13s} {'speed-up':>9s} {'identical':>10s}")
     for family in FAMILIES:
         slow, fast, same = alone_rates(rollout, family, weights_by_family[family], count)
