@@ -415,8 +415,13 @@ class ArmWorld:
         in Python floats (end-effector, applied acceleration, the tick's start time, ball). Per substep: the
         end-effector's semi-implicit Euler step, the cup on it moved there, the held ball put there (throw, until
         its release) or the string's pull on it, then one pybullet step and, with a string or a cup, the ball read
-        back (otherwise once per tick). (Moving the cup only while the ball is near it was tried: it changed
-        trajectories whose ball was 0.39 m away, so the cup is moved every substep.) Built once per reset."""
+        back (otherwise once per tick). Without a string or a cup (throw), a held substep whose next substep holds the
+        ball again is not stepped at all: the next reset overwrites all that step would do to the ball (in the default
+        workspace a held ball touches nothing: the basket is 0.9 m or more away), and the tick's read comes after its
+        last substep, which is stepped (the same episodes to the bit: the golden episodes, and 1000 throw episodes
+        against the code before; a throw learning run took 0.90x the time).
+        (Moving the cup only while the ball is near it was tried: it changed trajectories whose ball was 0.39 m away,
+        so the cup is moved every substep.) Built once per reset."""
         if self._tick_function is not None:
             return self._tick_function
         built, scene = self._built, self.scene
@@ -426,17 +431,21 @@ class ArmWorld:
         held_until = scene.ball_held_until - 1e-12 if scene.ball_held_until is not None else -math.inf
         k, damping = self.config.string.stiffness, self.config.string.damping
         read_each_substep = string_length is not None or cup is not None
+        skip_held, last = not read_each_substep, substeps - 1
         identity, zero, world_frame = (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0), p.WORLD_FRAME
         step_simulation, reset_pose, reset_velocity = p.stepSimulation, p.resetBasePositionAndOrientation, p.resetBaseVelocity
         get_pose, get_velocity, apply_force = p.getBasePositionAndOrientation, p.getBaseVelocity, p.applyExternalForce
 
         def tick(x, z, vx, vz, ax, az, time, bx, bz, bvx, bvz):
-            for _ in range(substeps):
+            for i in range(substeps):
                 x, z, vx, vz = effector_substeps(x, z, vx, vz, ax, az, h, 1, limits)
                 if cup is not None:
                     reset_pose(cup, (x, 0.0, z + HOME_HEIGHT), identity, physicsClientId=c)
                     reset_velocity(cup, (vx, 0.0, vz), zero, physicsClientId=c)
                 if time < held_until:
+                    if skip_held and i < last and time + h < held_until:
+                        time += h  # the next substep holds the ball again, overwriting what this one's step would do
+                        continue
                     reset_pose(ball, (x, 0.0, z + HOME_HEIGHT), identity, physicsClientId=c)
                     reset_velocity(ball, (vx, 0.0, vz), zero, physicsClientId=c)
                 elif string_length is not None:
