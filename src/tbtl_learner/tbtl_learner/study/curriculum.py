@@ -59,7 +59,7 @@ def no_curriculum(family: str = "bic", target_count: int = 8, pretrain: int = 60
     trials = np.diff([0] + [r for r, _, _ in curve_nc])
     return {"nc_success": nc.success_rate, "nc_first_90_at": next((r for r, _, s in curve_nc if s >= 0.9), None),
             "nc_cost_same_trials": float(sum(c * n for (r, c, _), n in zip(curve_nc, trials) if r > pretrain)),
-            "curve_nc": curve_nc, "nc_wall_s": time.perf_counter() - started}
+            "curve_nc": curve_nc, "wall_s": time.perf_counter() - started}
 
 
 def _curriculum_unit(evaluator: Evaluator, kind: str, options: dict) -> dict:
@@ -86,14 +86,11 @@ def curriculum_study(scale: Scale, evaluator: Evaluator, out: Path, log=print, t
     for i, result in whole_runs(evaluator, _curriculum_unit, calls):
         kind, options = calls[i]
         run = runs[options["seed"]]
-        run.update(result)
+        run.update({**result, "wall_s": run.get("wall_s", 0.0) + result["wall_s"]})
         if log:
             what = (f"CL {result['cl_success']:.0%} (first >= 90% at {result['cl_first_90_at']})" if kind == "cl" else
                     f"NC {result['nc_success']:.0%} (first >= 90% at {result['nc_first_90_at']})")
-            log(f"curriculum ({transfer_method}) seed {options['seed']}: {what}, "
-                f"{result.get('wall_s', result.get('nc_wall_s', 0.0)) / 60:.1f} min")
-    for run in runs.values():
-        run["wall_s"] = run.get("wall_s", 0.0) + run.pop("nc_wall_s", 0.0)
+            log(f"curriculum ({transfer_method}) seed {options['seed']}: {what}, {result['wall_s'] / 60:.1f} min")
     study = {"scale": scale.__dict__, "machine": machine_description(evaluator), "transfer_method": transfer_method,
              "wall_s": time.perf_counter() - started, "runs": list(runs.values())}
     out.mkdir(parents=True, exist_ok=True)
