@@ -156,7 +156,7 @@ def stop_ball_rates(rollout: InProcessRollout, family: str, base: np.ndarray, co
     return count / (middle - start), count / (end - middle), equal, float(np.mean([not r.ball_to_end for r in stopped]))
 
 
-def alone_rates(rollout: InProcessRollout, family: str, base: np.ndarray, count: int) -> tuple[float, float, int]:
+def float_loop_rates(rollout: InProcessRollout, family: str, base: np.ndarray, count: int) -> tuple[float, float, int]:
     """(episodes/s stepped tick by tick, episodes/s in ArmWorld.track's float loop, episodes identical in result and
     trajectory) on ``count`` perturbed jobs, balls stopped at t_m."""
     jobs = perturbed_jobs(family, base, count)
@@ -258,7 +258,7 @@ def main() -> None:
           f"{count} perturbed jobs per family, balls stopped at t_m, against the same episodes stepped tick by tick):")
     print(f"{'family':8s} {'tick by tick/s':>15s} {'float loop/s':>13s} {'speed-up':>9s} {'identical':>10s}")
     for family in FAMILIES:
-        slow, fast, same = alone_rates(rollout, family, weights_by_family[family], count)
+        slow, fast, same = float_loop_rates(rollout, family, weights_by_family[family], count)
         print(f"{family:8s} {slow:15.1f} {fast:13.1f} {fast / slow:8.2f}x {same:5d}/{count:<3d}", flush=True)
     print(f"what learners get, against issue 13's baseline (the same {count} perturbed jobs per family: ball to the "
           "end and tick by tick, one at a time, as when the issue was filed; RolloutJob(to_end=False) on the "
