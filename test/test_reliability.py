@@ -423,12 +423,40 @@ def test_sim_killed_the_ros_evaluator_retries_and_counts_the_failure(tmp_path):
         sim.stop()
 
 
+class Stalls:
+    """While active, SIGSTOP a node's process for ``pause`` s every ``every`` s (a machine that delays it):
+    any tick waiting in a pause gets its command later than a watchdog shorter than the pause."""
+
+    def __init__(self, proc, every: float = 0.1, pause: float = 0.03) -> None:
+        self.proc, self.every, self.pause = proc, every, pause
+        self.done = threading.Event()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        while not self.done.wait(self.every):
+            self.proc.send_signal(signal.SIGSTOP)
+            try:
+                self.done.wait(self.pause)
+            finally:
+                self.proc.send_signal(signal.SIGCONT)
+
+    def __enter__(self) -> Stalls:
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.done.set()
+        self.thread.join(5.0)
+        self.proc.send_signal(signal.SIGCONT)
+
+
 def test_a_lockstep_command_too_late_makes_the_ros_evaluator_run_the_episode_again(tmp_path):
     """A loaded machine (CI) once delayed one tick's command past the watchdog: the sim braked there and
     the rollout's cost differed from the in-process one. Such an episode is now refused and run again,
-    and scored as failed if it never runs undisturbed (here: a 1 ms watchdog no DDS round trip meets)."""
+    and scored as failed if it never runs undisturbed (here: the policy process stopped for 30 ms every
+    100 ms against a 5 ms watchdog; a bare 1 ms watchdog was not enough, most round trips meet it)."""
     domain = new_domain_id()
-    sim = start_sim(domain, tmp_path, "watchdog_timeout:=0.001", "max_consecutive_timeouts:=1000000")
+    sim = start_sim(domain, tmp_path, "watchdog_timeout:=0.005", "max_consecutive_timeouts:=1000000")
     policy = start_policy(domain, tmp_path)
     client = Client(domain)
     commander = EpisodeCommander(context=client.context)
@@ -438,9 +466,10 @@ def test_a_lockstep_command_too_late_makes_the_ros_evaluator_run_the_episode_aga
     w[26], w[27] = 400.0, 40.0
     try:
         commander.wait_for_servers(20.0)
-        disturbed = commander.run(variant, w)  # as the evaluator took it before: finite, braked at the late ticks
-        assert disturbed.ticks == 600 and disturbed.command_timeouts > 0 and math.isfinite(disturbed.cost)
-        failed = evaluator.evaluate([RolloutJob(variant, w)])[0]
+        with Stalls(policy.proc):
+            disturbed = commander.run(variant, w)  # as the evaluator took it before: finite, braked at the late ticks
+            assert disturbed.ticks == 600 and disturbed.command_timeouts > 0 and math.isfinite(disturbed.cost)
+            failed = evaluator.evaluate([RolloutJob(variant, w)])[0]
         assert "episode failed after 2 attempts" in failed.fault and "too late" in failed.fault, failed.fault
         assert math.isnan(failed.cost) and not failed.success and evaluator.failures == 1
     finally:
