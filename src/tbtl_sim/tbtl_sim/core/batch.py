@@ -215,12 +215,12 @@ class BatchWorld:
             if self._cups or held:  # Python floats for the per-body calls
                 xs, vs = x.tolist(), v.tolist()
             for lane, cup in enumerate(self._cups[:active]):
-                reset_pose(cup, (xs[lane][0], 0.0, xs[lane][1] + HOME_HEIGHT), identity, physicsClientId=c)
-                reset_velocity(cup, (vs[lane][0], 0.0, vs[lane][1]), zero, physicsClientId=c)
+                reset_pose(cup, (xs[lane][0], 0.0, xs[lane][1] + HOME_HEIGHT), identity, c)
+                reset_velocity(cup, (vs[lane][0], 0.0, vs[lane][1]), zero, c)
             if held:
                 for lane, ball_body in enumerate(self._balls[:active]):
-                    reset_pose(ball_body, (xs[lane][0], 0.0, xs[lane][1] + HOME_HEIGHT), identity, physicsClientId=c)
-                    reset_velocity(ball_body, (vs[lane][0], 0.0, vs[lane][1]), zero, physicsClientId=c)
+                    reset_pose(ball_body, (xs[lane][0], 0.0, xs[lane][1] + HOME_HEIGHT), identity, c)
+                    reset_velocity(ball_body, (vs[lane][0], 0.0, vs[lane][1]), zero, c)
             elif string is not None:
                 dx, dz = x[:, 0] - ball[:, 0], x[:, 1] - ball[:, 1]
                 distance = np.power(dx * dx + dz * dz, 0.5)
@@ -233,12 +233,12 @@ class BatchWorld:
                                                            + uz * (v[:, 1] - ball_velocity[:, 1]))
                     for lane in np.flatnonzero(pulled[:active] & (tension[:active] > 0.0)).tolist():
                         apply_force(self._balls[lane], -1, (tension[lane] * ux[lane], 0.0, tension[lane] * uz[lane]),
-                                    (ball[lane, 0], 0.0, ball[lane, 1] + HOME_HEIGHT), world_frame, physicsClientId=c)
-            p.stepSimulation(physicsClientId=c)
+                                    (ball[lane, 0], 0.0, ball[lane, 1] + HOME_HEIGHT), world_frame, c)
+            p.stepSimulation(c)
             time += h
             for lane, ball_body in enumerate(self._balls[:active]):
-                (bx, _, bz), _ = get_pose(ball_body, physicsClientId=c)
-                (bvx, _, bvz), _ = get_velocity(ball_body, physicsClientId=c)
+                (bx, _, bz), _ = get_pose(ball_body, c)
+                (bvx, _, bvz), _ = get_velocity(ball_body, c)
                 ball[lane] = bx, bz - HOME_HEIGHT
                 ball_velocity[lane] = bvx, bvz
         self.ee_position, self.ee_velocity = x, v

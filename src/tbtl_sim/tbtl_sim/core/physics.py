@@ -67,12 +67,15 @@ def effector_substeps(x: float, z: float, vx: float, vz: float, ax: float, az: f
             vz = -vmax
         x += vx * h
         z += vz * h
-        if x < x_low or x > x_high:
-            x = min(max(x, x_low), x_high)
-            vx = 0.0
-        if z < z_low or z > z_high:
-            z = min(max(z, z_low), z_high)
-            vz = 0.0
+        # min(max(x, x_low), x_high) written out, as the speed above: x_low < x_high
+        if x < x_low:
+            x, vx = x_low, 0.0
+        elif x > x_high:
+            x, vx = x_high, 0.0
+        if z < z_low:
+            z, vz = z_low, 0.0
+        elif z > z_high:
+            z, vz = z_high, 0.0
     return x, z, vx, vz
 
 
@@ -435,19 +438,21 @@ class ArmWorld:
         identity, zero, world_frame = (0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0), p.WORLD_FRAME
         step_simulation, reset_pose, reset_velocity = p.stepSimulation, p.resetBasePositionAndOrientation, p.resetBaseVelocity
         get_pose, get_velocity, apply_force = p.getBasePositionAndOrientation, p.getBaseVelocity, p.applyExternalForce
+        # Their arguments by position, the client last: 0.3-0.4 us less per call than physicsClientId= (timeit), and a
+        # flying ball makes up to six calls per substep.
 
         def tick(x, z, vx, vz, ax, az, time, bx, bz, bvx, bvz):
             for i in range(substeps):
                 x, z, vx, vz = effector_substeps(x, z, vx, vz, ax, az, h, 1, limits)
                 if cup is not None:
-                    reset_pose(cup, (x, 0.0, z + HOME_HEIGHT), identity, physicsClientId=c)
-                    reset_velocity(cup, (vx, 0.0, vz), zero, physicsClientId=c)
+                    reset_pose(cup, (x, 0.0, z + HOME_HEIGHT), identity, c)
+                    reset_velocity(cup, (vx, 0.0, vz), zero, c)
                 if time < held_until:
                     if skip_held and i < last and time + h < held_until:
                         time += h  # the next substep holds the ball again, overwriting what this one's step would do
                         continue
-                    reset_pose(ball, (x, 0.0, z + HOME_HEIGHT), identity, physicsClientId=c)
-                    reset_velocity(ball, (vx, 0.0, vz), zero, physicsClientId=c)
+                    reset_pose(ball, (x, 0.0, z + HOME_HEIGHT), identity, c)
+                    reset_velocity(ball, (vx, 0.0, vz), zero, c)
                 elif string_length is not None:
                     # One-sided spring-damper: pulls the ball towards the end-effector when stretched.
                     dx, dz = x - bx, z - bz
@@ -458,17 +463,17 @@ class ArmWorld:
                         tension = k * stretch + damping * (ux * (vx - bvx) + uz * (vz - bvz))
                         if tension > 0.0:
                             apply_force(ball, -1, (tension * ux, 0.0, tension * uz), (bx, 0.0, bz + HOME_HEIGHT),
-                                        world_frame, physicsClientId=c)
-                step_simulation(physicsClientId=c)
+                                        world_frame, c)
+                step_simulation(c)
                 time += h
                 if read_each_substep:
-                    (bx, _, bz), _ = get_pose(ball, physicsClientId=c)
+                    (bx, _, bz), _ = get_pose(ball, c)
                     bz -= HOME_HEIGHT
-                    (bvx, _, bvz), _ = get_velocity(ball, physicsClientId=c)
+                    (bvx, _, bvz), _ = get_velocity(ball, c)
             if not read_each_substep:
-                (bx, _, bz), _ = get_pose(ball, physicsClientId=c)
+                (bx, _, bz), _ = get_pose(ball, c)
                 bz -= HOME_HEIGHT
-                (bvx, _, bvz), _ = get_velocity(ball, physicsClientId=c)
+                (bvx, _, bvz), _ = get_velocity(ball, c)
             return x, z, vx, vz, bx, bz, bvx, bvz
 
         self._tick_function = tick
@@ -502,6 +507,8 @@ class ArmWorld:
         string_length = self.scene.string_length if flies else None
         ticks = TrackedTicks([], [], [], [], [] if flies else None, [] if string_length is not None else None)
         tick, isfinite, hypot = self.tick, math.isfinite, math.hypot
+        commands, applied, positions, velocities = (ticks.commands.append, ticks.applied.append, ticks.positions.append,
+                                                    ticks.velocities.append)
         for (xdx, xdz), (vdx, vdz) in zip(desired_position, desired_velocity):
             cx = kpx * (xdx - x) + kdx * (vdx - vx)
             cz = kpz * (xdz - z) + kdz * (vdz - vz)
@@ -518,10 +525,10 @@ class ArmWorld:
                 if string_length is not None:
                     ticks.stretches.append(hypot(x - bx, z - bz) - string_length)
             tick += 1
-            ticks.commands.append((cx, cz))
-            ticks.applied.append((ax, az))
-            ticks.positions.append((x, z))
-            ticks.velocities.append((vx, vz))
+            commands((cx, cz))
+            applied((ax, az))
+            positions((x, z))
+            velocities((vx, vz))
             if ball_tick is not None and until is not None and until(z, bz):
                 ticks.until_met = True
                 break
