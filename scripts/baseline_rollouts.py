@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
-"""Roll out saved jobs the way every rollout ran when issue 13 was filed (commit bdef7a8): one episode at a time,
-``run_episode`` on an ``ArmWorld`` with an ``RbfPdPolicy``, the ball simulated to the end. Only calls that tbtl had
-then and has now, so ``scripts/bench_inprocess.py --baseline-tree DIR`` runs it on the code of a checkout DIR
-(on PYTHONPATH) beside today's code. (On today's code the same calls take the float loop, ``ArmWorld.track``: it is
-the baseline only on a checkout of then.)
+"""Roll out saved jobs the way every rollout ran when issue 13 was filed (commit bdef7a8, the last before its first
+change): one episode at a time, ``run_episode`` on an ``ArmWorld`` with an ``RbfPdPolicy``, the ball simulated to the
+end. Only calls that tbtl had then and has now, so ``scripts/bench_inprocess.py --baseline-tree DIR`` runs it on the
+code of a checkout DIR (on PYTHONPATH) beside today's code. (On today's code the same calls take the float loop,
+``ArmWorld.track``: it is the baseline only on a checkout of then.)
 
 Run: ``python scripts/baseline_rollouts.py JOBS.npz OUT.npz``. JOBS holds ``family``, ``parameters`` (n x P) and
 ``weights`` (n x 28 x 2); every job is run once to build its scene, then once timed. OUT gets ``cost`` and

@@ -21,7 +21,7 @@
    engine: the ball stopped at t_m, the float loop, reach lanes batched), with how many end with
    the same cost and success (all must), against the issue's goals (ball-in-cup >= 5x, every family >= 4x).
    That baseline runs on today's code, so it shares every speed-up of the physics and the plan since: a lower bound.
-   With ``--baseline-tree DIR`` (a checkout of bdef7a8, the code issue 13 was filed against: ``git worktree add DIR
+   With ``--baseline-tree DIR`` (a checkout of bdef7a8, the last commit before issue 13's first change: ``git worktree add DIR
    bdef7a8``) the same jobs also run on that code (``scripts/baseline_rollouts.py`` in a subprocess), in turn.
 6. Scaling of the process-pool evaluator with 1 and 2 workers on the same batch of ball-in-cup
    jobs (distinct variants, so scene caching is exercised as in learning), sequential and batched.
@@ -330,8 +330,8 @@ def main() -> None:
     parser.add_argument("--equivalence", type=int, default=0, help="random policies per family for the "
                         "batched-vs-sequential agreement (0 = skip)")
     parser.add_argument("--baseline-tree", type=Path, default=None,
-                        help="a checkout of the code issue 13 was filed against (git worktree add DIR bdef7a8): "
-                        "section 5 also runs its rollouts on that code, in a subprocess")
+                        help="a checkout of bdef7a8, the last commit before issue 13's first change (git worktree add "
+                        "DIR bdef7a8): section 5 also runs its rollouts on that code, in a subprocess")
     parser.add_argument("--sections", type=int, nargs="+", default=[1, 2, 3, 4, 5, 6], choices=range(1, 7),
                         help="which of sections 1-6 to run (default all; section 7 is --equivalence)")
     args = parser.parse_args()
