@@ -197,8 +197,7 @@ def baseline_rates(rollout: InProcessRollout, family: str, base: np.ndarray, cou
     spent = [0.0, 0.0, 0.0]
     with tempfile.TemporaryDirectory() as folder:
         jobs_path, out_path = Path(folder) / "jobs.npz", Path(folder) / "out.npz"
-        np.savez(jobs_path, family=family, parameters=np.array([v.parameters for v, _ in jobs]),
-                 weights=np.array([w for _, w in jobs]))
+        save_jobs(jobs_path, family, jobs)
         try:
             evaluator.evaluate(learners_jobs)  # builds its world's scenes (the baseline's world built them above)
             for _ in range(rounds):
@@ -219,6 +218,11 @@ def baseline_rates(rollout: InProcessRollout, family: str, base: np.ndarray, cou
             equal_tree = sum(c == r.cost and bool(s) == r.success for c, s, r in zip(out["cost"], out["success"], now))
     rate = [rounds * count / t if t else None for t in spent]
     return rate[0], rate[1], rate[2], equal, equal_tree
+
+
+def save_jobs(path: Path, family: str, jobs: list[tuple]) -> None:
+    """``(variant, W)`` jobs of one family as ``scripts/baseline_rollouts.py`` reads them."""
+    np.savez(path, family=family, parameters=np.array([v.parameters for v, _ in jobs]), weights=np.array([w for _, w in jobs]))
 
 
 def run_on_tree(tree: Path, jobs_path: Path, out_path: Path) -> float:

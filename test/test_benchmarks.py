@@ -19,7 +19,7 @@ def test_the_baseline_driver_runs_the_saved_jobs_on_a_tree_and_returns_their_res
     rng = np.random.default_rng(0)
     weights = [np.vstack([rng.normal(0.0, 0.05, (26, 2)), [[400.0, 400.0], [40.0, 40.0]]]) for _ in variants]
     jobs_path, out_path = tmp_path / "jobs.npz", tmp_path / "out.npz"
-    np.savez(jobs_path, family="throw", parameters=np.array([v.parameters for v in variants]), weights=np.array(weights))
+    bench_inprocess.save_jobs(jobs_path, "throw", list(zip(variants, weights)))
     seconds = bench_inprocess.run_on_tree(ROOT, jobs_path, out_path)
     assert 0.0 < seconds < 60.0
     evaluator = InProcessEvaluator()
