@@ -204,7 +204,7 @@ def test_sigint_while_learning_over_ros_ends_at_once_without_checkpointing_the_c
                 assert client.wait_for_server(30.0)
                 generations = []
                 handle = client.send(goal, lambda m: generations.append(m.feedback.progress.generation), 20.0)
-                wait_until(lambda: generations, 60.0, "the first generation over ROS")
+                wait_until(lambda: generations, 180.0, "the first generation over ROS")  # 32 rollouts: >60 s on a slow night
                 assert generations[0] == 1  # generations count from 1
                 handle.cancel_goal_async()
                 wait_until(handle.get_result_async().done, 60.0, "the canceled goal's result")
