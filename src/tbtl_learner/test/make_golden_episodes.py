@@ -6,10 +6,18 @@ changed code gives the same trajectories bit for bit. Inputs: each family's imit
 two source variants (balls caught, thrown into baskets, cups touched), a gentle random policy and
 two violent ones. (The reference for the current file: the code after the speed-ups, checked equal
 to the code before them on 120 random ball-in-cup episodes and on the ball-in-cup imitation search;
-the task changes to throw and cast came after.)
+the task changes to throw and cast came after. Its results were re-recorded, on the same inputs, with
+``--rerecord`` on 2026-12-22, when the RBF basis's exp became the C library's (``network.libm_exp``):
+numpy has an exp kernel of its own for AVX-512, the earlier results were recorded on machines with it,
+and on a machine without it (AVX2) today's code gave them only to within 3e-11 relative, with the same
+successes; there numpy's exp is the C library's, so the re-recorded results are those of before.)
+
+``--rerecord``: keep the file's inputs (the imitation fits use LAPACK, whose kernels depend on the CPU)
+and record their results on today's code.
 """
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +40,24 @@ def trajectory_digest(trajectory) -> list[float]:
 
 def main() -> None:
     rollout = InProcessRollout()
+    if "--rerecord" in sys.argv[1:]:
+        cases = [(r["family"], r["source_index"], np.array(r["weights"])) for r in json.loads(OUT.read_text())]
+    else:
+        cases = new_cases(rollout)
+    records = []
+    for family, index, weights in cases:
+        episode = rollout(source_variants(family)[index], weights)
+        records.append({
+            "family": family, "source_index": index, "weights": weights.tolist(),
+            "cost": episode.result.cost, "success": episode.result.success,
+            "digest": trajectory_digest(episode.trajectory),
+        })
+        print(family, index, episode.result.cost, episode.result.success)
+    OUT.write_text(json.dumps(records, indent=1) + "\n")
+
+
+def new_cases(rollout: InProcessRollout) -> list[tuple]:
+    """(family, source index, W) of the golden inputs: imitation fits, a gentle and two violent random policies."""
     rng = np.random.default_rng(7)
     cases = []
     for family in FAMILIES:
@@ -48,16 +74,7 @@ def main() -> None:
             wild[:26] = rng.normal(0.0, 0.3, (26, 2))
             wild[26], wild[27] = rng.uniform(50, 2000, 2), rng.uniform(5, 100, 2)
             cases.append((family, 2, wild))
-    records = []
-    for family, index, weights in cases:
-        episode = rollout(source_variants(family)[index], weights)
-        records.append({
-            "family": family, "source_index": index, "weights": weights.tolist(),
-            "cost": episode.result.cost, "success": episode.result.success,
-            "digest": trajectory_digest(episode.trajectory),
-        })
-        print(family, index, episode.result.cost, episode.result.success)
-    OUT.write_text(json.dumps(records, indent=1) + "\n")
+    return cases
 
 
 if __name__ == "__main__":

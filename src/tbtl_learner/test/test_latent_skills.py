@@ -93,10 +93,12 @@ def test_a_failed_write_leaves_the_previous_file(tmp_path, monkeypatch):
 
 
 def _span_angle_degrees(a: np.ndarray, b: np.ndarray) -> float:
-    """Largest principal angle between the column spans of a and b."""
+    """Largest principal angle between the column spans of a and b (equal column counts), from its sine: the
+    spectral norm of a's orthonormal basis less its projection on b's. (The arccos of the smallest cosine cannot
+    resolve angles below about 1e-6 degrees in float64: a cosine one ulp under 1 is already 8.5e-7 degrees.)"""
     qa, qb = np.linalg.qr(a)[0], np.linalg.qr(b)[0]
-    cosines = np.linalg.svd(qa.T @ qb, compute_uv=False)
-    return float(np.degrees(np.arccos(np.clip(cosines.min(), -1.0, 1.0))))
+    sine = np.linalg.norm(qa - qb @ (qb.T @ qa), 2)
+    return float(np.degrees(np.arcsin(min(sine, 1.0))))
 
 
 def test_full_rank_tensor_spans_the_matrix_basis_and_truncated_ranks_do_not():

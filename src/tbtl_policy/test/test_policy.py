@@ -8,6 +8,7 @@ import pytest
 from tbtl_policy.core.network import (
     RbfBasis,
     RbfPdPolicy,
+    libm_exp,
     validate_weights,
     vector_to_weights,
     weights_from_message_fields,
@@ -38,6 +39,18 @@ def test_basis_matches_eq1():
         phi = basis(t)
         for n in (0, 3, 12, 25):
             assert phi[n] == pytest.approx(hand_phi(t, n), rel=1e-12)
+
+
+def test_the_basis_takes_exp_from_the_c_library_so_its_bits_do_not_depend_on_the_cpu():
+    """Eq. (1)'s exp is math.exp element by element (numpy's AVX-512 exp need not round the same), at any shape."""
+    basis = RbfBasis()
+    t = np.linspace(-1.0, 6.0, 707).reshape(7, 101)
+    z = (t[..., None] - basis.centres) / basis.width
+    exponent = -0.5 * z * z
+    by_hand = np.array([math.exp(v) for v in exponent.ravel().tolist()]).reshape(exponent.shape)
+    assert libm_exp(exponent).shape == (7, 101, 26) and np.array_equal(libm_exp(exponent), by_hand)
+    assert np.array_equal(basis(t), by_hand / (math.sqrt(2.0 * math.pi) * 0.6))
+    assert libm_exp(np.float64(-1.0)).shape == () and libm_exp(np.float64(-1.0)) == math.exp(-1.0)
 
 
 @pytest.mark.parametrize("t, position, velocity", [(0.0, (0.0, 0.0), (0.0, 0.0)),

@@ -17,6 +17,7 @@ The weights of one task are ``W`` in ``R^{D x A}`` with ``D = N + 2``: rows ``0.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 
@@ -26,6 +27,16 @@ BASIS_COUNT = 26  # N
 ACTUATOR_COUNT = 2  # A
 PD_DIM = 2  # dim(x): [position, velocity]
 WEIGHT_ROWS = BASIS_COUNT + PD_DIM  # D = 28
+
+
+def libm_exp(x: np.ndarray) -> np.ndarray:
+    """exp, element by element, from the C library (``math.exp``) rather than numpy: numpy has a vectorised exp of
+    its own for AVX-512 machines, which need not round as the C library does, and the policy's plan, and so every
+    rollout, would then depend on the CPU it ran on (the golden episodes, recorded on such machines, were reproduced
+    on an AVX2 one only to 3e-11). Where numpy has no such kernel, as on AVX2 machines, its exp is the C library's:
+    the same bits."""
+    a = np.asarray(x, dtype=float)
+    return np.fromiter(map(math.exp, a.ravel().tolist()), dtype=float, count=a.size).reshape(a.shape)
 
 
 @dataclass(frozen=True)
@@ -62,7 +73,7 @@ class RbfBasis:
         """Phi(t) of Eq. (1), shape ``(len(times), N)`` (or ``(N,)`` for a scalar t)."""
         t = np.asarray(times, dtype=float)
         z = (t[..., None] - self.centres) / self.width
-        return np.exp(-0.5 * z * z) / self._scale
+        return libm_exp(-0.5 * z * z) / self._scale
 
 
 DEFAULT_BASIS = RbfBasis()
