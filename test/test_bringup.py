@@ -83,7 +83,7 @@ def test_ctrl_c_on_the_bringup_mid_episode_stops_every_node_cleanly(tmp_path):
                 time.sleep(0.05)
             time.sleep(0.05 * (k % 4))
             os.killpg(proc.pid, signal.SIGINT)
-            code = proc.wait(45)  # children.sh waits up to 30 s per node before it kills
+            code = proc.wait(45)  # children.sh waits up to 30 s in all before it kills
             reader.join(10)
         finally:
             if proc.poll() is None:
