@@ -97,11 +97,11 @@ def test_track_equals_stepping_the_pd_law_tick_by_tick_and_stops_before_a_comman
             applied = reference.step(command)
             expected.append((command.tolist(), applied.tolist(), reference.ee_position.tolist(),
                              reference.ee_velocity.tolist()))
-        ticks = fast.track(kp, kd, x_d.tolist(), v_d.tolist())
+        ticks = fast.track(kp, kd, x_d, v_d)
         commands, applied, positions, velocities = ticks.commands, ticks.applied, ticks.positions, ticks.velocities
         assert ticks.balls is None and ticks.stretches is None and not ticks.until_met
         assert len(commands) == 200  # stopped before tick 200, whose x_d is NaN
-        assert [list(map(list, row)) for row in zip(commands, applied, positions, velocities)] == [
+        assert [[r.tolist() for r in row] for row in zip(commands, applied, positions, velocities)] == [
             list(row) for row in expected]
         assert any(abs(a[0]) == 10.0 for _, a, _, _ in expected)  # the clamps were exercised
         assert any(abs(v[0]) == 1.0 for _, _, _, v in expected) and any(abs(p[1]) == 0.2 for _, _, p, _ in expected)
@@ -132,18 +132,19 @@ def test_track_with_the_ball_equals_stepping_and_ends_after_the_tick_until_names
                 asked.append((ee_z, ball_z))
                 return len(asked) == 70
 
-            first = fast.track(kp, kd, x_d.tolist(), v_d.tolist(), until)
+            first = fast.track(kp, kd, x_d, v_d, until)
             assert first.until_met and len(first.commands) == 70 and asked[-1] == (first.positions[-1][1], first.balls[-1][1])
-            rest = fast.track(kp, kd, x_d[70:].tolist(), v_d[70:].tolist())
+            rest = fast.track(kp, kd, x_d[70:], v_d[70:])
             assert len(rest.commands) == 50 and not rest.until_met
-            got = [(*p, *b, s) for p, b, s in zip(first.positions + rest.positions, first.balls + rest.balls,
-                                                  (first.stretches + rest.stretches) if first.stretches is not None
-                                                  else [np.nan] * ticks)]
-            assert np.array_equal(np.array(got), np.array(expected), equal_nan=True), variant.family
+            stretches = (np.concatenate([first.stretches, rest.stretches]) if first.stretches is not None
+                         else np.full(ticks, np.nan))
+            got = np.column_stack([np.concatenate([first.positions, rest.positions]),
+                                   np.concatenate([first.balls, rest.balls]), stretches])
+            assert np.array_equal(got, np.array(expected), equal_nan=True), variant.family
             assert fast.ball_position.tolist() == reference.ball_position.tolist() and fast.tick == reference.tick
             assert np.isnan(fast.string_stretch) == (variant.family == "throw")
             fast.stop_ball()
-            alone = fast.track(kp, kd, x_d[:10].tolist(), v_d[:10].tolist(), until)
+            alone = fast.track(kp, kd, x_d[:10].tolist(), v_d[:10].tolist(), until)  # lists too
             assert len(alone.commands) == 10 and alone.balls is None and len(asked) == 70
 
 

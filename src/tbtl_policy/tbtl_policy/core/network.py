@@ -227,10 +227,10 @@ class RbfPdPolicy:
             self._desired_velocity[tick] - velocity
         )
 
-    def tracking_plan(self) -> tuple[list[float], list[float], list[list[float]], list[list[float]]]:
-        """(kp, kd, x_d, xdot_d) of the started episode as Python floats, one (x, z) pair per tick: :meth:`act` is
+    def tracking_plan(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(kp, kd, x_d, xdot_d) of the started episode, x_d and xdot_d (ticks, A): :meth:`act` is
         ``kp * (x_d[tick] - position) + kd * (xdot_d[tick] - velocity)`` (for ``ArmWorld.track``)."""
-        return self.kp.tolist(), self.kd.tolist(), self._desired_position.tolist(), self._desired_velocity.tolist()
+        return self.kp, self.kd, self._desired_position, self._desired_velocity
 
     def action_at(self, time: float, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         """Eqs. (1)-(4) at one time ``time`` (s), without a precomputed plan."""

@@ -35,8 +35,8 @@ class TrackingController(Controller, Protocol):
     its ticks in :meth:`ArmWorld.track`'s float loop."""
 
     def tracking_plan(self) -> tuple:
-        """(kp, kd, x_d, xdot_d): the gains (A,) and the plan, one (x, z) pair per tick of the started episode,
-        such that ``act(k, x, xdot) == kp * (x_d[k] - x) + kd * (xdot_d[k] - xdot)`` element by element."""
+        """(kp, kd, x_d, xdot_d): the gains (A,) and the plan, (ticks, A) arrays for the started episode, such
+        that ``act(k, x, xdot) == kp * (x_d[k] - x) + kd * (xdot_d[k] - xdot)`` element by element."""
 
 
 class TickByTick:
@@ -223,9 +223,8 @@ class EpisodeRecorder:
                 self._ball_pos[k + 1:k + n + 1] = self.world.ball_position
                 self._ball_vel[k + 1:k + n + 1] = self.world.ball_velocity
             else:
-                balls = np.array(ticks.balls)
-                self._ball_pos[k + 1:k + n + 1] = balls[:, :2]
-                self._ball_vel[k + 1:k + n + 1] = balls[:, 2:]
+                self._ball_pos[k + 1:k + n + 1] = ticks.balls[:, :2]
+                self._ball_vel[k + 1:k + n + 1] = ticks.balls[:, 2:]
             self._stretch[k + 1:k + n + 1] = self.world.string_stretch if ticks.stretches is None else ticks.stretches
             self.tick = k + n
             if not ticks.until_met:

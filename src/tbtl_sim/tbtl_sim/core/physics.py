@@ -174,17 +174,23 @@ class SceneSpec:
 
 @dataclass
 class TrackedTicks:
-    """What :meth:`ArmWorld.track` ran, one entry per tick: the commands, the accelerations applied (clamped), the
-    end-effector's positions and velocities after each tick; while the ball flew, ``balls`` (x, z, vx, vz after
-    each tick; else None) and, on a string, its ``stretches`` (else None); ``until_met``: ``until`` ended it."""
+    """What :meth:`ArmWorld.track` ran, one row per tick: the commands, the accelerations applied (clamped), the
+    end-effector's positions and velocities after each tick, each (n, 2); while the ball flew, ``balls`` (x, z, vx, vz
+    after each tick, (n, 4); else None) and, on a string, its ``stretches`` ((n,); else None); ``until_met``:
+    ``until`` ended it."""
 
-    commands: list
-    applied: list
-    positions: list
-    velocities: list
-    balls: list | None
-    stretches: list | None
+    commands: np.ndarray
+    applied: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    balls: np.ndarray | None
+    stretches: np.ndarray | None
     until_met: bool = False
+
+
+def _rows(values: list, width: int) -> np.ndarray:
+    """A flat list of floats, ``width`` per row, as an (n, width) array."""
+    return np.array(values, dtype=float).reshape(-1, width)
 
 
 @dataclass
@@ -486,8 +492,8 @@ class ArmWorld:
 
     def track(self, kp, kd, desired_position, desired_velocity, until=None) -> TrackedTicks:
         """Control ticks under the PD law of Eq. (4), a_k = kp (x_d[k] - x) + kd (xdot_d[k] - xdot), with x_d and
-        xdot_d given for each tick from now on (pairs of floats): per tick the same arithmetic as the law in numpy
-        and :meth:`step`, in Python floats, without a numpy array per tick (faster: scripts/bench_inprocess.py).
+        xdot_d given for each tick from now on ((n, 2) arrays): per tick the same arithmetic as the law in numpy and
+        :meth:`step`, in Python floats, without a numpy array per tick (faster: scripts/bench_inprocess.py).
         The end-effector never depends on the ball, so its law needs nothing from pybullet; while the ball flies,
         each tick runs :meth:`_ball_tick`'s substeps. Runs ``len(desired_position)`` ticks, or stops before the
         first command that is not two finite numbers (the caller's watchdog takes that tick), or after the first
@@ -505,11 +511,16 @@ class ArmWorld:
         bx, bz = self.ball_position.tolist()
         bvx, bvz = self.ball_velocity.tolist()
         string_length = self.scene.string_length if flies else None
-        ticks = TrackedTicks([], [], [], [], [] if flies else None, [] if string_length is not None else None)
+        # Flat lists in and out: one tolist per plan and one array per record, rather than a pair per tick (a
+        # list of pairs costs about 0.1 ms more per 600-tick record to turn into an array).
+        planned = iter(np.asarray(desired_position, dtype=float).ravel().tolist())
+        planned_velocity = iter(np.asarray(desired_velocity, dtype=float).ravel().tolist())
+        commands, applied, positions, velocities, balls, stretches = [], [], [], [], [], []
         tick, isfinite, hypot = self.tick, math.isfinite, math.hypot
-        commands, applied, positions, velocities = (ticks.commands.append, ticks.applied.append, ticks.positions.append,
-                                                    ticks.velocities.append)
-        for (xdx, xdz), (vdx, vdz) in zip(desired_position, desired_velocity):
+        add_command, add_applied, add_position, add_velocity, add_ball, add_stretch = (
+            commands.extend, applied.extend, positions.extend, velocities.extend, balls.extend, stretches.append)
+        until_met = False
+        for xdx, xdz, vdx, vdz in zip(planned, planned, planned_velocity, planned_velocity):
             cx = kpx * (xdx - x) + kdx * (vdx - vx)
             cz = kpz * (xdz - z) + kdz * (vdz - vz)
             if not (isfinite(cx) and isfinite(cz)):
@@ -521,16 +532,16 @@ class ArmWorld:
                 x, z, vx, vz = effector_substeps(x, z, vx, vz, ax, az, h, substeps, limits)
             else:
                 x, z, vx, vz, bx, bz, bvx, bvz = ball_tick(x, z, vx, vz, ax, az, tick * period, bx, bz, bvx, bvz)
-                ticks.balls.append((bx, bz, bvx, bvz))
+                add_ball((bx, bz, bvx, bvz))
                 if string_length is not None:
-                    ticks.stretches.append(hypot(x - bx, z - bz) - string_length)
+                    add_stretch(hypot(x - bx, z - bz) - string_length)
             tick += 1
-            commands((cx, cz))
-            applied((ax, az))
-            positions((x, z))
-            velocities((vx, vz))
+            add_command((cx, cz))
+            add_applied((ax, az))
+            add_position((x, z))
+            add_velocity((vx, vz))
             if ball_tick is not None and until is not None and until(z, bz):
-                ticks.until_met = True
+                until_met = True
                 break
         self.ee_position = np.array([x, z])
         self.ee_velocity = np.array([vx, vz])
@@ -541,7 +552,9 @@ class ArmWorld:
                 self._update_stretch()
         self.tick = tick
         self.time = self.tick * period
-        return ticks
+        return TrackedTicks(_rows(commands, 2), _rows(applied, 2), _rows(positions, 2), _rows(velocities, 2),
+                            _rows(balls, 4) if flies else None,
+                            np.array(stretches, dtype=float) if string_length is not None else None, until_met)
 
     def _update_stretch(self) -> None:
         if self.scene.string_length is None or self._ball is None:
