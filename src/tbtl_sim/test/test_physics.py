@@ -146,6 +146,9 @@ def test_track_with_the_ball_equals_stepping_and_ends_after_the_tick_until_names
             fast.stop_ball()
             alone = fast.track(kp, kd, x_d[:10].tolist(), v_d[:10].tolist(), until)  # lists too
             assert len(alone.commands) == 10 and alone.balls is None and len(asked) == 70
+            with pytest.raises(ValueError, match=r"must be \(ticks, 2\), got \(10, 3\)"):
+                fast.track(kp, kd, np.zeros((10, 3)), v_d[:10])  # not read as 15 (x, z) pairs
+            assert fast.tick == reference.tick + 10
 
 
 def test_bad_configuration_is_rejected():

@@ -513,8 +513,10 @@ class ArmWorld:
         string_length = self.scene.string_length if flies else None
         # Flat lists in and out: one tolist per plan and one array per record, rather than a pair per tick (a
         # list of pairs costs about 0.1 ms more per 600-tick record to turn into an array).
-        planned = iter(np.asarray(desired_position, dtype=float).ravel().tolist())
-        planned_velocity = iter(np.asarray(desired_velocity, dtype=float).ravel().tolist())
+        plans = [np.asarray(desired_position, dtype=float), np.asarray(desired_velocity, dtype=float)]
+        if any(plan.ndim != 2 or plan.shape[1] != 2 for plan in plans):
+            raise ValueError(f"x_d and xdot_d must be (ticks, 2), got {plans[0].shape} and {plans[1].shape}")
+        planned, planned_velocity = (iter(plan.ravel().tolist()) for plan in plans)
         commands, applied, positions, velocities, balls, stretches = [], [], [], [], [], []
         tick, isfinite, hypot = self.tick, math.isfinite, math.hypot
         add_command, add_applied, add_position, add_velocity, add_ball, add_stretch = (
