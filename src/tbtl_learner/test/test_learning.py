@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from tbtl_learner.core.evaluation import InProcessEvaluator, ProcessPoolEvaluator, RolloutJob
+from tbtl_learner.core.latent_skills import contract
 from tbtl_learner.core.learning import LearnConfig, TransferLearner
 from tbtl_learner.core.policy_classes import KP_RANGE, POLICY_CLASSES
 from tbtl_learner.core.sources import imitation_sources
@@ -426,6 +427,49 @@ def test_focus_unsolved_pauses_the_searches_of_solved_tasks_until_every_task_is_
         LearnConfig(method="tensor", focus_unsolved=True)
 
 
+def test_settle_restarts_a_tasks_w_search_from_its_incumbent_at_a_smaller_sigma_once_it_succeeds():
+    """settle (ours): a task whose incumbent succeeds when its W search starts searches at settle * sigma_w; a task
+    that succeeds later restarts its search (a new ES) from that incumbent at settle * sigma_w in the generation it
+    succeeds; the budget is still spent to the rollout. Without settle both start at sigma_w and keep their ES."""
+    sources = imitation_sources("reach", 4)
+    targets = target_variants("reach", 2)
+    goal = default_weights()
+    off = goal.copy()
+    off[:26] += 0.5 * RBF_PD.row_scales[:26]  # squared distance 13 in search units: fails (radius 10)
+    evaluator = _SolvedWithinEvaluator(goal, radius=10.0)
+    config = dict(method="shaped", budget=400, seed=0, s_init="given", sigma_w=0.3)
+    settled = TransferLearner(targets, LearnConfig(**config, settle=0.2), sources, start_weights=np.array([goal, off]))
+    plain = TransferLearner(targets, LearnConfig(**config), sources, start_weights=np.array([goal, off]))
+    for learner in (settled, plain):
+        learner.step(evaluator)  # the given starts: task 0 solved, task 1 not
+    assert [es.sigma0 for es in settled.es] == pytest.approx([0.06, 0.3])
+    assert [es.sigma0 for es in plain.es] == pytest.approx([0.3, 0.3])
+    first = settled.es[1]
+    while not settled.best_success[1]:
+        settled.step(evaluator)
+    assert settled.es[1] is not first and settled.es[1].sigma0 == pytest.approx(0.06)
+    assert np.array_equal(settled.reference[1], settled.best_weights[1])
+    kept = plain.es[1]
+    while not plain.best_success[1]:
+        plain.step(evaluator)
+    assert plain.es[1] is kept
+    assert settled.run(evaluator).rollouts_used == 400
+    with pytest.raises(ValueError, match="settle is a share of sigma_w"):
+        LearnConfig(method="tensor", settle=0.5)
+
+
+def test_race_smooth_only_races_the_pick_on_reach_targets_and_gives_catch_targets_the_full_pick():
+    """race_smooth_only (ours): with pick_race, a run on targets without a catch term (reach) races its pick (each
+    source on one target first), a run on catch targets (throw) tries every source on every target."""
+    config = dict(method="direct", budget=200, seed=0, s_init="best", pick_race=2, race_smooth_only=True)
+    reach = TransferLearner(target_variants("reach", 3), LearnConfig(**config), imitation_sources("reach", 6))
+    assert reach._pick_columns == [[0, 3], [1, 4], [2, 5]]
+    throw = TransferLearner(target_variants("throw", 3), LearnConfig(**config), imitation_sources("reach", 6))
+    assert throw._pick_columns == [list(range(6))] * 3
+    with pytest.raises(ValueError, match="race_smooth_only limits pick_race"):
+        LearnConfig(method="direct", s_init="best", race_smooth_only=True)
+
+
 def test_focus_from_lets_every_search_run_until_that_share_of_the_budget_is_used():
     """focus_from 0.3 of 300 rollouts: the generations that start before 90 rollouts are used ask both tasks'
     searches (the first task already solved), those that start after only the unsolved task's."""
@@ -683,6 +727,50 @@ def test_shaped_guard_searches_a_target_the_default_policy_wins_from_it_beside_t
     assert result.rollouts_used == 400 and result.from_default.tolist() == [False, True]
     with pytest.raises(ValueError, match="guard is an option of shaped with s_init=best"):
         LearnConfig(method="tensor", s_init="best", guard=True)
+
+
+def test_settle_stage_sends_a_task_solved_in_the_tensor_stage_to_a_w_search_from_its_incumbent_beside_it():
+    """settle_stage (ours): a target whose pick already succeeds leaves the Tensor stage at once for its own W
+    search from that incumbent at settle * sigma_w, beside the stage; the other runs the s and L phases until it
+    succeeds too, then leaves as well, and with no task left the stage ends early (the W phase, each task's own
+    search going on); the budget is spent to the rollout."""
+    sources = imitation_sources("reach", 4)
+    targets = target_variants("reach", 2)
+    class Evaluator(_DistanceEvaluator):
+        """Cost: the squared distance to source 1's policy; success on target 0 within ``radius`` of it; target 1
+        fails until ``target_1_easy`` is set, then every rollout succeeds there at a cost below any before (a task
+        that the test lets succeed later)."""
+
+        radius, target_1_easy = 1e-6, False
+
+        def evaluate(self, jobs):
+            return [dataclasses.replace(r, success=r.cost < self.radius) if j.variant is targets[0] else
+                    dataclasses.replace(r, success=self.target_1_easy, cost=r.cost - 1e9 * self.target_1_easy)
+                    for j, r in zip(jobs, super().evaluate(jobs))]
+
+    evaluator = Evaluator(repair(sources.source_weights[1])[0])
+    evaluator.radius = 1.01 * min(float(((contract(np.asarray(sources.latent), s) - evaluator.goal) ** 2).sum())
+                                  for s in np.asarray(sources.source_task_weights))  # the pick's best succeeds
+    config = LearnConfig(method="shaped", budget=600, seed=0, s_init="best", tensor_share=0.9, s_generations=2,
+                         l_generations=1, sigma_w=0.5, settle=0.2, settle_stage=True)
+    learner = TransferLearner(targets, config, sources)
+    learner.step(evaluator)  # the pick: target 0 solved (by source 1's reconstruction), target 1 not
+    assert learner.best_success.tolist() == [True, False] and learner._s_tasks == [1]
+    assert learner._own_es[0].sigma0 == pytest.approx(0.1)
+    assert np.array_equal(learner.reference[0], learner.best_weights[0])
+    own = learner._own_es[0]
+    progress = learner.step(evaluator)  # an s generation of target 1 and a W generation of target 0
+    assert progress.phase == "s" and len(learner.es) == 1
+    assert learner.task_rollouts.tolist() == [len(sources.source_weights) + own.popsize,
+                                              len(sources.source_weights) + learner.es[0].popsize]
+    evaluator.target_1_easy = True
+    learner.step(evaluator)  # target 1 succeeds: it leaves, no task is left, the stage ends
+    assert learner.phase == "w" and learner.rollouts_used < 0.9 * 600
+    assert np.array_equal(learner.reference[1], learner.best_weights[1]) and learner.es[1].sigma0 == pytest.approx(0.1)
+    assert learner.es[0] is own
+    assert learner.run(evaluator).rollouts_used == 600
+    with pytest.raises(ValueError, match="settle_stage settles"):
+        LearnConfig(method="shaped", tensor_share=0.5, settle_stage=True)
 
 
 def test_shaped_guard_with_every_target_won_by_the_default_has_no_tensor_stage():

@@ -35,7 +35,8 @@ rollouts, by one of the methods of paper Sec. 4.2:
   incumbent that fails explores W isotropically at ``escape_sigma`` (no shape: the latent skills did not lead to
   the task), with ``"none_solved"`` only in a run where no task succeeds at the switch, and with
   ``escape_unrewarded`` also, in any run, a failing catch task whose incumbent earns under that share of the catch
-  reward b (the latent skills led it nowhere near the cup);
+  reward b (the latent skills led it nowhere near the cup); with ``settle`` (ours) a task's W search, once its
+  incumbent succeeds, restarts from it at ``settle * sigma_w``, so a solved task explores less;
 * ``mtl``: constructive multi-task learning of the *source* tasks (Sec. 3.3): the factors G, U1,
   U2, U3 of their Tucker factorisation (initialised by HOSVD) are searched together, every
   candidate multiplied out (Eq. 5) and rolled out on every task, with L1 on U3 and L2 on the
@@ -145,6 +146,12 @@ class LearnConfig:
     escape_sigma: float = 1.0  # ours, escape: that search's sigma0 (Scratch's and Direct's sigma_w)
     escape_unrewarded: float = 0.0  # ours, escape: also a failing catch task whose incumbent's catch term earns under
     # this share of the family's reward b (0: none), in any run
+    settle: float = 0.0  # ours: a task's W search, once its incumbent succeeds, (re)starts from it at settle * sigma_w
+    # (0: off): a solved task explores less, so its later rollouts cost about what its incumbent costs
+    settle_stage: bool = False  # ours, settle: a task of the Tensor stage whose incumbent succeeds leaves the stage
+    # for a W search from it at settle * sigma_w (beside the stage, as a guarded target's)
+    race_smooth_only: bool = False  # ours, pick_race: race the pick only on targets with no catch term (reach), where a
+    # source's cost on one target says something about the others; catch targets get the full pick
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -183,6 +190,14 @@ class LearnConfig:
         if self.escape != "off" and not (self.method == "shaped" and self.tensor_share > 0):
             raise ValueError("escape acts at the switch from Tensor's stage to the W search (shaped with "
                              f"tensor_share > 0), not {self.method} with tensor_share {self.tensor_share}")
+        if not 0.0 <= self.settle <= 1.0 or (self.settle and self.method not in ("scratch", "direct", "shaped")):
+            raise ValueError(f"settle is a share of sigma_w in [0, 1] for the per-task W searches (scratch, direct, "
+                             f"shaped), got {self.settle} with {self.method}")
+        if self.settle_stage and not (self.settle and self.method == "shaped" and self.tensor_share > 0):
+            raise ValueError("settle_stage settles the Tensor stage's solved tasks: set settle, with shaped and "
+                             f"tensor_share > 0 (got settle {self.settle}, {self.method}, tensor_share {self.tensor_share})")
+        if self.race_smooth_only and not self.pick_race:
+            raise ValueError("race_smooth_only limits pick_race: set pick_race >= 1")
         if self.share_solved and self.method not in ("scratch", "direct", "shaped"):
             raise ValueError(f"share_solved restarts per-task W searches (scratch, direct, shaped), not {self.method}")
         if not 0.0 <= self.focus_from < 1.0 or (self.focus_from and not self.focus_unsolved):
@@ -337,10 +352,12 @@ class TransferLearner:
                 picks = self.rng.integers(len(coefficients), size=T)  # Algorithm 1: s from one random source
                 self.task_weights = coefficients[picks].copy()
             self.phase = "s"
+            self.reference = [pc.default.copy() for _ in range(T)]  # the W searches' that leave the Tensor stage
         self._phase_generations = 0
         self._es_s: list[cma.CMAEvolutionStrategy] | None = None
         self._es_l: list[cma.CMAEvolutionStrategy] | None = None
         self._next_phase = self.phase
+        self._racing = False  # pick_race: this run's pick races the sources
         if config.s_init == "best" and config.method in ("direct", "matrix", "tensor", "shaped"):
             # One generation that tries every source on every target and starts each target from its best.
             on_w = config.method == "direct" or (config.method == "shaped" and not self._tensor_stage)
@@ -348,7 +365,9 @@ class TransferLearner:
             self._choices = [list(choices) + ([pc.default.copy()] if config.guard else []) for _ in range(T)]
             self._picked = np.asarray(choices if on_w else coefficients)
             self._pick_columns = [list(range(len(c))) for c in self._choices]
-            if config.pick_race:  # round 1 of the race: source c on target c mod T, the guard's default on every one
+            self._racing = bool(config.pick_race) and not (
+                config.race_smooth_only and any(target.spec.b1 for target in self.targets))
+            if self._racing:  # round 1 of the race: source c on target c mod T, the guard's default on every one
                 self._pick_columns = [[c for c in range(len(choices)) if c % T == t] + ([len(choices)] if config.guard
                                                                                           else []) for t in range(T)]
             self.phase = "pick"
@@ -439,8 +458,12 @@ class TransferLearner:
         return self._new_es(np.zeros(self.policy_class.rows * 2), sigma0)
 
     def _w_sigma(self, t: int) -> float:
-        """sigma0 of task t's W search: escape_sigma where escape made it isotropic, else sigma_w."""
-        return self.config.escape_sigma if t in self._isotropic else self.config.sigma_w
+        """sigma0 of task t's W search: escape_sigma where escape made it isotropic, settle * sigma_w where settle
+        is on and its incumbent succeeds, else sigma_w."""
+        cfg = self.config
+        if t in self._isotropic:
+            return cfg.escape_sigma
+        return cfg.settle * cfg.sigma_w if cfg.settle and self.best_success[t] else cfg.sigma_w
 
     def _to_search(self, w: np.ndarray) -> np.ndarray:
         """W (D x A) as a point of the W search space (actuator-major, in row-scale units from the default)."""
@@ -588,6 +611,7 @@ class TransferLearner:
             keep.sort()
             jobs, owners = [jobs[i] for i in keep], [owners[i] for i in keep]
         results = evaluator.evaluate(jobs)
+        was_solved = self.best_success.copy()
         fitness = [np.zeros(len(c)) for c in asked]
         for (e, c), offset in fitness_offsets.items():
             fitness[e][c] += offset
@@ -603,6 +627,9 @@ class TransferLearner:
             for es, candidates, f in zip(searches, asked, fitness):
                 if candidates:
                     es.tell(candidates, f.tolist())
+        if cfg.settle:  # a task solved in this generation searches on from its incumbent (its W search, if it has one)
+            won += [int(t) for t in np.flatnonzero(self.best_success & ~was_solved)
+                    if t not in won and (self.phase == "w" or t in self._own_es)]
         for t in won:
             self._restart_w_search(t)
         mean_cost = self._account(costs)
@@ -634,14 +661,17 @@ class TransferLearner:
         return self._escaping or bool(share and spec.b1 and self.best_task_cost[t] > -share * spec.b)
 
     def _restart_w_search(self, t: int) -> None:
-        """Task t's W search starts again (a new ES) from its incumbent, an offer that beat it (share_solved); with
-        escape isotropic at escape_sigma if that incumbent escapes (:meth:`_escapes`), else shaped."""
+        """Task t's W search starts again (a new ES) from its incumbent: an offer that beat it (share_solved), or with
+        settle its first successful rollout, at :meth:`_w_sigma`; with escape isotropic at escape_sigma if that
+        incumbent escapes (:meth:`_escapes`), else shaped."""
         self.reference[t] = self.best_weights[t].copy()
         if self.config.escape != "off":
             (self._isotropic.add if self._escapes(t) else self._isotropic.discard)(t)
-        self.es[t] = self._new_w_search(self._w_sigma(t))
-        if t in self._own_es:
-            self._own_es[t] = self.es[t]
+        search = self._new_w_search(self._w_sigma(t))
+        if self.phase == "w":
+            self.es[t] = search
+        if t in self._own_es:  # a guarded target's search, beside the Tensor stage or in the W phase
+            self._own_es[t] = search
 
     def _keep_in_term(self, t: int, result) -> float:
         """Ours (``keep_in`` > 0): ``keep_in * min(b1 d_end^2 - b, 0)`` with d_end the ball's distance from
@@ -715,7 +745,7 @@ class TransferLearner:
                             float(self.best_cost.min()), float(self.best_success.mean()),
                             self.best_cost.tolist(), self.best_success.tolist())
         self.history.append(progress)
-        if self._picked is not None and cfg.pick_race and self._next_race_round():
+        if self._picked is not None and self._racing and self._next_race_round():
             return progress
         self._pick_fitness = None
         if cfg.guard:  # the last choice is the default policy: taken where it does the task better than every source
@@ -734,8 +764,10 @@ class TransferLearner:
             self.reference = [pc.default.copy() if d else self._picked[j].copy() for j, d in zip(picks, self.from_default)]
         else:
             self.task_weights = self._picked[picks].copy()
-            if self.from_default.any():
-                self._guard_tensor_stage()
+            if self.from_default.any():  # guard: the targets the default won leave the stage, searched from it
+                self._leave_tensor_stage([int(t) for t in np.flatnonzero(self.from_default)])
+            if cfg.settle_stage:
+                self._settled_leave()
         if not (self._picked is None and self._next_given_round()):
             self.phase = self._next_phase
             self._start_phase()
@@ -768,18 +800,29 @@ class TransferLearner:
         self._pick_columns = [[0] if choices else [] for choices in self._choices]
         return bool(failing)
 
-    def _guard_tensor_stage(self) -> None:
-        """shaped with guard: the targets the default won leave the Tensor stage; each gets its own W search
-        from the default, shaped by the sources' latent skills, beside the stage (all of them: no stage)."""
-        pc = self.policy_class
-        self.reference = [pc.default.copy() for _ in self.targets]
-        self._own_shape = self._exploration_shape(self.latent)
-        self._s_tasks = [int(t) for t in np.flatnonzero(~self.from_default)]
-        self._own_es = {int(t): self._new_w_search(self.config.sigma_w) for t in np.flatnonzero(self.from_default)}
-        if not self._s_tasks:
+    def _leave_tensor_stage(self, tasks: list[int]) -> None:
+        """shaped: ``tasks`` leave the Tensor stage's s and L phases, each with its own W search from its reference
+        (at :meth:`_w_sigma`), shaped by the latent skills of the first to leave, beside the stage; when the pick
+        leaves no task in the stage, there is none (the W phase follows the pick)."""
+        if not self._own_es:
+            self._own_shape = self._exploration_shape(self.latent)
+        for t in tasks:
+            if self._es_s is not None:
+                del self._es_s[self._s_tasks.index(t)]
+            self._s_tasks.remove(t)
+            self._own_es[t] = self._new_w_search(self._w_sigma(t))
+        if not self._s_tasks and self.phase == "pick":
             self._tensor_stage = False
             self.shape = self._own_shape
             self._next_phase = "w"
+
+    def _settled_leave(self) -> None:
+        """settle_stage: the Tensor stage's tasks whose incumbent succeeds leave it for a W search from it."""
+        solved = [t for t in self._s_tasks if self.best_success[t]]
+        for t in solved:
+            self.reference[t] = self.best_weights[t].copy()
+        if solved:
+            self._leave_tensor_stage(solved)
 
     def _maybe_switch_phase(self) -> None:
         """Algorithm 1's alternation: the phase's block is handed over at its ES mean (PG-ELLA: a round ends)."""
@@ -789,11 +832,14 @@ class TransferLearner:
             return
         if self.phase in ("w", "f"):
             return
-        if self._tensor_stage and self.rollouts_used >= self.config.tensor_share * self.config.budget:
+        if self._tensor_stage and self.config.settle_stage:
+            self._settled_leave()
+        if self._tensor_stage and (self.rollouts_used >= self.config.tensor_share * self.config.budget
+                                   or not self._s_tasks):
             # Tensor's stage is over: the full W from each task's incumbent, exploring the learned L's span
             self.shape = self._exploration_shape(self.latent)
-            self.reference = [self.policy_class.default.copy() if d else w.copy()
-                              for w, d in zip(self.best_weights, self.from_default)]
+            self.reference = [self.reference[t] if t in self._own_es else w.copy()  # a guarded target's search goes on
+                              for t, w in enumerate(self.best_weights)]
             self._tensor_stage = False
             escape = self.config.escape
             self._escaping = escape == "unsolved" or (escape == "none_solved" and not self.best_success.any())
@@ -858,6 +904,7 @@ class TransferLearner:
         learner.__dict__.setdefault("_offered", set())  # a checkpoint from before share_solved
         learner.__dict__.setdefault("_isotropic", set())  # ... before escape
         learner.__dict__.setdefault("_escaping", False)
+        learner.__dict__.setdefault("_racing", bool(learner.config.pick_race))  # ... before race_smooth_only
         learner.__dict__.setdefault("best_task_cost", np.full(len(learner.targets), np.nan))  # ... escape_unrewarded
         learner.__dict__.setdefault("in_cup_known", np.ones(len(learner.targets), dtype=bool))  # ... stopped balls
         learner.__dict__.setdefault("_to_end", True)

@@ -1,0 +1,38 @@
+"""Issue 14's cost goal measured on the tuning seeds: the paper's four methods (as the study runs them) and Shaped
+(ours, SHAPED_OPTIONS as they are: "current") on all 16 pairs, seeds 0, 1 and 7-11 (targets 0-7 and 28-47; the
+study's seeds 2-6 take targets 8-27), all on one machine, so that a variant of Shaped can be judged by the goal
+itself (significantly cheaper than each of Scratch, Direct, Matrix and Tensor) and not by Scratch alone, as the
+records before this one were. Variants are added below, each with its decision rule in the README before its runs.
+
+Run (after ``. scripts/setup.sh``): ``python results/tuning/shaped_cost_goal_seeds_0_1_7_11/tune.py [variant ...]``
+(no argument: the baselines); it keeps a journal (runs.jsonl here) and resumes from it. Sources: the study's,
+cached in out/sources.
+"""
+
+import sys
+from pathlib import Path
+
+from tbtl_learner.core.learning import SHAPED_OPTIONS
+from tbtl_learner.study.schema import METHODS
+from tbtl_learner.study.tuning import ESCAPE_SEEDS, tune
+
+HERE = Path(__file__).parent
+BASELINES = {label: METHODS[label][::2] for label in ("scratch", "direct", "matrix", "tensor")}
+BASELINES["current"] = ("shaped", dict(SHAPED_OPTIONS))
+VARIANTS = {  # each on top of SHAPED_OPTIONS; the README has the decision rule, written before their runs
+    "check": ("shaped", dict(SHAPED_OPTIONS)),  # two of current's units re-run with the code that runs the variants
+    "settle30_stage": ("shaped", {**SHAPED_OPTIONS, "settle": 0.3, "settle_stage": True}),
+    "settle30": ("shaped", {**SHAPED_OPTIONS, "settle": 0.3}),
+    "race_smooth4": ("shaped", {**SHAPED_OPTIONS, "pick_race": 4, "race_smooth_only": True}),
+    "settle10_stage": ("shaped", {**SHAPED_OPTIONS, "settle": 0.1, "settle_stage": True}),
+    "settle10": ("shaped", {**SHAPED_OPTIONS, "settle": 0.1}),
+}
+
+if __name__ == "__main__":
+    names = sys.argv[1:]
+    chosen = {name: VARIANTS[name] for name in names} if names else BASELINES
+    if "check" in chosen:  # a catch pair, and a reach pair on which the guard acts (the default wins 3 targets)
+        check = {"check": chosen.pop("check")}
+        tune(HERE, check, seeds=(10,), pairs=(("cast", "throw"),))
+        tune(HERE, check, seeds=(7,), pairs=(("throw", "reach"),))
+    tune(HERE, chosen, seeds=ESCAPE_SEEDS)
