@@ -18,7 +18,7 @@ HERE = Path(__file__).parent
 PAPER = ("scratch", "direct", "matrix", "tensor")
 NAMES = {"reach": "Reach", "throw": "Throw", "bic": "BIC", "cast": "Cast"}
 rows = journal(HERE)
-shaped = [v for v in dict.fromkeys(r["variant"] for r in rows) if v not in PAPER and v != "check"]
+shaped = [v for v in dict.fromkeys(r["variant"] for r in rows) if v not in PAPER and not v.startswith("check")]
 variants = sys.argv[1:] or shaped
 
 
@@ -70,8 +70,8 @@ for v in variants:
     print(f"{v} against current over {len(pairs)} runs: cost per rollout {d.mean():+.2f} on average, lower in "
           f"{(d < 0).sum()}, higher in {(d > 0).sum()} (Wilcoxon p = {p:.2g}); runs that gained a target {gained}, "
           f"lost one {lost}")
-for check in (r for r in rows if r["variant"] == "check"):
+for check in (r for r in rows if r["variant"].startswith("check")):
     same = [r["total_cost"] for r in rows if r["variant"] == "current" and
             (r["source"], r["target"], r["seed"]) == (check["source"], check["target"], check["seed"])]
-    print(f"check ({check['source']} -> {check['target']}, seed {check['seed']}, SHAPED_OPTIONS with the variants' "
+    print(f"{check['variant']} ({check['source']} -> {check['target']}, seed {check['seed']}, SHAPED_OPTIONS with the variants' "
           f"code) the same as current's row: {same == [check['total_cost']]}")

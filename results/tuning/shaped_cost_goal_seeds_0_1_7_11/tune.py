@@ -26,13 +26,21 @@ VARIANTS = {  # each on top of SHAPED_OPTIONS; the README has the decision rule,
     "race_smooth4": ("shaped", {**SHAPED_OPTIONS, "pick_race": 4, "race_smooth_only": True}),
     "settle10_stage": ("shaped", {**SHAPED_OPTIONS, "settle": 0.1, "settle_stage": True}),
     "settle10": ("shaped", {**SHAPED_OPTIONS, "settle": 0.1}),
+    "check2": ("shaped", dict(SHAPED_OPTIONS)),  # current's two units again, with guard_sigma's code
 }
+# Added after settle30_stage's result, before any run of race_smooth4 or of these (README, "Addendum"): the better
+# of the two settle_stage variants (by the rule's (b)), with the raced pick on reach targets, and with the guard's
+# targets searched isotropically at Scratch's sigma0 as well.
+BEST_SETTLE = {"settle": 0.3, "settle_stage": True}  # settle30_stage: set from the table before combo's runs
+VARIANTS["combo"] = ("shaped", {**SHAPED_OPTIONS, **BEST_SETTLE, "pick_race": 4, "race_smooth_only": True})
+VARIANTS["combo_guard"] = ("shaped", {**VARIANTS["combo"][1], "guard_sigma": 1.0})
 
 if __name__ == "__main__":
     names = sys.argv[1:]
     chosen = {name: VARIANTS[name] for name in names} if names else BASELINES
-    if "check" in chosen:  # a catch pair, and a reach pair on which the guard acts (the default wins 3 targets)
-        check = {"check": chosen.pop("check")}
-        tune(HERE, check, seeds=(10,), pairs=(("cast", "throw"),))
-        tune(HERE, check, seeds=(7,), pairs=(("throw", "reach"),))
+    for name in ("check", "check2"):  # a catch pair, and a reach pair on which the guard acts (it wins 3 targets)
+        if name in chosen:
+            check = {name: chosen.pop(name)}
+            tune(HERE, check, seeds=(10,), pairs=(("cast", "throw"),))
+            tune(HERE, check, seeds=(7,), pairs=(("throw", "reach"),))
     tune(HERE, chosen, seeds=ESCAPE_SEEDS)

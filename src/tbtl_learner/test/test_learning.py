@@ -785,6 +785,30 @@ def test_shaped_guard_with_every_target_won_by_the_default_has_no_tensor_stage()
     assert {p.phase for p in learner.run(evaluator).history[1:]} == {"w"}
 
 
+def test_guard_sigma_searches_a_target_the_default_won_isotropically_at_that_sigma_as_scratch_does():
+    """guard_sigma (ours): the target the default wins at the pick gets a W search at guard_sigma with no shape (a
+    point x is the W step row_scales * x itself), the other target keeps the shaped search at sigma_w; without
+    guard_sigma the guarded target's search is shaped, at sigma_w."""
+    sources = imitation_sources("reach", 4)
+    targets = target_variants("reach", 2)
+    evaluator = _PerTargetDistanceEvaluator({targets[0].parameters: repair(sources.source_weights[1])[0],
+                                             targets[1].parameters: RBF_PD.default})
+    config = dict(method="shaped", budget=400, seed=0, s_init="best", tensor_share=0.0, guard=True, sigma_w=0.5)
+    x = np.random.default_rng(0).standard_normal(2 * RBF_PD.rows)
+    isotropic = TransferLearner(targets, LearnConfig(**config, guard_sigma=1.0), sources)
+    shaped = TransferLearner(targets, LearnConfig(**config), sources)
+    for learner in (isotropic, shaped):
+        learner.step(evaluator)
+        assert learner.from_default.tolist() == [False, True] and learner.phase == "w"
+    assert [es.sigma0 for es in isotropic.es] == [0.5, 1.0] and [es.sigma0 for es in shaped.es] == [0.5, 0.5]
+    step = RBF_PD.row_scales * x.reshape(2, RBF_PD.rows).T
+    assert np.allclose(isotropic._w_candidate(1, x)[1], RBF_PD.default + step)
+    assert not np.allclose(shaped._w_candidate(1, x)[1], RBF_PD.default + step)
+    assert np.allclose(isotropic._w_candidate(0, x)[1], shaped._w_candidate(0, x)[1])
+    with pytest.raises(ValueError, match="guard_sigma is a sigma0"):
+        LearnConfig(method="shaped", s_init="best", guard_sigma=1.0)
+
+
 def test_a_checkpoint_of_an_older_learner_is_refused_with_the_reason(tmp_path):
     """A checkpoint pickled before the learner had Shaped's guard lacks its state: refused by name (it
     raised AttributeError in the middle of a resumed run)."""

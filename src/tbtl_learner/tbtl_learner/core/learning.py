@@ -150,6 +150,8 @@ class LearnConfig:
     # (0: off): a solved task explores less, so its later rollouts cost about what its incumbent costs
     settle_stage: bool = False  # ours, settle: a task of the Tensor stage whose incumbent succeeds leaves the stage
     # for a W search from it at settle * sigma_w (beside the stage, as a guarded target's)
+    guard_sigma: float = 0.0  # ours, guard: a target the default won is searched isotropically at this sigma0, as
+    # Scratch searches (0: the shaped search at sigma_w); settle still applies once it succeeds
     race_smooth_only: bool = False  # ours, pick_race: race the pick only on targets with no catch term (reach), where a
     # source's cost on one target says something about the others; catch targets get the full pick
 
@@ -196,6 +198,8 @@ class LearnConfig:
         if self.settle_stage and not (self.settle and self.method == "shaped" and self.tensor_share > 0):
             raise ValueError("settle_stage settles the Tensor stage's solved tasks: set settle, with shaped and "
                              f"tensor_share > 0 (got settle {self.settle}, {self.method}, tensor_share {self.tensor_share})")
+        if self.guard_sigma < 0 or (self.guard_sigma and not self.guard):
+            raise ValueError(f"guard_sigma is a sigma0 >= 0 for the guard's targets: set guard (got {self.guard_sigma})")
         if self.race_smooth_only and not self.pick_race:
             raise ValueError("race_smooth_only limits pick_race: set pick_race >= 1")
         if self.share_solved and self.method not in ("scratch", "direct", "shaped"):
@@ -459,11 +463,17 @@ class TransferLearner:
 
     def _w_sigma(self, t: int) -> float:
         """sigma0 of task t's W search: escape_sigma where escape made it isotropic, settle * sigma_w where settle
-        is on and its incumbent succeeds, else sigma_w."""
+        is on and its incumbent succeeds, guard_sigma where the default won its pick, else sigma_w."""
         cfg = self.config
         if t in self._isotropic:
             return cfg.escape_sigma
-        return cfg.settle * cfg.sigma_w if cfg.settle and self.best_success[t] else cfg.sigma_w
+        if cfg.settle and self.best_success[t]:
+            return cfg.settle * cfg.sigma_w
+        return cfg.guard_sigma if self._unshaped(t) else cfg.sigma_w
+
+    def _unshaped(self, t: int) -> bool:
+        """guard_sigma: the default won task t's pick (the sources do not help it), so its W search is isotropic."""
+        return bool(self.config.guard_sigma and self.from_default[t])
 
     def _to_search(self, w: np.ndarray) -> np.ndarray:
         """W (D x A) as a point of the W search space (actuator-major, in row-scale units from the default)."""
@@ -531,7 +541,7 @@ class TransferLearner:
     def _w_candidate(self, t: int, x: np.ndarray) -> tuple[int, np.ndarray]:
         """Task t's W for a point x of its W search (shaped: x mapped through its exploration shape)."""
         pc = self.policy_class
-        if self.config.method == "shaped" and t not in self._isotropic:
+        if self.config.method == "shaped" and t not in self._isotropic and not self._unshaped(t):
             x = (self._own_shape if t in self._own_es else self.shape) @ x
         return t, self.reference[t] + pc.row_scales * x.reshape(2, pc.rows).T
 
