@@ -31,7 +31,7 @@ VARIANTS = {  # each on top of SHAPED_OPTIONS; the README has the decision rule,
 # Added after settle30_stage's result, before any run of race_smooth4 or of these (README, "Addendum"): the better
 # of the two settle_stage variants (by the rule's (b)), with the raced pick on reach targets, and with the guard's
 # targets searched isotropically at Scratch's sigma0 as well.
-BEST_SETTLE = {"settle": 0.3, "settle_stage": True}  # settle30_stage: set from the table before combo's runs
+BEST_SETTLE = {"settle": 0.1, "settle_stage": True}  # settle10_stage (10 pairs, settle30_stage 9): set before combo ran
 VARIANTS["combo"] = ("shaped", {**SHAPED_OPTIONS, **BEST_SETTLE, "pick_race": 4, "race_smooth_only": True})
 VARIANTS["combo_guard"] = ("shaped", {**VARIANTS["combo"][1], "guard_sigma": 1.0})
 
