@@ -148,7 +148,9 @@ def record_episode_bag(commander: EpisodeCommander, variant, weights, path: Path
 
 def zero_shot_start(history: list, method: str) -> tuple[int, float] | None:
     """(rollouts, success rate) of a method's first generation when it is the pick of each target's best
-    source (shaped: ``s_init="best"``), i.e. the policies it starts from, before any search."""
+    source (shaped: ``s_init="best"``), i.e. the policies it starts from, before any search. On reach targets
+    Shaped races its pick (SHAPED_OPTIONS' ``pick_race``), and this is the race's first round only (the feedback
+    carries no phase)."""
     return (int(history[0][0]), float(history[0][2])) if method == "shaped" and history else None
 
 

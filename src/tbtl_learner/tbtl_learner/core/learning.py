@@ -36,7 +36,9 @@ rollouts, by one of the methods of paper Sec. 4.2:
   the task), with ``"none_solved"`` only in a run where no task succeeds at the switch, and with
   ``escape_unrewarded`` also, in any run, a failing catch task whose incumbent earns under that share of the catch
   reward b (the latent skills led it nowhere near the cup); with ``settle`` (ours) a task's W search, once its
-  incumbent succeeds, restarts from it at ``settle * sigma_w``, so a solved task explores less;
+  incumbent succeeds, restarts from it at ``settle * sigma_w``, so a solved task explores less, and with
+  ``settle_stage`` a task solved in the Tensor stage (at the pick or later) leaves it at once for that search; with
+  ``guard_sigma`` a target the default won is searched isotropically at that sigma0 (as Scratch searches);
 * ``mtl``: constructive multi-task learning of the *source* tasks (Sec. 3.3): the factors G, U1,
   U2, U3 of their Tucker factorisation (initialised by HOSVD) are searched together, every
   candidate multiplied out (Eq. 5) and rolled out on every task, with L1 on U3 and L2 on the
@@ -92,10 +94,13 @@ FAILED_COST = 1e6  # the fitness of a rollout that could not be run or scored: c
 # results/tuning/shaped_focus_seeds_0_1/README.md; share_solved: results/tuning/shaped_share_seeds_0_1/README.md;
 # hedge_starts: results/tuning/shaped_hedge_seeds_0_1/README.md; escape none_solved at escape_sigma 3, on seeds 0, 1
 # and 7-11: results/tuning/shaped_escape_seeds_7_11/README.md; escape_unrewarded 0.5 on the same seeds:
-# results/tuning/shaped_unrewarded_seeds_0_1_7_11/README.md).
+# results/tuning/shaped_unrewarded_seeds_0_1_7_11/README.md; settle 0.1 with settle_stage, and the pick raced
+# (pick_race 4) on reach targets only, judged by issue 14's cost goal itself against the paper's four methods on
+# seeds 0, 1 and 7-11: results/tuning/shaped_cost_goal_seeds_0_1_7_11/README.md).
 SHAPED_OPTIONS = {"s_init": "best", "tensor_share": 0.5, "sigma_w": 0.5, "guard": True, "focus_unsolved": True,
                   "share_solved": True, "hedge_starts": True, "escape": "none_solved", "escape_sigma": 3.0,
-                  "escape_unrewarded": 0.5}
+                  "escape_unrewarded": 0.5, "settle": 0.1, "settle_stage": True, "pick_race": 4,
+                  "race_smooth_only": True}
 
 
 class GaussianSampler:

@@ -438,10 +438,12 @@ def library_section(folder: Path, transfer: dict) -> list[str]:
               "|---|---|---|---|---|---|---|---|---|"]
 
     def success_at(rows: list[dict], rollouts: int | None) -> str:
-        """Mean over runs of the incumbents' success after the first generation (None) or at ``rollouts``."""
+        """Mean over runs of the incumbents' success after the pick (None; the first generation in a row from
+        before ``pick_rollouts`` was kept, when no pick was raced) or at ``rollouts``."""
         values = []
         for r in rows:
-            curve = r["curve"][:1] if rollouts is None else [c for c in r["curve"] if c[0] <= rollouts]
+            until = r.get("pick_rollouts", r["curve"][0][0]) if rollouts is None else rollouts
+            curve = [c for c in r["curve"] if c[0] <= until]
             values.append(curve[-1][2] if curve else 0.0)
         return f"{np.mean(values):.0%}" if values else "-"
 

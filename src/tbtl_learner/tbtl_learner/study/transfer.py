@@ -64,6 +64,9 @@ def run_row(source: str, target: str, label: str, seed: int, targets: int, resul
         **({"from_default": result.from_default.tolist()}
            if result.from_default is not None and result.from_default.any() else {}),
         "curve": [(p.rollouts_used, p.mean_cost, p.success_rate) for p in result.history],
+        # the rollouts when the pick of the best sources ended (a raced pick takes two generations)
+        **({"pick_rollouts": max(p.rollouts_used for p in result.history if p.phase == "pick")}
+           if any(p.phase == "pick" for p in result.history) else {}),
         "task_success_curve": [(p.rollouts_used, [bool(v) for v in p.task_success]) for p in result.history],
         **({"weights": np.round(result.weights, 6).tolist()} if label.startswith("tensor") else {}),
     }
