@@ -17,23 +17,28 @@ from tbtl_learner.study.schema import METHODS
 from tbtl_learner.study.tuning import ESCAPE_SEEDS, tune
 
 HERE = Path(__file__).parent
+# SHAPED_OPTIONS as they were before this record adopted settle and the raced pick ("current" here)
+BEFORE = {**SHAPED_OPTIONS, "settle": 0.0, "settle_stage": False, "pick_race": 0, "race_smooth_only": False}
 BASELINES = {label: METHODS[label][::2] for label in ("scratch", "direct", "matrix", "tensor")}
-BASELINES["current"] = ("shaped", dict(SHAPED_OPTIONS))
-VARIANTS = {  # each on top of SHAPED_OPTIONS; the README has the decision rule, written before their runs
-    "check": ("shaped", dict(SHAPED_OPTIONS)),  # two of current's units re-run with the code that runs the variants
-    "settle30_stage": ("shaped", {**SHAPED_OPTIONS, "settle": 0.3, "settle_stage": True}),
-    "settle30": ("shaped", {**SHAPED_OPTIONS, "settle": 0.3}),
-    "race_smooth4": ("shaped", {**SHAPED_OPTIONS, "pick_race": 4, "race_smooth_only": True}),
-    "settle10_stage": ("shaped", {**SHAPED_OPTIONS, "settle": 0.1, "settle_stage": True}),
-    "settle10": ("shaped", {**SHAPED_OPTIONS, "settle": 0.1}),
-    "check2": ("shaped", dict(SHAPED_OPTIONS)),  # current's two units again, with guard_sigma's code
+BASELINES["current"] = ("shaped", dict(BEFORE))
+VARIANTS = {  # each on top of BEFORE; the README has the decision rule, written before their runs
+    "check": ("shaped", dict(BEFORE)),  # two of current's units re-run with the code that runs the variants
+    "settle30_stage": ("shaped", {**BEFORE, "settle": 0.3, "settle_stage": True}),
+    "settle30": ("shaped", {**BEFORE, "settle": 0.3}),
+    "race_smooth4": ("shaped", {**BEFORE, "pick_race": 4, "race_smooth_only": True}),
+    "settle10_stage": ("shaped", {**BEFORE, "settle": 0.1, "settle_stage": True}),
+    "settle10": ("shaped", {**BEFORE, "settle": 0.1}),
+    "check2": ("shaped", dict(BEFORE)),  # current's two units again, with guard_sigma's code
 }
 # Added after settle30_stage's result, before any run of race_smooth4 or of these (README, "Addendum"): the better
 # of the two settle_stage variants (by the rule's (b)), with the raced pick on reach targets, and with the guard's
 # targets searched isotropically at Scratch's sigma0 as well.
 BEST_SETTLE = {"settle": 0.1, "settle_stage": True}  # settle10_stage (10 pairs, settle30_stage 9): set before combo ran
-VARIANTS["combo"] = ("shaped", {**SHAPED_OPTIONS, **BEST_SETTLE, "pick_race": 4, "race_smooth_only": True})
+VARIANTS["combo"] = ("shaped", {**BEFORE, **BEST_SETTLE, "pick_race": 4, "race_smooth_only": True})
 VARIANTS["combo_guard"] = ("shaped", {**VARIANTS["combo"][1], "guard_sigma": 1.0})
+# Addendum 2 (README), after combo's adoption and before its runs: a shorter Tensor stage, now that solved tasks leave it
+VARIANTS["combo_share25"] = ("shaped", {**VARIANTS["combo"][1], "tensor_share": 0.25})
+assert VARIANTS["combo"][1] == SHAPED_OPTIONS  # combo is what SHAPED_OPTIONS adopted
 
 if __name__ == "__main__":
     names = sys.argv[1:]
