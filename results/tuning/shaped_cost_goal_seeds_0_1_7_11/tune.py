@@ -18,7 +18,8 @@ from tbtl_learner.study.tuning import ESCAPE_SEEDS, tune
 
 HERE = Path(__file__).parent
 # SHAPED_OPTIONS as they were before this record adopted settle and the raced pick ("current" here)
-BEFORE = {**SHAPED_OPTIONS, "settle": 0.0, "settle_stage": False, "pick_race": 0, "race_smooth_only": False}
+BEFORE = {**SHAPED_OPTIONS, "tensor_share": 0.5, "settle": 0.0, "settle_stage": False, "pick_race": 0,
+          "race_smooth_only": False}
 BASELINES = {label: METHODS[label][::2] for label in ("scratch", "direct", "matrix", "tensor")}
 BASELINES["current"] = ("shaped", dict(BEFORE))
 VARIANTS = {  # each on top of BEFORE; the README has the decision rule, written before their runs
@@ -38,7 +39,7 @@ VARIANTS["combo"] = ("shaped", {**BEFORE, **BEST_SETTLE, "pick_race": 4, "race_s
 VARIANTS["combo_guard"] = ("shaped", {**VARIANTS["combo"][1], "guard_sigma": 1.0})
 # Addendum 2 (README), after combo's adoption and before its runs: a shorter Tensor stage, now that solved tasks leave it
 VARIANTS["combo_share25"] = ("shaped", {**VARIANTS["combo"][1], "tensor_share": 0.25})
-assert VARIANTS["combo"][1] == SHAPED_OPTIONS  # combo is what SHAPED_OPTIONS adopted
+assert VARIANTS["combo_share25"][1] == SHAPED_OPTIONS  # what SHAPED_OPTIONS adopted (combo before addendum 2)
 
 if __name__ == "__main__":
     names = sys.argv[1:]

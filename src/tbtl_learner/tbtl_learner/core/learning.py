@@ -94,10 +94,10 @@ FAILED_COST = 1e6  # the fitness of a rollout that could not be run or scored: c
 # results/tuning/shaped_focus_seeds_0_1/README.md; share_solved: results/tuning/shaped_share_seeds_0_1/README.md;
 # hedge_starts: results/tuning/shaped_hedge_seeds_0_1/README.md; escape none_solved at escape_sigma 3, on seeds 0, 1
 # and 7-11: results/tuning/shaped_escape_seeds_7_11/README.md; escape_unrewarded 0.5 on the same seeds:
-# results/tuning/shaped_unrewarded_seeds_0_1_7_11/README.md; settle 0.1 with settle_stage, and the pick raced
-# (pick_race 4) on reach targets only, judged by issue 14's cost goal itself against the paper's four methods on
-# seeds 0, 1 and 7-11: results/tuning/shaped_cost_goal_seeds_0_1_7_11/README.md).
-SHAPED_OPTIONS = {"s_init": "best", "tensor_share": 0.5, "sigma_w": 0.5, "guard": True, "focus_unsolved": True,
+# results/tuning/shaped_unrewarded_seeds_0_1_7_11/README.md; settle 0.1 with settle_stage, the pick raced (pick_race
+# 4) on reach targets only, and a Tensor stage of a quarter of the budget, judged by issue 14's cost goal itself
+# against the paper's four methods on seeds 0, 1 and 7-11: results/tuning/shaped_cost_goal_seeds_0_1_7_11/README.md).
+SHAPED_OPTIONS = {"s_init": "best", "tensor_share": 0.25, "sigma_w": 0.5, "guard": True, "focus_unsolved": True,
                   "share_solved": True, "hedge_starts": True, "escape": "none_solved", "escape_sigma": 3.0,
                   "escape_unrewarded": 0.5, "settle": 0.1, "settle_stage": True, "pick_race": 4,
                   "race_smooth_only": True}

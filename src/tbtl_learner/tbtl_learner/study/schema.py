@@ -27,7 +27,7 @@ from tbtl_sim.core.tasks import TARGET_COUNT, target_variants
 # Scratch and Direct's sigma_w 1, which catching tasks need; TASK_NOTES.md item 3), tensor_keep
 # (Algorithm 1 whose fitness adds the catch term once more at the episode's end, so the ball must
 # stay in: LearnConfig.keep_in; reported costs stay the paper's J), shaped (ours, issue 14: Tensor-best
-# around each target's exact best source for half the budget, then CMA-ES on the full W from the
+# around each target's exact best source for a quarter of the budget, then CMA-ES on the full W from the
 # incumbents, its initial covariance favouring the learned latent skills; SHAPED_OPTIONS); the competitors.
 METHODS = {
     "scratch": ("scratch", "rbf_pd", {}),
