@@ -361,12 +361,11 @@ class TransferLearner:
                 picks = self.rng.integers(len(coefficients), size=T)  # Algorithm 1: s from one random source
                 self.task_weights = coefficients[picks].copy()
             self.phase = "s"
-            self.reference = [pc.default.copy() for _ in range(T)]  # the W searches' that leave the Tensor stage
+            self.reference = [pc.default.copy() for _ in range(T)]  # for the W searches of tasks that leave the stage
         self._phase_generations = 0
         self._es_s: list[cma.CMAEvolutionStrategy] | None = None
         self._es_l: list[cma.CMAEvolutionStrategy] | None = None
         self._next_phase = self.phase
-        self._racing = False  # pick_race: this run's pick races the sources
         if config.s_init == "best" and config.method in ("direct", "matrix", "tensor", "shaped"):
             # One generation that tries every source on every target and starts each target from its best.
             on_w = config.method == "direct" or (config.method == "shaped" and not self._tensor_stage)
@@ -374,8 +373,6 @@ class TransferLearner:
             self._choices = [list(choices) + ([pc.default.copy()] if config.guard else []) for _ in range(T)]
             self._picked = np.asarray(choices if on_w else coefficients)
             self._pick_columns = [list(range(len(c))) for c in self._choices]
-            self._racing = bool(config.pick_race) and not (
-                config.race_smooth_only and any(target.spec.b1 for target in self.targets))
             if self._racing:  # round 1 of the race: source c on target c mod T, the guard's default on every one
                 self._pick_columns = [[c for c in range(len(choices)) if c % T == t] + ([len(choices)] if config.guard
                                                                                           else []) for t in range(T)]
@@ -400,6 +397,12 @@ class TransferLearner:
     def _source_policies(self, sources: LatentSkills) -> np.ndarray:
         """direct: the source policies (repaired) a target may start from."""
         return np.array([self.policy_class.repair(w)[0] for w in sources.source_weights])
+
+    @property
+    def _racing(self) -> bool:
+        """pick_race: this run's pick races the sources (with race_smooth_only, only on targets with no catch term)."""
+        cfg = self.config
+        return bool(cfg.pick_race) and not (cfg.race_smooth_only and any(target.spec.b1 for target in self.targets))
 
     @property
     def policy_class(self) -> PolicyClass:
@@ -919,7 +922,6 @@ class TransferLearner:
         learner.__dict__.setdefault("_offered", set())  # a checkpoint from before share_solved
         learner.__dict__.setdefault("_isotropic", set())  # ... before escape
         learner.__dict__.setdefault("_escaping", False)
-        learner.__dict__.setdefault("_racing", bool(learner.config.pick_race))  # ... before race_smooth_only
         learner.__dict__.setdefault("best_task_cost", np.full(len(learner.targets), np.nan))  # ... escape_unrewarded
         learner.__dict__.setdefault("in_cup_known", np.ones(len(learner.targets), dtype=bool))  # ... stopped balls
         learner.__dict__.setdefault("_to_end", True)
