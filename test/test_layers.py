@@ -87,7 +87,7 @@ def graph():
 
 
 def test_every_module_is_found(graph):
-    assert {"tbtl_sim.core.families", "tbtl_policy.core.network", "tbtl_learner.core.learning",
+    assert {"tbtl_sim.core.families", "tbtl_policy.core.network", "tbtl_learner.core.methods.algorithm1",
             "tbtl_learner.ros.learner_node", "tbtl_learner.study.report", "tbtl_learner.demo"} <= set(graph.files)
     assert len(graph.files) == len(list(SRC.glob("*/tbtl_*/**/*.py")))
 

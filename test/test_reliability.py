@@ -22,7 +22,7 @@ from ros_support import command, new_domain_id, node_process, start_policy, star
 
 from tbtl_learner.core.demonstrations import imitation_policy
 from tbtl_learner.core.evaluation import InProcessEvaluator, RolloutJob
-from tbtl_learner.core.learning import LearnConfig, TransferLearner
+from tbtl_learner.core.methods import LearningRun, new_run
 from tbtl_learner.ros.commander import EpisodeCommander, GoalSender, NoAnswer, call_service, init_context
 from tbtl_learner.ros.ros_evaluator import RosEvaluator
 from tbtl_msgs.action import Learn, RunEpisode
@@ -411,11 +411,11 @@ def test_sim_killed_the_ros_evaluator_retries_and_counts_the_failure(tmp_path):
         failed = evaluator.evaluate([RolloutJob(variant, w)])[0]
         assert "episode failed after 2 attempts" in failed.fault and math.isnan(failed.cost)
         assert evaluator.failures == 1
-        learner = TransferLearner([variant], LearnConfig(method="scratch", budget=16, seed=0))
+        learner = new_run("scratch", [variant], budget=16, seed=0)
         learner.step(_OneShotEvaluator(failed))
         # charged to the budget, counted as failed, scored with FAILED_COST in the fitness but not in the total cost
         assert learner.rollouts_used == 16 and learner.failed_rollouts == 16 and learner.total_cost == 0.0
-        assert learner.best_cost[0] == math.inf
+        assert learner.result().costs[0] == math.inf
     finally:
         evaluator.close()
         client.close()
@@ -586,7 +586,7 @@ def test_learner_killed_mid_run_resumes_and_ends_as_uninterrupted(tmp_path):
         learner.stop(signal.SIGKILL)
         killed_at = max(p.generation for p in progress)
         checkpoint = runs / "reach__scratch__5" / "checkpoint.pkl"
-        saved = TransferLearner.load(checkpoint)
+        saved = LearningRun.load(checkpoint)
         assert killed_at - saved.generation <= 1  # at most one generation lost
         learner = start_learner()
         wait_until(lambda: "ready: learn action" in learner.log(), 30.0, "the restarted learner")
@@ -605,9 +605,9 @@ def test_learner_killed_mid_run_resumes_and_ends_as_uninterrupted(tmp_path):
     finally:
         client.close()
         learner.stop()
-    uninterrupted = TransferLearner(target_variants("reach", 2), LearnConfig(method="scratch", budget=320, seed=5))
+    uninterrupted = new_run("scratch", target_variants("reach", 2), budget=320, seed=5)
     expected = uninterrupted.run(InProcessEvaluator())
-    resumed = TransferLearner.load(checkpoint).result()
+    resumed = LearningRun.load(checkpoint).result()
     assert np.array_equal(resumed.weights, expected.weights)
     assert resumed.total_cost == expected.total_cost and resumed.rollouts_used == expected.rollouts_used
     assert result.result.final_progress.best_cost == pytest.approx(float(expected.costs.min()))

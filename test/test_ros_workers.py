@@ -8,7 +8,7 @@ import rclpy
 from ros_support import new_domain_id, node_process
 
 from tbtl_learner.core.evaluation import InProcessEvaluator
-from tbtl_learner.core.learning import LearnConfig, TransferLearner
+from tbtl_learner.core.methods import new_run
 from tbtl_learner.ros.commander import init_context
 from tbtl_learner.ros.ros_evaluator import RosEvaluator
 from tbtl_sim.core.tasks import target_variants
@@ -26,8 +26,7 @@ def test_two_worker_pairs_share_a_population_and_give_the_in_process_results(tmp
     try:
         evaluator = RosEvaluator(["/w0", "/w1"], context=context, server_timeout=60.0)
         variants = target_variants("bic", 2)
-        config = LearnConfig(method="scratch", budget=40, seed=3)
-        over_ros, in_process = TransferLearner(variants, config), TransferLearner(variants, config)
+        over_ros, in_process = (new_run("scratch", variants, budget=40, seed=3) for _ in range(2))
         local = InProcessEvaluator(engine="sequential")  # the engine the sim nodes run
         progress_ros, progress_local = over_ros.step(evaluator), in_process.step(local)  # one generation, 32 rollouts
         local.close()

@@ -38,6 +38,7 @@ from matplotlib.figure import Figure  # the object API: no pyplot state, no back
 from rclpy.executors import SingleThreadedExecutor
 
 from tbtl_learner.core.artifacts import load_policies
+from tbtl_learner.core.methods import picks_first
 from tbtl_learner.core.rollout import InProcessRollout
 from tbtl_learner.core.sources import imitation_sources
 from tbtl_learner.ros.bags import bag_info
@@ -148,10 +149,10 @@ def record_episode_bag(commander: EpisodeCommander, variant, weights, path: Path
 
 def zero_shot_start(history: list, method: str) -> tuple[int, float] | None:
     """(rollouts, success rate) of a method's first generation when it is the pick of each target's best
-    source (shaped: ``s_init="best"``), i.e. the policies it starts from, before any search. On reach targets
-    Shaped races its pick (SHAPED_OPTIONS' ``pick_race``), and this is the race's first round only (the feedback
-    carries no phase)."""
-    return (int(history[0][0]), float(history[0][2])) if method == "shaped" and history else None
+    source (``s_init="best"``, as Shaped's defaults), i.e. the policies it starts from, before any search. On reach
+    targets Shaped races its pick (``pick_race``), and this is the race's first round only (the feedback carries no
+    phase)."""
+    return (int(history[0][0]), float(history[0][2])) if picks_first(method) and history else None
 
 
 def learning_curve_png(history: list, path: Path, title: str) -> Path:

@@ -104,7 +104,7 @@ def _span_angle_degrees(a: np.ndarray, b: np.ndarray) -> float:
 def test_full_rank_tensor_spans_the_matrix_basis_and_truncated_ranks_do_not():
     """At K1 = min(D, A K), K2 = A the latent skills span the top-K left singular vectors of the
     sources' DA x P matrix (Matrix's basis): Tensor is Matrix. Truncating mode 1 moves the span."""
-    from tbtl_learner.core.learning import LearnConfig, TransferLearner
+    from tbtl_learner.core.methods import new_run
     from tbtl_learner.core.policy_classes import policy_class
     from tbtl_sim.core.tasks import target_variants
 
@@ -112,8 +112,7 @@ def test_full_rank_tensor_spans_the_matrix_basis_and_truncated_ranks_do_not():
     src = policies(12, seed=3) * scales  # rows in their own units, as real policies
     full = extract_latent_skills(src, rank=4, row_scales=scales)
     assert full.metadata["ranks"] == [8, 2, 4] and full.metadata["row_scaled"]  # K1 = min(D, A K)
-    matrix = TransferLearner(target_variants("reach", 1), LearnConfig(method="matrix", rank=4),
-                             full).latent  # Matrix's basis from the same sources
+    matrix = new_run("matrix", target_variants("reach", 1), full, rank=4).result().latent  # Matrix's basis, same sources
     in_units = lambda basis: (basis / scales[:, :, None]).reshape(-1, basis.shape[2])  # noqa: E731
     assert _span_angle_degrees(in_units(full.latent), in_units(matrix)) < 1e-6
     truncated = extract_latent_skills(src, rank=4, ranks=(3, 2), row_scales=scales)

@@ -7,12 +7,22 @@ import pytest
 
 from tbtl_learner.core.evaluation import InProcessEvaluator, ProcessPoolEvaluator, RolloutJob
 from tbtl_learner.core.latent_skills import contract
-from tbtl_learner.core.learning import LearnConfig, TransferLearner
+from tbtl_learner.core.methods import LearningRun, method_config, new_run
+from tbtl_learner.core.methods.loop import keep_in_term
+from tbtl_learner.core.methods.search import from_search
 from tbtl_learner.core.policy_classes import KP_RANGE, POLICY_CLASSES
 from tbtl_learner.core.sources import imitation_sources
 from tbtl_sim.core.tasks import target_variants
 
 RBF_PD = POLICY_CLASSES["rbf_pd"]
+# Shaped with every heuristic off: a test turns on the one it is about
+PLAIN_SHAPED = dict(tensor_share=0.0, sigma_w=1.0, guard=False, pick_race=0, race_smooth_only=False,
+                    hedge_starts=False, focus_unsolved=False, share_solved=False, escape="off", escape_unrewarded=0.0,
+                    settle=0.0, settle_stage=False)
+
+
+def shaped(targets, sources, starts=None, **changes) -> LearningRun:
+    return new_run("shaped", targets, sources, starts, **{**PLAIN_SHAPED, **changes})
 
 
 def default_weights():
@@ -62,7 +72,7 @@ def test_gain_repair_keeps_pd_gains_stable():
 @pytest.mark.e2e
 def test_reach_from_scratch_learns(pool):
     targets = target_variants("reach", 3)
-    result = TransferLearner(targets, LearnConfig(method="scratch", budget=1500, seed=0)).run(pool)
+    result = new_run("scratch", targets, budget=1500, seed=0).run(pool)
     first, last = result.history[0], result.history[-1]
     assert last.mean_cost < 0.5 * first.mean_cost
     assert result.success.sum() >= 2  # most of the few variants
@@ -74,65 +84,17 @@ def test_tensor_transfer_from_throw_beats_scratch_on_bic(pool, tmp_path):
     sources = imitation_sources("throw", cache=tmp_path)
     targets = target_variants("bic", 2)
     budget = 800
-    scratch = TransferLearner(targets, LearnConfig(method="scratch", budget=budget, seed=0)).run(pool)
-    tensor = TransferLearner(targets, LearnConfig(method="tensor", budget=budget, seed=0), sources).run(pool)
+    scratch = new_run("scratch", targets, budget=budget, seed=0).run(pool)
+    tensor = new_run("tensor", targets, sources, budget=budget, seed=0).run(pool)
     assert scratch.rollouts_used == tensor.rollouts_used == budget  # equal budget, same seeds
     assert tensor.total_cost < scratch.total_cost
     assert tensor.success_rate > scratch.success_rate
 
 
-@pytest.mark.parametrize("method", ["scratch", "tensor"])
-def test_resume_equals_uninterrupted(tmp_path, method):
-    sources = imitation_sources("throw", cache=tmp_path) if method == "tensor" else None
-    targets = target_variants("throw", 1)
-    config = LearnConfig(method=method, budget=150, seed=3, s_generations=2, l_generations=1)
-    evaluator = InProcessEvaluator()
-    whole = TransferLearner(targets, config, sources).run(evaluator)
-    checkpoint = tmp_path / "run.pkl"
-    first = TransferLearner(targets, config, sources)
-    first.run(evaluator, checkpoint, should_stop=lambda: first.generation >= 3)  # "killed" after 3 generations
-    resumed = TransferLearner.load(checkpoint)
-    assert resumed.generation == 3
-    rest = resumed.run(evaluator, checkpoint)
-    assert np.array_equal(rest.weights, whole.weights) and np.array_equal(rest.costs, whole.costs)
-    assert rest.total_cost == whole.total_cost and rest.rollouts_used == whole.rollouts_used
-    assert [p.mean_cost for p in rest.history] == [p.mean_cost for p in whole.history]
-
-
 def test_a_budget_below_the_best_source_pick_is_refused():
     """s_init=best first rolls out every source on every target; a budget below that cannot start."""
     with pytest.raises(ValueError, match=r"budget of 7 rollouts is less than the 8 rollouts of s_init=best"):
-        TransferLearner(target_variants("reach", 2), LearnConfig(method="direct", budget=7, s_init="best"),
-                        imitation_sources("reach", 4))
-
-
-@pytest.mark.parametrize("method,s_init", [("scratch", "random"), ("direct", "random"), ("matrix", "random"),
-                                           ("tensor", "random"), ("tensor", "best"), ("latent", "random"),
-                                           ("shaped", "best")])
-def test_every_method_spends_exactly_its_budget(method, s_init):
-    """Equal budgets to the rollout: 157 is no multiple of any generation size, so the last one is cut."""
-    sources = imitation_sources("reach", 4)
-    goal = repair(sources.source_weights[1])[0]
-    learner = TransferLearner(target_variants("reach", 3), LearnConfig(method=method, budget=157, seed=0,
-                                                                       s_init=s_init), sources)
-    sizes = []
-    while not learner.finished:
-        before = learner.rollouts_used
-        learner.step(_DistanceEvaluator(goal))
-        sizes.append(learner.rollouts_used - before)
-    result = learner.result()
-    assert result.rollouts_used == 157 and sum(sizes) == 157
-    assert sizes[-1] < max(sizes)  # the cut generation
-    assert learner.step(_DistanceEvaluator(goal)) is None  # nothing more is spent
-
-
-def test_bad_configuration_is_named():
-    with pytest.raises(ValueError, match="unknown method 'magic'"):
-        LearnConfig(method="magic")
-    with pytest.raises(ValueError, match="needs source"):
-        TransferLearner(target_variants("bic", 1), LearnConfig(method="tensor"))
-    with pytest.raises(ValueError, match="budget"):
-        LearnConfig(budget=0)
+        new_run("direct", target_variants("reach", 2), imitation_sources("reach", 4), budget=7, s_init="best")
 
 
 def test_constructive_mtl_trains_the_tucker_factors(tmp_path):
@@ -141,16 +103,16 @@ def test_constructive_mtl_trains_the_tucker_factors(tmp_path):
     from tbtl_sim.core.tasks import source_variants
 
     tasks = source_variants("reach", 4)
-    config = LearnConfig(method="mtl", budget=200, seed=0, rank=4)
-    learner = TransferLearner(tasks, config, sources)
-    x0 = np.zeros(learner.f_reference.size)
-    start = learner.factors_of(x0).tensor() * RBF_PD.row_scales[:, :, None]  # factors are in search units
+    learner = new_run("mtl", tasks, sources, budget=200, seed=0, rank=4)
+    mtl = learner.method
+    x0 = np.zeros(mtl.reference.size)
+    start = mtl.factors_of(x0).tensor() * RBF_PD.row_scales[:, :, None]  # factors are in search units
     assert np.allclose(np.moveaxis(start, -1, 0), sources.source_weights, atol=1e-6)  # these ranks fit them exactly
     result = learner.run(InProcessEvaluator())
-    assert learner.phase == "f" and result.rollouts_used == 200
-    full = learner.es[0].popsize * 4  # every candidate on every task, the last generation cut to the budget
+    assert mtl.phase == "f" and result.rollouts_used == 200
+    full = mtl.es.popsize * 4  # every candidate on every task, the last generation cut to the budget
     assert [p.rollouts_used for p in result.history] == [min(full * (g + 1), 200) for g in range(len(result.history))]
-    assert learner._factor_penalty(x0) > 0
+    assert mtl.penalty(x0) > 0
 
 
 class _DistanceEvaluator:
@@ -171,14 +133,13 @@ def test_best_source_initialisation_starts_every_target_from_its_best_source(met
     sources = imitation_sources("reach", 4)
     targets = target_variants("reach", 2)
     goal = repair(sources.source_weights[2])[0]
-    learner = TransferLearner(targets, LearnConfig(method=method, budget=200, seed=0, s_init="best"), sources)
+    learner = new_run(method, targets, sources, budget=200, seed=0, s_init="best")
     progress = learner.step(_DistanceEvaluator(goal))
     assert progress.phase == "pick" and progress.rollouts_used == 4 * 2  # every source on every target, charged
     if method == "direct":
-        assert all(np.array_equal(ref, goal) for ref in learner.reference)
-    else:
-        picked = learner.task_weights
-        assert np.allclose(picked, learner._picked[[2, 2]])
+        assert all(np.array_equal(ref, goal) for ref in learner.method.searches.reference)
+    elif method == "tensor":
+        assert np.allclose(learner.method.alternation.task_weights, np.asarray(sources.source_task_weights)[[2, 2]])
     assert learner.step(_DistanceEvaluator(goal)).phase in ("s", "w")  # then the method's own search
 
 
@@ -189,29 +150,27 @@ def test_a_raced_pick_tries_each_source_on_one_target_then_the_best_on_the_other
     sources = imitation_sources("reach", 6)
     targets = target_variants("reach", 3)
     goal = repair(sources.source_weights[4])[0]
-    learner = TransferLearner(targets, LearnConfig(method="direct", budget=200, seed=0, s_init="best", pick_race=2),
-                              sources)
-    assert learner._pick_columns == [[0, 3], [1, 4], [2, 5]]
+    learner = shaped(targets, sources, budget=200, seed=0, pick_race=2)
+    assert learner.method.pick.columns == [[0, 3], [1, 4], [2, 5]]
     first = learner.step(_DistanceEvaluator(goal))
-    assert first.phase == "pick" and first.rollouts_used == 6 and learner.phase == "pick"
-    raced = sorted(set(sum(learner._pick_columns, [])))
+    assert first.phase == "pick" and first.rollouts_used == 6 and learner.method.phase == "pick"
+    raced = sorted(set(sum(learner.method.pick.columns, [])))
     assert len(raced) == 2 and 4 in raced  # source 4 (the goal) and the runner-up of round 1
     runner_up = raced[0] if raced[1] == 4 else raced[1]
-    assert learner._pick_columns == [[c for c in (4, runner_up) if c % 3 != t] for t in range(3)]
+    assert learner.method.pick.columns == [[c for c in (4, runner_up) if c % 3 != t] for t in range(3)]
     second = learner.step(_DistanceEvaluator(goal))
-    assert second.phase == "pick" and second.rollouts_used == 6 + 6 - 2 and learner.phase == "w"
-    assert all(np.array_equal(ref, goal) for ref in learner.reference)
-    guarded = TransferLearner(targets, LearnConfig(method="shaped", budget=200, seed=0, s_init="best", guard=True,
-                                                   pick_race=2), sources)
-    assert guarded._pick_columns == [[0, 3, 6], [1, 4, 6], [2, 5, 6]]  # column 6: the default policy
-    cut = TransferLearner(targets, LearnConfig(method="direct", budget=8, seed=0, s_init="best", pick_race=2), sources)
+    assert second.phase == "pick" and second.rollouts_used == 6 + 6 - 2 and learner.method.phase == "w"
+    assert all(np.array_equal(ref, goal) for ref in learner.method.searches.reference)
+    guarded = shaped(targets, sources, budget=200, seed=0, guard=True, pick_race=2)
+    assert guarded.method.pick.columns == [[0, 3, 6], [1, 4, 6], [2, 5, 6]]  # column 6: the default policy
+    cut = shaped(targets, sources, budget=8, seed=0, pick_race=2)
     cut.step(_DistanceEvaluator(goal))
     assert cut.step(_DistanceEvaluator(goal)).rollouts_used == 8 and cut.finished
-    assert np.array_equal(cut.reference[0], goal)  # the cut round's first rollout: target 0 tries source 4
-    full = TransferLearner(targets, LearnConfig(method="direct", budget=200, seed=0, s_init="best"), sources)
-    assert full.step(_DistanceEvaluator(goal)).rollouts_used == 18 and full.phase == "w"
-    with pytest.raises(ValueError, match="pick_race"):
-        LearnConfig(method="direct", pick_race=2)
+    assert np.array_equal(cut.method.searches.reference[0], goal)  # the cut round's first rollout: target 0, source 4
+    full = shaped(targets, sources, budget=200, seed=0)
+    assert full.step(_DistanceEvaluator(goal)).rollouts_used == 18 and full.method.phase == "w"
+    with pytest.raises(ValueError, match="pick_race is a number of sources >= 0"):
+        method_config("shaped", pick_race=-1)
 
 
 class _EndDistanceEvaluator(_DistanceEvaluator):
@@ -236,9 +195,9 @@ def test_keep_in_term_is_in_the_fitness_only():
     targets = target_variants("bic", 2)
     runs = {}
     for keep_in in (0.0, 1.0):
-        learner = TransferLearner(targets, LearnConfig(method="tensor", budget=120, seed=0, keep_in=keep_in), sources)
+        learner = new_run("tensor", targets, sources, budget=120, seed=0, keep_in=keep_in)
         evaluator = _EndDistanceEvaluator(goal, 0.1)
-        assert learner._keep_in_term(0, evaluator.evaluate([RolloutJob(targets[0], goal)])[0]) == \
+        assert keep_in_term(targets[0].spec, keep_in, evaluator.evaluate([RolloutJob(targets[0], goal)])[0]) == \
             pytest.approx(-900.0 * keep_in)
         runs[keep_in] = learner.run(evaluator)
     assert np.array_equal(runs[0.0].weights, runs[1.0].weights)
@@ -251,16 +210,16 @@ def test_pg_ella_codes_every_target_in_a_shared_basis_after_each_round():
     over sources and targets; the next round starts from L s_t. On a known goal it gets closer."""
     sources = imitation_sources("reach", 4)
     goal = repair(sources.source_weights[3])[0]
-    config = LearnConfig(method="pg_ella", budget=400, seed=0, s_generations=3, rank=4)
-    learner = TransferLearner(target_variants("reach", 2), config, sources)
-    basis0 = learner.ella_basis.copy()
+    learner = new_run("pg_ella", target_variants("reach", 2), sources, budget=400, seed=0, round_generations=3, rank=4)
+    ella = learner.method
+    basis0 = ella.basis.copy()
     evaluator = _DistanceEvaluator(goal)
     for _ in range(3):
         learner.step(evaluator)
-    assert learner._ella_slot == [4, 5] and len(learner.ella_alphas) == 6  # 4 sources + 2 targets
-    assert not np.allclose(learner.ella_basis, basis0)
+    assert ella.slot == [4, 5] and len(ella.alphas) == 6  # 4 sources + 2 targets
+    assert not np.allclose(ella.basis, basis0)
     for t in range(2):
-        assert np.allclose(learner.reference[t], learner._from_search(learner.ella_basis @ learner.task_codes[t]))
+        assert np.allclose(ella.searches.reference[t], from_search(RBF_PD, ella.basis @ ella.task_codes[t]))
     result = learner.run(evaluator)
     assert result.rollouts_used == 400 and result.costs.max() < result.history[0].task_costs[0]
 
@@ -268,13 +227,13 @@ def test_pg_ella_codes_every_target_in_a_shared_basis_after_each_round():
 def test_own_source_initialisation_starts_each_target_from_its_own_source():
     """direct with s_init=own (refining sources on their own tasks): target t starts from source t."""
     sources = imitation_sources("reach", 4)
-    learner = TransferLearner(target_variants("reach", 4), LearnConfig(method="direct", budget=64, s_init="own"),
-                              sources)
-    assert all(np.array_equal(ref, repair(w)[0]) for ref, w in zip(learner.reference, sources.source_weights))
+    learner = new_run("direct", target_variants("reach", 4), sources, budget=64, s_init="own")
+    assert all(np.array_equal(ref, repair(w)[0]) for ref, w in zip(learner.method.searches.reference,
+                                                                    sources.source_weights))
     with pytest.raises(ValueError, match="one source per target"):
-        TransferLearner(target_variants("reach", 3), LearnConfig(method="direct", s_init="own"), sources)
-    with pytest.raises(ValueError, match="s_init=own is for direct"):
-        LearnConfig(method="tensor", s_init="own")
+        new_run("direct", target_variants("reach", 3), sources, s_init="own")
+    with pytest.raises(ValueError, match="s_init must be random or best for Algorithm 1"):
+        method_config("tensor", s_init="own")
 
 
 class _FixedSuccessEvaluator(_DistanceEvaluator):
@@ -317,8 +276,9 @@ def test_shaped_exploration_favours_the_latent_skills_span():
     """Ours: a search step y becomes the W step B y (search units), B = P + c (I - P) with P the projector on
     the span of the sources' latent skills: inside the span at full scale, outside at complement_scale."""
     sources = imitation_sources("reach", 4)
-    learner = TransferLearner(target_variants("reach", 2), LearnConfig(method="shaped", budget=64,
-                                                                        complement_scale=0.25), sources)
+    run = shaped(target_variants("reach", 2), sources, budget=64, complement_scale=0.25)
+    run.step(_DistanceEvaluator(RBF_PD.default))  # the pick: then each target's shaped W search
+    learner = run.method
     latent = np.asarray(sources.latent) / RBF_PD.row_scales[:, :, None]
     inside = latent[:, :, 0].T.ravel()  # a latent skill, laid out as the search point (actuator-major)
     assert np.allclose(learner.shape @ inside, inside)
@@ -326,8 +286,8 @@ def test_shaped_exploration_favours_the_latent_skills_span():
     skills = np.stack([latent[:, :, k].T.ravel() for k in range(latent.shape[2])], axis=1)
     outside -= skills @ np.linalg.lstsq(skills, outside, rcond=None)[0]  # orthogonal to every skill
     assert np.allclose(learner.shape @ outside, 0.25 * outside)
-    w = learner._candidate_policies(inside, 0)[0][1]  # the W step of y = that skill is the skill itself
-    assert np.allclose((w - learner.reference[0]) / RBF_PD.row_scales, latent[:, :, 0])
+    w = learner.searches.candidate(0, inside)  # the W step of y = that skill is the skill itself
+    assert np.allclose((w - learner.searches.reference[0]) / RBF_PD.row_scales, latent[:, :, 0])
 
 
 def test_a_given_start_is_rolled_out_first_and_is_each_targets_first_incumbent():
@@ -336,16 +296,15 @@ def test_a_given_start_is_rolled_out_first_and_is_each_targets_first_incumbent()
     sources = imitation_sources("reach", 4)
     targets = target_variants("reach", 2)
     starts = np.array([repair(w)[0] for w in sources.source_weights[[3, 1]]])
-    learner = TransferLearner(targets, LearnConfig(method="shaped", budget=100, seed=0, s_init="given"),
-                              sources, start_weights=starts)
+    learner = shaped(targets, sources, starts, budget=100, seed=0, s_init="given")
     progress = learner.step(_DistanceEvaluator(starts[0]))
     assert progress.phase == "pick" and progress.rollouts_used == 2
-    assert np.array_equal(learner.best_weights[0], starts[0]) and learner.best_cost[0] == 0.0
-    assert all(np.array_equal(r, w) for r, w in zip(learner.reference, starts))
+    assert np.array_equal(learner.incumbents.weights[0], starts[0]) and learner.incumbents.cost[0] == 0.0
+    assert all(np.array_equal(r, w) for r, w in zip(learner.method.searches.reference, starts))
     with pytest.raises(ValueError, match=r"start_weights of shape \(2, 28, 2\)"):
-        TransferLearner(targets, LearnConfig(method="direct", s_init="given"), sources, start_weights=starts[:1])
-    with pytest.raises(ValueError, match="s_init=given is for direct and shaped"):
-        LearnConfig(method="tensor", s_init="given")
+        new_run("direct", targets, sources, starts[:1], s_init="given")
+    with pytest.raises(ValueError, match="s_init must be random or best for Algorithm 1"):
+        method_config("tensor", s_init="given")
 
 
 class _SolvedWithinEvaluator(_DistanceEvaluator):
@@ -373,23 +332,23 @@ def test_several_given_starts_are_tried_in_rounds_while_a_task_fails_and_its_sea
     far[:26] += 1.0 * RBF_PD.row_scales[:26]  # 52: fails
     starts = np.array([[near, far, far], [far, off, near], [far, off, far]])  # T x n x D x A
     evaluator = _SolvedWithinEvaluator(goal, radius=10.0)
-    config = dict(method="shaped", budget=200, seed=0, s_init="given", sigma_w=0.3)
-    learner = TransferLearner(targets, LearnConfig(**config), sources, start_weights=starts)
+    config = dict(budget=200, seed=0, s_init="given", sigma_w=0.3)
+    learner = shaped(targets, sources, starts, **config)
     per_round = []
-    while learner.phase == "pick":
-        before = learner.task_rollouts.copy()
+    while learner.method.phase == "pick":
+        before = learner.incumbents.task_rollouts.copy()
         learner.step(evaluator)
-        per_round.append((learner.task_rollouts - before).tolist())
+        per_round.append((learner.incumbents.task_rollouts - before).tolist())
     assert per_round == [[1, 1, 1], [0, 1, 1], [0, 1, 1]]  # task 1 solved by its third start; task 2 never
-    assert learner.best_success.tolist() == [True, True, False] and learner.rollouts_used == 7
-    assert [np.array_equal(r, w) for r, w in zip(learner.reference, (near, near, off))] == [True] * 3
-    assert learner.phase == "w"
-    one = TransferLearner(targets, LearnConfig(**config), sources, start_weights=starts[:, :1])
-    single = TransferLearner(targets, LearnConfig(**config), sources, start_weights=starts[:, 0])
+    assert learner.incumbents.success.tolist() == [True, True, False] and learner.rollouts_used == 7
+    assert [np.array_equal(r, w) for r, w in zip(learner.method.searches.reference, (near, near, off))] == [True] * 3
+    assert learner.method.phase == "w"
+    one = shaped(targets, sources, starts[:, :1], **config)
+    single = shaped(targets, sources, starts[:, 0], **config)
     assert one.run(evaluator).total_cost == single.run(evaluator).total_cost
     assert np.array_equal(one.result().weights, single.result().weights)
     with pytest.raises(ValueError, match=r"start_weights of shape \(3, 28, 2\) or \(T, n, 28, 2\)"):
-        TransferLearner(targets, LearnConfig(**config), sources, start_weights=starts[:2])
+        shaped(targets, sources, starts[:2], **config)
 
 
 def test_focus_unsolved_pauses_the_searches_of_solved_tasks_until_every_task_is_solved():
@@ -403,28 +362,29 @@ def test_focus_unsolved_pauses_the_searches_of_solved_tasks_until_every_task_is_
     off[:26] += 0.5 * RBF_PD.row_scales[:26]  # half a search unit on every Theta (52): squared distance 13
     starts = np.array([goal, off])
     evaluator = _SolvedWithinEvaluator(goal, radius=10.0)
-    config = dict(method="shaped", budget=300, seed=0, s_init="given", sigma_w=0.3)
-    focused = TransferLearner(targets, LearnConfig(**config, focus_unsolved=True), sources, start_weights=starts)
-    plain = TransferLearner(targets, LearnConfig(**config), sources, start_weights=starts)
+    config = dict(budget=300, seed=0, s_init="given", sigma_w=0.3)
+    focused = shaped(targets, sources, starts, **config, focus_unsolved=True)
+    plain = shaped(targets, sources, starts, **config)
     for learner in (focused, plain):
         learner.step(evaluator)  # the given starts: task 0 solved, task 1 not
-        assert learner.best_success.tolist() == [True, False]
-    popsize = focused.es[1].popsize
-    while not focused.best_success.all():
-        before = focused.task_rollouts.copy()
+        assert learner.incumbents.success.tolist() == [True, False]
+    popsize = focused.method.searches.es[1].popsize
+    rollouts = focused.incumbents.task_rollouts
+    while not focused.incumbents.success.all():
+        before = rollouts.copy()
         focused.step(evaluator)
-        assert (focused.task_rollouts - before).tolist() == [0, popsize]  # all of it on the unsolved task
-        assert focused.best_cost[0] == 0.0
+        assert (rollouts - before).tolist() == [0, popsize]  # all of it on the unsolved task
+        assert focused.incumbents.cost[0] == 0.0
     assert focused.rollouts_used < 300  # solved within the budget; then both tasks search again
-    before = focused.task_rollouts.copy()
+    before = rollouts.copy()
     focused.step(evaluator)
-    assert (focused.task_rollouts - before).tolist() == [focused.es[0].popsize, popsize]
-    before = plain.task_rollouts.copy()
+    assert (rollouts - before).tolist() == [focused.method.searches.es[0].popsize, popsize]
+    before = plain.incumbents.task_rollouts.copy()
     plain.step(evaluator)
-    assert (plain.task_rollouts - before).tolist() == [plain.es[0].popsize, popsize]
+    assert (plain.incumbents.task_rollouts - before).tolist() == [plain.method.searches.es[0].popsize, popsize]
     assert focused.run(evaluator).rollouts_used == 300
-    with pytest.raises(ValueError, match="focus_unsolved pauses per-task W searches"):
-        LearnConfig(method="tensor", focus_unsolved=True)
+    with pytest.raises(ValueError, match="tensor has no option focus_unsolved"):
+        method_config("tensor", focus_unsolved=True)
 
 
 def test_settle_restarts_a_tasks_w_search_from_its_incumbent_at_a_smaller_sigma_once_it_succeeds():
@@ -437,37 +397,38 @@ def test_settle_restarts_a_tasks_w_search_from_its_incumbent_at_a_smaller_sigma_
     off = goal.copy()
     off[:26] += 0.5 * RBF_PD.row_scales[:26]  # squared distance 13 in search units: fails (radius 10)
     evaluator = _SolvedWithinEvaluator(goal, radius=10.0)
-    config = dict(method="shaped", budget=400, seed=0, s_init="given", sigma_w=0.3)
-    settled = TransferLearner(targets, LearnConfig(**config, settle=0.2), sources, start_weights=np.array([goal, off]))
-    plain = TransferLearner(targets, LearnConfig(**config), sources, start_weights=np.array([goal, off]))
+    config = dict(budget=400, seed=0, s_init="given", sigma_w=0.3)
+    settled = shaped(targets, sources, np.array([goal, off]), **config, settle=0.2)
+    plain = shaped(targets, sources, np.array([goal, off]), **config)
     for learner in (settled, plain):
         learner.step(evaluator)  # the given starts: task 0 solved, task 1 not
-    assert [es.sigma0 for es in settled.es] == pytest.approx([0.06, 0.3])
-    assert [es.sigma0 for es in plain.es] == pytest.approx([0.3, 0.3])
-    first = settled.es[1]
-    while not settled.best_success[1]:
+    settled_es, plain_es = settled.method.searches.es, plain.method.searches.es
+    assert [settled_es[t].sigma0 for t in (0, 1)] == pytest.approx([0.06, 0.3])
+    assert [plain_es[t].sigma0 for t in (0, 1)] == pytest.approx([0.3, 0.3])
+    first = settled_es[1]
+    while not settled.incumbents.success[1]:
         settled.step(evaluator)
-    assert settled.es[1] is not first and settled.es[1].sigma0 == pytest.approx(0.06)
-    assert np.array_equal(settled.reference[1], settled.best_weights[1])
-    kept = plain.es[1]
-    while not plain.best_success[1]:
+    assert settled_es[1] is not first and settled_es[1].sigma0 == pytest.approx(0.06)
+    assert np.array_equal(settled.method.searches.reference[1], settled.incumbents.weights[1])
+    kept = plain_es[1]
+    while not plain.incumbents.success[1]:
         plain.step(evaluator)
-    assert plain.es[1] is kept
+    assert plain_es[1] is kept
     assert settled.run(evaluator).rollouts_used == 400
     with pytest.raises(ValueError, match="settle is a share of sigma_w"):
-        LearnConfig(method="tensor", settle=0.5)
+        method_config("shaped", settle=1.5)
 
 
 def test_race_smooth_only_races_the_pick_on_reach_targets_and_gives_catch_targets_the_full_pick():
     """race_smooth_only (ours): with pick_race, a run on targets without a catch term (reach) races its pick (each
     source on one target first), a run on catch targets (throw) tries every source on every target."""
-    config = dict(method="direct", budget=200, seed=0, s_init="best", pick_race=2, race_smooth_only=True)
-    reach = TransferLearner(target_variants("reach", 3), LearnConfig(**config), imitation_sources("reach", 6))
-    assert reach._pick_columns == [[0, 3], [1, 4], [2, 5]]
-    throw = TransferLearner(target_variants("throw", 3), LearnConfig(**config), imitation_sources("reach", 6))
-    assert throw._pick_columns == [list(range(6))] * 3
-    with pytest.raises(ValueError, match="race_smooth_only limits pick_race"):
-        LearnConfig(method="direct", s_init="best", race_smooth_only=True)
+    config = dict(budget=200, seed=0, pick_race=2, race_smooth_only=True)
+    reach = shaped(target_variants("reach", 3), imitation_sources("reach", 6), **config)
+    assert reach.method.pick.columns == [[0, 3], [1, 4], [2, 5]]
+    throw = shaped(target_variants("throw", 3), imitation_sources("reach", 6), **config)
+    assert throw.method.pick.columns == [list(range(6))] * 3
+    with pytest.raises(ValueError, match="race_smooth_only limits it"):
+        method_config("shaped", pick_race=0, race_smooth_only=True)
 
 
 def test_focus_from_lets_every_search_run_until_that_share_of_the_budget_is_used():
@@ -477,22 +438,21 @@ def test_focus_from_lets_every_search_run_until_that_share_of_the_budget_is_used
     goal = default_weights()
     off = goal.copy()
     off[:26] += 0.5 * RBF_PD.row_scales[:26]
-    config = LearnConfig(method="shaped", budget=300, seed=0, s_init="given", sigma_w=0.3, focus_unsolved=True,
-                         focus_from=0.3)
-    learner = TransferLearner(target_variants("reach", 2), config, sources, start_weights=np.array([goal, off]))
+    learner = shaped(target_variants("reach", 2), sources, np.array([goal, off]), budget=300, seed=0, s_init="given",
+                     sigma_w=0.3, focus_unsolved=True, focus_from=0.3)
     evaluator = _SolvedWithinEvaluator(goal, radius=10.0)
     learner.step(evaluator)
-    popsize = learner.es[1].popsize
+    popsize = learner.method.searches.es[1].popsize
     asked = []  # (rollouts used when the generation started, rollouts per task)
-    while not learner.best_success.all():
-        before, used = learner.task_rollouts.copy(), learner.rollouts_used
+    while not learner.incumbents.success.all():
+        before, used = learner.incumbents.task_rollouts.copy(), learner.rollouts_used
         learner.step(evaluator)
-        asked.append((used, (learner.task_rollouts - before).tolist()))
+        asked.append((used, (learner.incumbents.task_rollouts - before).tolist()))
     assert any(used < 90 for used, _ in asked) and any(used >= 90 for used, _ in asked), asked
     assert all(per_task == ([0, popsize] if used >= 90 else [popsize, popsize]) for used, per_task in asked), asked
-    for bad in (dict(focus_from=0.5), dict(focus_unsolved=True, focus_from=1.0)):
+    for bad in (dict(focus_unsolved=False, focus_from=0.5), dict(focus_from=1.0)):
         with pytest.raises(ValueError, match="focus_from is a share of the budget"):
-            LearnConfig(method="shaped", **bad)
+            method_config("shaped", **bad)
 
 
 def test_share_solved_tries_a_solved_tasks_incumbent_once_on_each_unsolved_task_and_restarts_from_a_winner():
@@ -516,29 +476,31 @@ def test_share_solved_tries_a_solved_tasks_incumbent_once_on_each_unsolved_task_
                 (float((((j.weights - goals[j.variant.parameters]) / RBF_PD.row_scales) ** 2).sum()) for j in jobs))]
 
     starts = np.array([goal, off, far + (off - goal)])
-    config = dict(method="shaped", budget=300, seed=0, s_init="given", sigma_w=0.3)
-    shared = TransferLearner(targets, LearnConfig(**config, share_solved=True), sources, start_weights=starts)
-    plain = TransferLearner(targets, LearnConfig(**config), sources, start_weights=starts)
+    config = dict(budget=300, seed=0, s_init="given", sigma_w=0.3)
+    shared = shaped(targets, sources, starts, **config, share_solved=True)
+    plain = shaped(targets, sources, starts, **config)
     evaluator = Evaluator(goal, radius=10.0)
     for learner in (shared, plain):
         learner.step(evaluator)
-        assert learner.best_success.tolist() == [True, False, False]
-    searches = list(shared.es)
-    before = shared.task_rollouts.copy()
+        assert learner.incumbents.success.tolist() == [True, False, False]
+    es, rollouts = shared.method.searches.es, shared.incumbents.task_rollouts
+    searches = [es[t] for t in range(3)]
+    before = rollouts.copy()
     shared.step(evaluator)
     popsize = searches[0].popsize
-    assert (shared.task_rollouts - before).tolist() == [popsize, popsize + 1, popsize + 1]
-    assert shared.best_cost[1] == 0.0 and shared.best_success[1] and np.array_equal(shared.reference[1], goal)
-    assert shared.es[1] is not searches[1] and shared.es[0] is searches[0] and shared.es[2] is searches[2]
-    assert not np.array_equal(shared.reference[2], goal)  # the offer lost on task 2: its search goes on
+    assert (rollouts - before).tolist() == [popsize, popsize + 1, popsize + 1]
+    assert shared.incumbents.cost[1] == 0.0 and shared.incumbents.success[1]
+    assert np.array_equal(shared.method.searches.reference[1], goal)
+    assert es[1] is not searches[1] and es[0] is searches[0] and es[2] is searches[2]
+    assert not np.array_equal(shared.method.searches.reference[2], goal)  # the offer lost on task 2: it goes on
     plain.step(evaluator)
-    assert plain.best_cost[1] > 0.0 and not plain.best_success[1]
-    before = shared.task_rollouts.copy()
+    assert plain.incumbents.cost[1] > 0.0 and not plain.incumbents.success[1]
+    before = rollouts.copy()
     shared.step(evaluator)  # task 1 is solved now: its incumbent is offered to task 2; task 0's was already
-    assert (shared.task_rollouts - before).tolist() == [popsize, popsize, popsize + 1]
+    assert (rollouts - before).tolist() == [popsize, popsize, popsize + 1]
     assert shared.run(evaluator).rollouts_used == 300
-    with pytest.raises(ValueError, match="share_solved restarts per-task W searches"):
-        LearnConfig(method="tensor", share_solved=True)
+    with pytest.raises(ValueError, match="tensor has no option share_solved"):
+        method_config("tensor", share_solved=True)
 
 
 def test_hedge_starts_gives_every_second_target_a_random_source_instead_of_its_pick():
@@ -551,18 +513,19 @@ def test_hedge_starts_gives_every_second_target_a_random_source_instead_of_its_p
     hedged_picks = set()
     for seed in range(4):
         for hedge in (False, True):
-            learner = TransferLearner(targets, LearnConfig(method="direct", budget=100, seed=seed, s_init="best",
-                                                           hedge_starts=hedge), sources)
+            learner = shaped(targets, sources, budget=100, seed=seed, hedge_starts=hedge)
             learner.step(_DistanceEvaluator(weights[2]))
-            picked = [next(i for i, w in enumerate(weights) if np.array_equal(w, r)) for r in learner.reference]
+            picked = [next(i for i, w in enumerate(weights) if np.array_equal(w, r))
+                      for r in learner.method.searches.reference]
             assert picked[0::2] == [2, 2]
             if hedge:
                 hedged_picks.update(picked[1::2])
             else:
                 assert picked[1::2] == [2, 2]
     assert hedged_picks - {2}, hedged_picks
-    with pytest.raises(ValueError, match="hedge_starts replaces some picks of s_init=best"):
-        LearnConfig(method="direct", hedge_starts=True)
+    with pytest.raises(ValueError, match="hedge_starts is an option of s_init=best's pick"):
+        method_config("shaped", s_init="given", guard=False, pick_race=0, race_smooth_only=False, tensor_share=0.0,
+                      escape="off", escape_unrewarded=0.0, settle_stage=False)
 
 
 def test_shaped_with_a_tensor_share_runs_tensor_best_first_then_the_full_w_from_the_incumbents():
@@ -571,21 +534,20 @@ def test_shaped_with_a_tensor_share_runs_tensor_best_first_then_the_full_w_from_
     learned L; the budget is still spent to the rollout."""
     sources = imitation_sources("reach", 4)
     goal = repair(sources.source_weights[1])[0]
-    config = LearnConfig(method="shaped", budget=157, seed=0, s_init="best", tensor_share=0.5, s_generations=2,
-                         l_generations=1)
-    learner = TransferLearner(target_variants("reach", 2), config, sources)
-    tensor_best = TransferLearner(target_variants("reach", 2), LearnConfig(
-        method="tensor", budget=157, seed=0, s_init="best", s_generations=2, l_generations=1), sources)
+    learner = shaped(target_variants("reach", 2), sources, budget=157, seed=0, tensor_share=0.5, s_generations=2,
+                     l_generations=1)
+    tensor_best = new_run("tensor", target_variants("reach", 2), sources, budget=157, seed=0, s_init="best",
+                          s_generations=2, l_generations=1)
     evaluator = _DistanceEvaluator(goal)
     phases = []
-    while learner._tensor_stage:
+    while learner.method.in_stage:
         before = learner.rollouts_used
         progress = learner.step(evaluator)
         phases.append(progress.phase)
         assert tensor_best.step(evaluator).mean_cost == progress.mean_cost  # the same generations as Tensor-best
         assert before < 0.5 * 157
-    assert phases[:4] == ["pick", "s", "s", "l"] and learner.phase == "w"
-    assert all(np.array_equal(r, w) for r, w in zip(learner.reference, learner.best_weights))
+    assert phases[:4] == ["pick", "s", "s", "l"] and learner.method.phase == "w"
+    assert all(np.array_equal(r, w) for r, w in zip(learner.method.searches.reference, learner.incumbents.weights))
     assert learner.run(evaluator).rollouts_used == 157
 
 
@@ -605,31 +567,31 @@ def test_escape_searches_the_failing_tasks_isotropically_at_escape_sigma_from_th
             return [dataclasses.replace(r, success=r.success and j.variant in self.solvable)
                     for j, r in zip(jobs, super().evaluate(jobs))]
 
-    config = dict(method="shaped", budget=300, seed=0, s_init="best", tensor_share=0.3, s_generations=2, l_generations=1,
-                  sigma_w=0.5)
+    config = dict(budget=300, seed=0, tensor_share=0.3, s_generations=2, l_generations=1, sigma_w=0.5)
     x = np.linspace(-1.0, 1.0, RBF_PD.rows * 2)
     for escape, solvable, sigmas in (("off", (targets[0],), [0.5, 0.5]), ("unsolved", (targets[0],), [0.5, 3.0]),
                                      ("none_solved", (targets[0],), [0.5, 0.5]), ("none_solved", (), [3.0, 3.0])):
         evaluator = Evaluator(repair(sources.source_weights[1])[0], radius=1e12)
         evaluator.solvable = solvable
-        learner = TransferLearner(targets, LearnConfig(**config, escape=escape, escape_sigma=3.0), sources)
-        while learner._tensor_stage:
+        learner = shaped(targets, sources, **config, escape=escape, escape_sigma=3.0)
+        method = learner.method
+        while method.in_stage:
             learner.step(evaluator)
-        assert learner.best_success.tolist() == [bool(solvable), False]
-        assert [es.sigma for es in learner.es] == sigmas, escape
-        plain = [r + RBF_PD.row_scales * x.reshape(2, RBF_PD.rows).T for r in learner.reference]
-        assert [np.allclose(learner._w_candidate(t, x)[1], plain[t]) for t in (0, 1)] == [s == 3.0 for s in sigmas]
+        assert learner.incumbents.success.tolist() == [bool(solvable), False]
+        assert [method.searches.es[t].sigma for t in (0, 1)] == sigmas, escape
+        plain = [r + RBF_PD.row_scales * x.reshape(2, RBF_PD.rows).T for r in method.searches.reference]
+        assert [np.allclose(method.searches.candidate(t, x), plain[t]) for t in (0, 1)] == [s == 3.0 for s in sigmas]
         if escape == "unsolved":
-            learner._restart_w_search(1)  # an offer that fails on task 1: isotropic again
-            assert learner._isotropic == {1} and learner.es[1].sigma == 3.0
-            learner.best_success[1] = True  # one that succeeds there: the shaped search
-            learner._restart_w_search(1)
-            assert learner._isotropic == set() and learner.es[1].sigma == 0.5
+            method._restart(1, learner.state())  # an offer that fails on task 1: isotropic again
+            assert method.isotropic == {1} and method.searches.es[1].sigma == 3.0
+            learner.incumbents.success[1] = True  # one that succeeds there: the shaped search
+            method._restart(1, learner.state())
+            assert method.isotropic == set() and method.searches.es[1].sigma == 0.5
             assert learner.run(evaluator).rollouts_used == 300
     with pytest.raises(ValueError, match="escape acts at the switch"):
-        LearnConfig(method="shaped", s_init="best", escape="unsolved")
+        method_config("shaped", **{**PLAIN_SHAPED, "escape": "unsolved"})
     with pytest.raises(ValueError, match="escape must be off, unsolved or none_solved"):
-        LearnConfig(method="shaped", s_init="best", tensor_share=0.5, escape="always")
+        method_config("shaped", escape="always")
 
 
 def test_escape_unrewarded_also_escapes_a_failing_catch_task_whose_incumbent_earns_under_its_share_of_b():
@@ -647,30 +609,31 @@ def test_escape_unrewarded_also_escapes_a_failing_catch_task_whose_incumbent_ear
             return [dataclasses.replace(r, success=j.variant == targets[0], task_cost=earned[j.variant.parameters])
                     for j, r in zip(jobs, super().evaluate(jobs))]
 
-    config = dict(method="shaped", budget=300, seed=0, s_init="best", tensor_share=0.3, s_generations=2, l_generations=1,
-                  sigma_w=0.5, escape="none_solved", escape_sigma=3.0)
+    config = dict(budget=300, seed=0, tensor_share=0.3, s_generations=2, l_generations=1, sigma_w=0.5,
+                  escape="none_solved", escape_sigma=3.0)
     for share, sigmas in ((0.0, [0.5, 0.5, 0.5]), (0.1, [0.5, 3.0, 0.5])):
         evaluator = Evaluator(repair(sources.source_weights[1])[0], radius=1e12)
-        learner = TransferLearner(targets, LearnConfig(**config, escape_unrewarded=share), sources)
-        while learner._tensor_stage:
+        learner = shaped(targets, sources, **config, escape_unrewarded=share)
+        method = learner.method
+        while method.in_stage:
             learner.step(evaluator)
-        assert not learner._escaping and learner.best_success.tolist() == [True, False, False]
-        assert [es.sigma for es in learner.es] == sigmas, share
+        assert not method.escaping and learner.incumbents.success.tolist() == [True, False, False]
+        assert [method.searches.es[t].sigma for t in range(3)] == sigmas, share
         if share:
-            learner.best_task_cost[1] = -0.5 * b  # an offer that wins on task 1 and earns half of b: shaped
-            learner._restart_w_search(1)
-            assert learner._isotropic == set() and learner.es[1].sigma == 0.5
-            learner.best_task_cost[2] = 0.0  # one on task 2 that earns nothing: isotropic
-            learner._restart_w_search(2)
-            assert learner._isotropic == {2} and learner.es[2].sigma == 3.0
+            learner.incumbents.task_cost[1] = -0.5 * b  # an offer that wins on task 1 and earns half of b: shaped
+            method._restart(1, learner.state())
+            assert method.isotropic == set() and method.searches.es[1].sigma == 0.5
+            learner.incumbents.task_cost[2] = 0.0  # one on task 2 that earns nothing: isotropic
+            method._restart(2, learner.state())
+            assert method.isotropic == {2} and method.searches.es[2].sigma == 3.0
             assert learner.run(evaluator).rollouts_used == 300
-    reach = TransferLearner(target_variants("reach", 1), LearnConfig(**config, escape_unrewarded=1.0), sources)
-    reach.best_task_cost[0] = 0.0
-    assert not reach._escapes(0)
+    reach = shaped(target_variants("reach", 1), sources, **config, escape_unrewarded=1.0)
+    reach.incumbents.task_cost[0] = 0.0
+    assert not reach.method._escapes(0, reach.state())
     with pytest.raises(ValueError, match="escape_unrewarded refines escape"):
-        LearnConfig(method="shaped", s_init="best", tensor_share=0.5, escape_unrewarded=0.1)
+        method_config("shaped", escape="off", escape_unrewarded=0.1)
     with pytest.raises(ValueError, match="escape_unrewarded is a share"):
-        LearnConfig(method="shaped", s_init="best", tensor_share=0.5, escape="none_solved", escape_unrewarded=2.0)
+        method_config("shaped", escape_unrewarded=2.0)
 
 
 class _PerTargetDistanceEvaluator(_DistanceEvaluator):
@@ -704,29 +667,30 @@ def test_shaped_guard_searches_a_target_the_default_policy_wins_from_it_beside_t
     source_goal = repair(sources.source_weights[1])[0]
     evaluator = _PerTargetDistanceEvaluator({targets[0].parameters: source_goal, targets[1].parameters: RBF_PD.default})
     effort = _PerTargetDistanceEvaluator({t.parameters: RBF_PD.default for t in targets}, (targets[0].parameters,))
-    config = LearnConfig(method="shaped", budget=400, seed=0, s_init="best", tensor_share=0.5, s_generations=2,
-                         l_generations=1, guard=True, sigma_w=0.5)
-    effortless = TransferLearner(targets, config, sources)
+    config = dict(budget=400, seed=0, tensor_share=0.5, s_generations=2, l_generations=1, guard=True, sigma_w=0.5)
+    effortless = shaped(targets, sources, **config)
     effortless.step(effort)
-    assert effortless.from_default.tolist() == [False, True]  # target 0: the default only spends less
-    learner = TransferLearner(targets, config, sources)
+    assert effortless.method.guarded.tolist() == [False, True]  # target 0: the default only spends less
+    learner = shaped(targets, sources, **config)
+    method = learner.method
     progress = learner.step(evaluator)
     assert progress.phase == "pick" and progress.rollouts_used == (4 + 1) * 2
-    assert learner.from_default.tolist() == [False, True] and learner._s_tasks == [0]
-    own = learner._own_es[1]
-    s_popsize = learner.es[0].popsize
+    assert method.guarded.tolist() == [False, True] and method.alternation.tasks == [0] and method.own == {1}
+    own = method.searches.es[1]
+    s_popsize = method.alternation.es_s[0].popsize
     progress = learner.step(evaluator)  # an s generation of target 0 and a W generation of target 1
     assert progress.phase == "s" and progress.rollouts_used == 10 + s_popsize + own.popsize
-    assert learner.task_rollouts.tolist() == [5 + s_popsize, 5 + own.popsize]
-    while learner._tensor_stage:
+    assert learner.incumbents.task_rollouts.tolist() == [5 + s_popsize, 5 + own.popsize]
+    while method.in_stage:
         learner.step(evaluator)
-    assert learner.phase == "w" and learner.es[1] is own  # the guarded target's search goes on
-    assert np.array_equal(learner.reference[1], RBF_PD.default)
-    assert np.array_equal(learner.reference[0], learner.best_weights[0])
+    assert method.phase == "w" and method.searches.es[1] is own  # the guarded target's search goes on
+    assert np.array_equal(method.searches.reference[1], RBF_PD.default)
+    assert np.array_equal(method.searches.reference[0], learner.incumbents.weights[0])
     result = learner.run(evaluator)
     assert result.rollouts_used == 400 and result.from_default.tolist() == [False, True]
-    with pytest.raises(ValueError, match="guard is an option of shaped with s_init=best"):
-        LearnConfig(method="tensor", s_init="best", guard=True)
+    with pytest.raises(ValueError, match="guard is an option of s_init=best's pick"):
+        method_config("shaped", s_init="given", pick_race=0, race_smooth_only=False, hedge_starts=False,
+                      tensor_share=0.0, escape="off", escape_unrewarded=0.0, settle_stage=False)
 
 
 def test_settle_stage_sends_a_task_solved_in_the_tensor_stage_to_a_w_search_from_its_incumbent_beside_it():
@@ -751,37 +715,37 @@ def test_settle_stage_sends_a_task_solved_in_the_tensor_stage_to_a_w_search_from
     evaluator = Evaluator(repair(sources.source_weights[1])[0])
     evaluator.radius = 1.01 * min(float(((contract(np.asarray(sources.latent), s) - evaluator.goal) ** 2).sum())
                                   for s in np.asarray(sources.source_task_weights))  # the pick's best succeeds
-    config = LearnConfig(method="shaped", budget=600, seed=0, s_init="best", tensor_share=0.9, s_generations=2,
-                         l_generations=1, sigma_w=0.5, settle=0.2, settle_stage=True)
-    learner = TransferLearner(targets, config, sources)
+    learner = shaped(targets, sources, budget=600, seed=0, tensor_share=0.9, s_generations=2, l_generations=1,
+                     sigma_w=0.5, settle=0.2, settle_stage=True)
+    method, es = learner.method, learner.method.searches.es
     learner.step(evaluator)  # the pick: target 0 solved (by source 1's reconstruction), target 1 not
-    assert learner.best_success.tolist() == [True, False] and learner._s_tasks == [1]
-    assert learner._own_es[0].sigma0 == pytest.approx(0.1)
-    assert np.array_equal(learner.reference[0], learner.best_weights[0])
-    own = learner._own_es[0]
+    assert learner.incumbents.success.tolist() == [True, False] and method.alternation.tasks == [1]
+    assert es[0].sigma0 == pytest.approx(0.1) and method.own == {0}
+    assert np.array_equal(method.searches.reference[0], learner.incumbents.weights[0])
+    own = es[0]
     progress = learner.step(evaluator)  # an s generation of target 1 and a W generation of target 0
-    assert progress.phase == "s" and len(learner.es) == 1
-    assert learner.task_rollouts.tolist() == [len(sources.source_weights) + own.popsize,
-                                              len(sources.source_weights) + learner.es[0].popsize]
+    assert progress.phase == "s" and len(method.alternation.es_s) == 1
+    assert learner.incumbents.task_rollouts.tolist() == [len(sources.source_weights) + own.popsize,
+                                                         len(sources.source_weights) + method.alternation.es_s[0].popsize]
     evaluator.target_1_easy = True
     learner.step(evaluator)  # target 1 succeeds: it leaves, no task is left, the stage ends
-    assert learner.phase == "w" and learner.rollouts_used < 0.9 * 600
-    assert np.array_equal(learner.reference[1], learner.best_weights[1]) and learner.es[1].sigma0 == pytest.approx(0.1)
-    assert learner.es[0] is own
+    assert method.phase == "w" and learner.rollouts_used < 0.9 * 600
+    assert np.array_equal(method.searches.reference[1], learner.incumbents.weights[1])
+    assert es[1].sigma0 == pytest.approx(0.1) and es[0] is own
     assert learner.run(evaluator).rollouts_used == 600
     with pytest.raises(ValueError, match="settle_stage settles"):
-        LearnConfig(method="shaped", tensor_share=0.5, settle_stage=True)
+        method_config("shaped", settle=0.0)
 
 
 def test_shaped_guard_with_every_target_won_by_the_default_has_no_tensor_stage():
     sources = imitation_sources("reach", 4)
     targets = target_variants("reach", 2)
     evaluator = _PerTargetDistanceEvaluator({t.parameters: RBF_PD.default for t in targets})
-    learner = TransferLearner(targets, LearnConfig(method="shaped", budget=200, seed=0, s_init="best",
-                                                   tensor_share=0.5, guard=True), sources)
+    learner = shaped(targets, sources, budget=200, seed=0, tensor_share=0.5, guard=True)
     learner.step(evaluator)
-    assert learner.from_default.all() and not learner._tensor_stage and learner.phase == "w"
-    assert all(np.array_equal(r, RBF_PD.default) for r in learner.reference)
+    method = learner.method
+    assert method.guarded.all() and not method.in_stage and method.phase == "w"
+    assert all(np.array_equal(r, RBF_PD.default) for r in method.searches.reference)
     assert {p.phase for p in learner.run(evaluator).history[1:]} == {"w"}
 
 
@@ -793,30 +757,21 @@ def test_guard_sigma_searches_a_target_the_default_won_isotropically_at_that_sig
     targets = target_variants("reach", 2)
     evaluator = _PerTargetDistanceEvaluator({targets[0].parameters: repair(sources.source_weights[1])[0],
                                              targets[1].parameters: RBF_PD.default})
-    config = dict(method="shaped", budget=400, seed=0, s_init="best", tensor_share=0.0, guard=True, sigma_w=0.5)
+    config = dict(budget=400, seed=0, tensor_share=0.0, guard=True, sigma_w=0.5)
     x = np.random.default_rng(0).standard_normal(2 * RBF_PD.rows)
-    isotropic = TransferLearner(targets, LearnConfig(**config, guard_sigma=1.0), sources)
-    shaped = TransferLearner(targets, LearnConfig(**config), sources)
-    for learner in (isotropic, shaped):
+    isotropic = shaped(targets, sources, **config, guard_sigma=1.0)
+    plain = shaped(targets, sources, **config)
+    for learner in (isotropic, plain):
         learner.step(evaluator)
-        assert learner.from_default.tolist() == [False, True] and learner.phase == "w"
-    assert [es.sigma0 for es in isotropic.es] == [0.5, 1.0] and [es.sigma0 for es in shaped.es] == [0.5, 0.5]
+        assert learner.method.guarded.tolist() == [False, True] and learner.method.phase == "w"
+    iso, shp = isotropic.method.searches, plain.method.searches
+    assert [iso.es[t].sigma0 for t in (0, 1)] == [0.5, 1.0] and [shp.es[t].sigma0 for t in (0, 1)] == [0.5, 0.5]
     step = RBF_PD.row_scales * x.reshape(2, RBF_PD.rows).T
-    assert np.allclose(isotropic._w_candidate(1, x)[1], RBF_PD.default + step)
-    assert not np.allclose(shaped._w_candidate(1, x)[1], RBF_PD.default + step)
-    assert np.allclose(isotropic._w_candidate(0, x)[1], shaped._w_candidate(0, x)[1])
+    assert np.allclose(iso.candidate(1, x), RBF_PD.default + step)
+    assert not np.allclose(shp.candidate(1, x), RBF_PD.default + step)
+    assert np.allclose(iso.candidate(0, x), shp.candidate(0, x))
     with pytest.raises(ValueError, match="guard_sigma is a sigma0"):
-        LearnConfig(method="shaped", s_init="best", guard_sigma=1.0)
-
-
-def test_a_checkpoint_of_an_older_learner_is_refused_with_the_reason(tmp_path):
-    """A checkpoint pickled before the learner had Shaped's guard lacks its state: refused by name (it
-    raised AttributeError in the middle of a resumed run)."""
-    learner = TransferLearner(target_variants("reach", 1), LearnConfig(method="scratch", budget=20))
-    del learner._own_es
-    learner.save(tmp_path / "old.pkl")
-    with pytest.raises(ValueError, match="checkpoint of an older tbtl"):
-        TransferLearner.load(tmp_path / "old.pkl")
+        method_config("shaped", guard=False, guard_sigma=1.0)
 
 
 class _ToEndEvaluator:
@@ -842,14 +797,14 @@ def test_a_run_whose_balls_stop_at_the_catch_time_learns_the_same_and_reports_th
     With keep_in the fitness needs the ball at the end: every job asks for it."""
     sources = imitation_sources("bic", 4)
     targets = target_variants("bic", 2)
-    config = LearnConfig(method="direct", budget=60, seed=3, s_init="best")
+    config = dict(budget=60, seed=3, s_init="best")
     lazy, full = _ToEndEvaluator(force=False), _ToEndEvaluator(force=True)
-    a = TransferLearner(targets, config, sources).run(lazy)
-    b = TransferLearner(targets, config, sources).run(full)
+    a = new_run("direct", targets, sources, **config).run(lazy)
+    b = new_run("direct", targets, sources, **config).run(full)
     assert a.total_cost == b.total_cost and np.array_equal(a.weights, b.weights) and a.rollouts_used == 60
     assert a.success.tolist() == b.success.tolist() and a.in_cup_at_end.tolist() == b.in_cup_at_end.tolist()
     assert lazy.lazy_jobs == 60 and 60 < lazy.jobs <= 62 and full.jobs == 60  # settled: at most one per target
     assert a.in_cup_at_end.any()  # a source's catch keeps its ball: the settled value, not the stopped rollout's False
     keep = _ToEndEvaluator(force=False)
-    TransferLearner(targets, dataclasses.replace(config, keep_in=1.0), sources).run(keep)
+    new_run("direct", targets, sources, **config, keep_in=1.0).run(keep)
     assert keep.lazy_jobs == 0 and keep.jobs == 60

@@ -5,8 +5,8 @@ import pytest
 
 from tbtl_learner.core.artifacts import load_library, save_library
 from tbtl_learner.core.latent_skills import contract
-from tbtl_learner.core.learning import LearnConfig, TransferLearner
 from tbtl_learner.core.library import add_tasks, empty_library
+from tbtl_learner.core.methods import new_run
 from tbtl_learner.core.policy_classes import POLICY_CLASSES
 from tbtl_sim.core.tasks import source_variants, target_variants
 
@@ -95,8 +95,7 @@ def test_library_round_trip_subsets_and_learners_use_it(tmp_path):
     assert bic_only.source_weights.shape == (3, 28, 2) and bic_only.metadata["families"] == ["bic"]
     with pytest.raises(ValueError, match="holds no task of"):
         loaded.latent_skills(("cast",))
-    learner = TransferLearner(target_variants("throw", 1), LearnConfig(method="tensor", budget=20, s_init="best"),
-                              loaded.latent_skills())
-    assert learner.latent.shape == (28, 2, loaded.ranks[2])
+    learner = new_run("tensor", target_variants("throw", 1), loaded.latent_skills(), budget=20, s_init="best")
+    assert learner.result().latent.shape == (28, 2, loaded.ranks[2])
     with pytest.raises(ValueError, match="one .* policy per task"):
         add_tasks(loaded, source_variants("cast", 2), low_rank_policies(1, seed=7))

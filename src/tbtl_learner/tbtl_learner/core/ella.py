@@ -9,7 +9,7 @@ shared basis L (d x k) and sparse task weights s_t:
 * ``update_basis``: L = argmin_L lambda |L|_F^2 + (1/N) sum_t (alpha_t - L s_t)^T Gamma_t (alpha_t - L s_t),
   in closed form: vec(L) = (lambda I + (1/N) sum_t (s_t s_t^T) kron Gamma_t)^-1 (1/N) sum_t vec(Gamma_t alpha_t s_t^T).
 
-How the learner gets alpha_t and Gamma_t from CMA-ES is in :mod:`tbtl_learner.core.learning`.
+How a run gets alpha_t and Gamma_t from CMA-ES is in :mod:`tbtl_learner.core.methods.pg_ella`.
 """
 
 from __future__ import annotations

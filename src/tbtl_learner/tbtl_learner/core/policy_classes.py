@@ -143,6 +143,10 @@ class PolicyClass:
         excess = (raw - w[-2:]) / np.asarray(GAIN_SCALES)[:, None]
         return w, float((excess**2).sum())
 
+    def __reduce__(self):
+        """Pickled by name (its controllers are closures): a checkpoint holds the registered class."""
+        return policy_class, (self.name,)
+
     def weight_penalty(self, weights: np.ndarray, decay: float) -> float:
         """L2 on the output weights (paper Sec. 4.1), in search units, relative to the default policy."""
         return decay * float((((weights - self.default) / self.row_scales) ** 2).sum())

@@ -21,12 +21,15 @@ import numpy as np
 from tbtl_learner.core.artifacts import atomic_write_bytes, load_latent_skills, save_latent_skills, save_policies
 from tbtl_learner.core.evaluation import EVALUATOR_KINDS, Evaluator
 from tbtl_learner.core.latent_skills import LatentSkills, latent_skills_by_rule
-from tbtl_learner.core.learning import SHAPED_OPTIONS, LearnConfig, LearnResult, Progress, TransferLearner
+from tbtl_learner.core.methods import LearningRun, LearnResult, Progress, configure, start_run
 from tbtl_sim.core.families import FAMILIES
 from tbtl_sim.core.tasks import TARGET_COUNT, target_variants
 
 RUN_METHODS = ("scratch", "direct", "matrix", "tensor", "shaped", "curriculum")
+CURRICULUM = "curriculum"  # not one method: a sequence of runs (FIRST_STAGE_METHOD, then TRANSFER_METHOD)
 CURRICULUM_PRETRAIN_SHARE = 0.6  # the paper's 6000 of 10000 trials
+FIRST_STAGE_METHOD, TRANSFER_METHOD = "latent", "shaped"  # the curriculum study's best transfer (ours)
+STAGE_RANK = 8  # K of the latent skills a stage's learned policies are factorised into (the paper's)
 
 
 @dataclass(frozen=True)
@@ -56,8 +59,12 @@ class LearnRequest:
         bad = [f for f in self.curriculum if f not in FAMILIES]
         if bad:
             raise ValueError(f"unknown curriculum families {bad}")
-        if self.method == "curriculum" and not self.curriculum:
+        if self.is_curriculum and not self.curriculum:
             raise ValueError("method curriculum needs the families to learn first (e.g. [reach, throw])")
+
+    @property
+    def is_curriculum(self) -> bool:
+        return self.method == CURRICULUM
 
     @classmethod
     def from_goal(cls, goal) -> LearnRequest:
@@ -115,24 +122,26 @@ class Outcome:
         return None if self.stopped or not path.exists() else path
 
 
-def run_stage(targets, config: LearnConfig, sources: LatentSkills | None, evaluator: Evaluator, run_dir: Path,
-              report: Callable[[Progress], None] | None = None,
-              should_stop: Callable[[], bool] | None = None) -> tuple[TransferLearner, bool]:
-    """One learner in ``run_dir``: resumed from its checkpoint if there is one; (learner, stopped)."""
+def run_stage(targets, method: str, budget: int, seed: int, sources: LatentSkills | None, evaluator: Evaluator,
+              run_dir: Path, report: Callable[[Progress], None] | None = None,
+              should_stop: Callable[[], bool] | None = None) -> tuple[LearningRun, bool]:
+    """One run of ``method`` (its defaults) in ``run_dir``: resumed from its checkpoint if there is one;
+    (run, stopped)."""
     run_dir.mkdir(parents=True, exist_ok=True)
     checkpoint = run_dir / "checkpoint.pkl"
+    method_config, run_config = configure(method, budget=budget, seed=seed)
     if checkpoint.exists():
-        learner = TransferLearner.load(checkpoint)
-        if learner.config != config or learner.targets != list(targets):
+        learner = LearningRun.load(checkpoint)
+        if (learner.method_config, learner.config) != (method_config, run_config) or learner.targets != list(targets):
             raise ValueError(f"{checkpoint} belongs to another run (config or targets differ); "
                              "remove it or choose another seed")
     else:
-        learner = TransferLearner(targets, config, sources)
+        learner = start_run(method_config, run_config, targets, sources)
     learner.run(evaluator, checkpoint, report, should_stop)
     return learner, not learner.finished
 
 
-def finish_stage(learner: TransferLearner, run_dir: Path, family: str, method: str, seed: int) -> LatentSkills:
+def finish_stage(learner: LearningRun, run_dir: Path, family: str, method: str, seed: int) -> LatentSkills:
     """Write the stage's policies and latent skills; return the latent skills."""
     result = learner.result()
     params = [v.named() for v in learner.targets]
@@ -140,7 +149,7 @@ def finish_stage(learner: TransferLearner, run_dir: Path, family: str, method: s
             "costs": result.costs.tolist(), "success": result.success.tolist(),
             "rollouts": result.rollouts_used, "regularisers": {"weight_decay": learner.config.weight_decay}}
     save_policies(run_dir / "policies.npz", result.weights, meta)
-    skills = latent_skills_by_rule(result.weights, learner.config.rank, learner.policy_class.row_scales, seed,
+    skills = latent_skills_by_rule(result.weights, STAGE_RANK, learner.policy_class.row_scales, seed,
                                    metadata={**meta, "source_parameters": params})
     save_latent_skills(skills, run_dir / "latent_skills.npz")
     return skills
@@ -152,31 +161,26 @@ def run_learning(request: LearnRequest, sources: LatentSkills | None, evaluator:
     """Run (or resume) what ``request`` asks for; ``report(progress, family)`` after every generation."""
     run_dir = Path(runs_dir) / request.run_id
     check_request(run_dir, request, sources)
-    if request.method != "curriculum":
-        config = LearnConfig(method=request.method, budget=request.rollout_budget, seed=request.seed,
-                             **(SHAPED_OPTIONS if request.method == "shaped" else {}))
+    if not request.is_curriculum:
         targets = target_variants(request.family, request.target_task_count)
-        learner, stopped = run_stage(targets, config, sources, evaluator, run_dir,
-                                     report and (lambda p: report(p, request.family)), should_stop)
+        learner, stopped = run_stage(targets, request.method, request.rollout_budget, request.seed, sources, evaluator,
+                                     run_dir, report and (lambda p: report(p, request.family)), should_stop)
         skills = None if stopped else finish_stage(learner, run_dir, request.family, request.method, request.seed)
         return Outcome(learner.result(), skills, run_dir, stopped, learner.generation,
                        learner.history[-1] if learner.history else None)
-    # Curriculum: the first family by multi-task RL from a random latent basis, then transfer by Shaped (ours: the
-    # curriculum study's best, README "Which method").
+    # Curriculum: the first family by multi-task RL from a random latent basis, then transfer by Shaped (ours).
     families = [*request.curriculum, request.family]
     pretrain = int(request.rollout_budget * CURRICULUM_PRETRAIN_SHARE)
     budgets = [pretrain // len(request.curriculum)] * len(request.curriculum) + [request.rollout_budget - pretrain]
     skills, generations, learner = None, 0, None
     for i, (family, budget) in enumerate(zip(families, budgets)):
         stage_dir = run_dir / f"stage{i}_{family}"
-        method = "latent" if skills is None else "shaped"
+        method = FIRST_STAGE_METHOD if skills is None else TRANSFER_METHOD
         if (stage_dir / "latent_skills.npz").exists() and i < len(families) - 1:
             skills = load_latent_skills(stage_dir / "latent_skills.npz")
             continue
-        config = LearnConfig(method=method, budget=budget, seed=request.seed,
-                             **(SHAPED_OPTIONS if method == "shaped" else {}))
         targets = target_variants(family, request.target_task_count)
-        learner, stopped = run_stage(targets, config, skills, evaluator, stage_dir,
+        learner, stopped = run_stage(targets, method, budget, request.seed, skills, evaluator, stage_dir,
                                      report and (lambda p, f=family: report(p, f)), should_stop)
         generations += learner.generation
         if stopped:

@@ -28,7 +28,7 @@ from tbtl_learner.core.cloning import clone_policy
 from tbtl_learner.core.demonstrations import imitation_policy
 from tbtl_learner.core.evaluation import Evaluator, RolloutJob
 from tbtl_learner.core.latent_skills import LatentSkills, latent_skills_by_rule
-from tbtl_learner.core.learning import LearnConfig, TransferLearner
+from tbtl_learner.core.methods import new_run
 from tbtl_learner.core.policy_classes import policy_class
 from tbtl_learner.core.rollout import InProcessRollout
 from tbtl_sim.core.physics import PhysicsConfig
@@ -96,7 +96,7 @@ def refined_sources(family_name: str, imitation: LatentSkills, evaluator: Evalua
                     config: PhysicsConfig | None = None, log: Callable[[str], None] | None = None) -> LatentSkills:
     """The imitation sources refined by constructive MTL (Sec. 3.3): the factors of ``imitation`` (its
     ranks set by the rank rule on the imitation fits) searched for ``budget`` rollouts by CMA-ES on
-    G, U1, U2, U3 (Eq. 5, L1 on U3, L2 on the rest; ``TransferLearner`` method ``mtl``) over the
+    G, U1, U2, U3 (Eq. 5, L1 on U3, L2 on the rest; method ``mtl``) over the
     sources' own tasks. Each source keeps its best MTL rollout where that is cheaper than its imitation
     fit and does not fail a task the fit solved, else the fit (rolled out once, counted in the spend).
     The refined policies are factorised again with the rank rule's ranks for them. The metadata says
@@ -112,7 +112,7 @@ def refined_sources(family_name: str, imitation: LatentSkills, evaluator: Evalua
     variants = source_variants(family_name, count)
     imitation_weights = np.asarray(imitation.source_weights, dtype=float)
     before = evaluator.evaluate([RolloutJob(v, w) for v, w in zip(variants, imitation_weights)])
-    learner = TransferLearner(variants, LearnConfig(method="mtl", budget=budget, seed=seed), imitation)
+    learner = new_run("mtl", variants, imitation, budget=budget, seed=seed)
 
     def progress(p) -> None:
         if log is not None and (p.generation % 5 == 0 or learner.finished):
@@ -172,12 +172,12 @@ def cloned_sources(family_name: str, policy: str, rbf_pd: LatentSkills, cache: s
 
 def refine_own_policies(variants, weights: np.ndarray, evaluator: Evaluator, budget: int, seed: int = 0,
                         policy: str = "rbf_pd"):
-    """CMA-ES on the full W of each variant from its own policy ``weights[i]`` (``TransferLearner`` method
-    ``direct``, ``s_init="own"``, sigma0 ``CLONE_REFINE_SIGMA``: a local search around policies near their
+    """CMA-ES on the full W of each variant from its own policy ``weights[i]`` (method ``direct``,
+    ``s_init="own"``, sigma0 ``CLONE_REFINE_SIGMA``: a local search around policies near their
     task's solution), ``budget`` rollouts in all; the ``LearnResult``."""
     own = LatentSkills(np.zeros((1, 1, 1)), np.zeros((len(weights), 1)), np.asarray(weights))  # direct reads only these
-    return TransferLearner(list(variants), LearnConfig(method="direct", policy=policy, budget=budget, seed=seed,
-                                                       s_init="own", sigma_w=CLONE_REFINE_SIGMA), own).run(evaluator)
+    return new_run("direct", list(variants), own, policy=policy, budget=budget, seed=seed, s_init="own",
+                   sigma_w=CLONE_REFINE_SIGMA).run(evaluator)
 
 
 def refined_clones(family_name: str, policy: str, clones: LatentSkills, evaluator: Evaluator, target_success: float,
@@ -187,7 +187,7 @@ def refined_clones(family_name: str, policy: str, clones: LatentSkills, evaluato
     their own source tasks, or until each still-failing source has had ``cap`` rollouts (the cap: say so).
 
     Rounds: CMA-ES on the full W of every still-failing source, from its current policy
-    (``TransferLearner`` method ``direct``, ``s_init="own"``, sigma0 ``CLONE_REFINE_SIGMA``: the clones
+    (method ``direct``, ``s_init="own"``, sigma0 ``CLONE_REFINE_SIGMA``: the clones
     are near their task's solution), ``round_budget`` rollouts per source. A
     source takes a round's best policy where that is cheaper and fails no task it solved (as
     :func:`refined_sources`). The metadata says what was spent, the rounds, each stage's success and

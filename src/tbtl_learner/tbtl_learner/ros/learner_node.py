@@ -48,6 +48,7 @@ from tbtl_learner.core.artifacts import (
 from tbtl_learner.core.demonstrations import imitation_policy
 from tbtl_learner.core.latent_skills import LatentSkills
 from tbtl_learner.core.library import add_tasks
+from tbtl_learner.core.methods import needs_sources
 from tbtl_learner.core.rollout import InProcessRollout
 from tbtl_learner.core.runs import LearnRequest, run_learning
 from tbtl_learner.core.sources import imitation_sources
@@ -342,7 +343,7 @@ class LearnerNode(Node):
         return result
 
     def _sources(self, request: LearnRequest) -> LatentSkills | None:
-        if request.method in ("scratch", "curriculum"):
+        if request.is_curriculum or not needs_sources(request.method):
             return None
         if request.source_artifact.startswith("imitation:"):
             return imitation_sources(request.source_artifact.split(":", 1)[1], config=self.config.physics)

@@ -29,7 +29,7 @@ import numpy as np
 from tbtl_learner.core.artifacts import save_contextual
 from tbtl_learner.core.contextual import fit_contextual_sets
 from tbtl_learner.core.evaluation import Evaluator, RolloutJob
-from tbtl_learner.core.learning import SHAPED_OPTIONS, LearnConfig, TransferLearner
+from tbtl_learner.core.methods import new_run
 from tbtl_learner.core.sources import imitation_sources, refined_sources
 from tbtl_learner.study.schema import Scale
 from tbtl_sim.core.families import FAMILIES
@@ -43,10 +43,9 @@ FINE_TUNE = "shaped"  # the zero-shot policies are fine-tuned by Shaped's W sear
 # with it: results/tuning/contextual_share_solved, not adopted); no pick, so no hedged starts; no Tensor stage, so
 # no escape from it, and no settling of it; settle off: the fine-tuning was measured and tuned without it; no pick,
 # so no race and no guard
-FINE_TUNE_OPTIONS = {**SHAPED_OPTIONS, "s_init": "given", "tensor_share": 0.0, "guard": False, "focus_unsolved": True,
-                     "share_solved": False, "hedge_starts": False, "escape": "off",
-                     "escape_unrewarded": 0.0, "settle": 0.0, "settle_stage": False, "pick_race": 0,
-                     "race_smooth_only": False, "guard_sigma": 0.0}
+FINE_TUNE_OPTIONS = {"s_init": "given", "tensor_share": 0.0, "guard": False, "share_solved": False,
+                     "hedge_starts": False, "escape": "off", "escape_unrewarded": 0.0, "settle": 0.0,
+                     "settle_stage": False, "pick_race": 0, "race_smooth_only": False}
 # starts per task (ContextualWeights.starts_for: W(c), then the nearest learned tasks' policies, tried in rounds while
 # the task fails): tuned on target variants 0-27 of BIC and casting (results/tuning/contextual_starts)
 FINE_TUNE_STARTS = 4
@@ -111,12 +110,11 @@ def contextual_study(scale: Scale, evaluator: Evaluator, out: Path, cache: str |
         for g, start in enumerate(range(0, len(held), scale.targets)):
             targets = held[start:start + scale.targets]
             group = {"variants": [v.named() for v in targets]}
-            for method, config, starts in (
-                    ("contextual", LearnConfig(method=FINE_TUNE, budget=scale.budget, seed=g, **FINE_TUNE_OPTIONS),
-                     contextual.starts_for(targets, FINE_TUNE_STARTS)),
-                    ("tensor", LearnConfig(method="tensor", budget=scale.budget, seed=g), None)):
+            for method, name, options, starts in (
+                    ("contextual", FINE_TUNE, FINE_TUNE_OPTIONS, contextual.starts_for(targets, FINE_TUNE_STARTS)),
+                    ("tensor", "tensor", {}, None)):
                 counter = TurnCounter(evaluator, targets)
-                run = TransferLearner(targets, config, skills, start_weights=starts).run(counter)
+                run = new_run(name, targets, skills, starts, budget=scale.budget, seed=g, **options).run(counter)
                 group[method] = {"first_90_at": first_at(run.history), "first_90_at_rollout": counter.reached_at,
                                  "success": run.success_rate, "total_cost": run.total_cost}
             groups.append(group)

@@ -17,18 +17,16 @@ import numpy as np
 
 from tbtl_learner.core.evaluation import Evaluator
 from tbtl_learner.core.latent_skills import LatentSkills
-from tbtl_learner.core.learning import SHAPED_OPTIONS, LearnConfig, LearnResult, TransferLearner
+from tbtl_learner.core.methods import LearnResult, needs_sources, new_run
 from tbtl_sim.core.tasks import TARGET_COUNT, target_variants
 
-# label: (learning method, policy class, learner options). The paper's four on RBF+PD; ours:
-# tensor_best (Algorithm 1 with each target's s initialised from its best source instead of a
-# random one: one rollout of every source per target, charged to the budget) and tensor_wide
-# (Algorithm 1 with the L phases exploring at sigma_l 0.5 instead of 0.2: about the W step of
-# Scratch and Direct's sigma_w 1, which catching tasks need; TASK_NOTES.md item 3), tensor_keep
-# (Algorithm 1 whose fitness adds the catch term once more at the episode's end, so the ball must
-# stay in: LearnConfig.keep_in; reported costs stay the paper's J), shaped (ours, issue 14: Tensor-best
-# around each target's exact best source for a quarter of the budget, then CMA-ES on the full W from the
-# incumbents, its initial covariance favouring the learned latent skills; SHAPED_OPTIONS); the competitors.
+# label: (learning method, policy class, what the label changes from the method's defaults). The paper's four on
+# RBF+PD; ours: tensor_best (Algorithm 1 with each target's s initialised from its best source instead of a random
+# one: one rollout of every source per target, charged to the budget), tensor_wide (Algorithm 1 with the L phases
+# exploring at sigma_l 0.5 instead of 0.2: about the W step of Scratch and Direct's sigma_w 1, which catching tasks
+# need), tensor_keep (Algorithm 1 whose fitness adds the catch term once more at the episode's end, so the ball
+# must stay in: the run's keep_in; reported costs stay the paper's J), shaped (ours, at its defaults:
+# tbtl_learner.core.methods.shaped); the competitors.
 METHODS = {
     "scratch": ("scratch", "rbf_pd", {}),
     "direct": ("direct", "rbf_pd", {}),
@@ -37,7 +35,7 @@ METHODS = {
     "tensor_best": ("tensor", "rbf_pd", {"s_init": "best"}),
     "tensor_wide": ("tensor", "rbf_pd", {"sigma_l": 0.5}),
     "tensor_keep": ("tensor", "rbf_pd", {"keep_in": 1.0}),
-    "shaped": ("shaped", "rbf_pd", SHAPED_OPTIONS),
+    "shaped": ("shaped", "rbf_pd", {}),
     "ella": ("pg_ella", "ella", {}),
     "rbf_ella": ("pg_ella", "rbf_ella", {}),
     "fcnn": ("matrix", "fcnn", {}),
@@ -108,8 +106,7 @@ class StudyProgress:
 
 def learn(targets, method: str, budget: int, seed: int, evaluator: Evaluator, sources: LatentSkills | None = None,
           log=None, policy: str = "rbf_pd", **config) -> LearnResult:
-    learner = TransferLearner(targets, LearnConfig(method=method, policy=policy, budget=budget, seed=seed, **config),
-                              sources)
+    learner = new_run(method, targets, sources, policy=policy, budget=budget, seed=seed, **config)
 
     def report(p) -> None:
         if log is not None and (p.generation % 10 == 0 or learner.finished):
@@ -145,7 +142,7 @@ def seed_targets(family: str, count: int, seed: int) -> list:
 def pair_rows(study: dict, source: str, target: str, label: str) -> list[dict]:
     """The runs of one method on one pair (Scratch: its runs on the target, whatever the source)."""
     return [r for r in study["runs"] if r["target"] == target and r["method"] == label
-            and (label == "scratch" or r["source"] == source)]
+            and (not needs_sources(METHODS[label][0]) or r["source"] == source)]
 
 
 def machine_description(evaluator: Evaluator) -> str:

@@ -26,7 +26,7 @@ import numpy as np
 
 from tbtl_learner.core.evaluation import Evaluator
 from tbtl_learner.core.latent_skills import LatentSkills, span_angle_to_matrix
-from tbtl_learner.core.learning import LearnResult
+from tbtl_learner.core.methods import LearnResult, needs_sources
 from tbtl_learner.core.policy_classes import policy_class
 from tbtl_learner.core.sources import (
     cloned_sources,
@@ -154,7 +154,7 @@ def transfer_study(scale: Scale, evaluator: Evaluator, out: Path, families=FAMIL
     for target in used:
         for label in methods:
             for seed in scale.seeds:
-                for source in ([None] if label == "scratch" else used):
+                for source in (used if needs_sources(METHODS[label][0]) else [None]):
                     if (source, target) in pairs or (source is None and any(p[1] == target for p in pairs)):
                         runs.append((source, target, label, seed))
     every_pair = len(pairs) == len(families) ** 2

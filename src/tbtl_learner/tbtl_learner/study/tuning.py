@@ -1,7 +1,7 @@
 """Tuning records: a method's variants on the held-out tuning seeds, at the study's per-run scale.
 
 A record is a folder under ``results/tuning`` with a ``tune.py`` that names its variants (a method and
-LearnConfig options each), pairs and seeds and calls :func:`tune`, and a README with the command, the
+what each changes of its defaults), pairs and seeds and calls :func:`tune`, and a README with the command, the
 decision and its numbers. :func:`tune` keeps the folder's journal (``runs.jsonl``, one row per run) and
 resumes from it, so a record stopped half-way goes on where it stopped. The study's seeds
 (``FULL.seeds``) are refused: tuning on them would make the study's tests meaningless.
@@ -19,7 +19,7 @@ import numpy as np
 
 from tbtl_learner.core.artifacts import load_latent_skills
 from tbtl_learner.core.contextual import fit_contextual_sets
-from tbtl_learner.core.learning import LearnConfig, TransferLearner
+from tbtl_learner.core.methods import needs_sources, new_run
 from tbtl_learner.ros.evaluators import make_evaluator
 from tbtl_learner.study.contextual import FINE_TUNE, FINE_TUNE_OPTIONS, TurnCounter, first_at
 from tbtl_learner.study.schema import FULL, Scale, seed_targets, timed_learn
@@ -48,7 +48,7 @@ def tune(folder: Path, variants: dict[str, tuple[str, dict]], seeds: Iterable[in
     pairs = tuple(pairs)
     todo = [(variant, method, options, source, target, seed)
             for variant, (method, options) in variants.items()
-            for source, target in sorted({("-" if method == "scratch" else s, t) for s, t in pairs},
+            for source, target in sorted({(s if needs_sources(method) else "-", t) for s, t in pairs},
                                          key=lambda pair: (pair[1], pair[0]))
             for seed in seeds if (variant, source, target, seed) not in done]
     if not todo:
@@ -58,7 +58,7 @@ def tune(folder: Path, variants: dict[str, tuple[str, dict]], seeds: Iterable[in
     try:
         sources, _ = study_sources(scale, evaluator, FAMILIES, ("shaped",), cache, log=log)
         calls = [(seed_targets(target, scale.targets, seed), method, scale.budget, seed,
-                  None if method == "scratch" else sources[(source, "rbf_pd")], "rbf_pd", options)
+                  sources[(source, "rbf_pd")] if needs_sources(method) else None, "rbf_pd", options)
                  for variant, method, options, source, target, seed in todo]
         for i, (r, wall) in evaluator.map_runs(timed_learn, calls):  # whole runs in the pool's workers
             variant, _, _, source, target, seed = todo[i]
@@ -125,7 +125,7 @@ def pair_table(rows: list[dict], variants: Iterable[str]) -> str:
 
 def contextual_fine_tuning(folder: Path, option: str | None = None, families: Iterable[str] = ("bic", "cast"),
                            cache: Path = Path("out/sources"), starts: Iterable[int] = (1,)) -> list[dict]:
-    """The contextual study's fine-tuning with ``option`` (a LearnConfig flag) off and on, and with each count of
+    """The contextual study's fine-tuning with ``option`` (an option of its method) off and on, and with each count of
     ``starts`` per task (``ContextualWeights.starts_for``; 1: W(c) alone), on its tuning variants: target variants
     0-27 of each family in 7 groups of 4 (the study holds out 28-47), from the contextual weights the study fits to
     the sources alone (the refined and imitation sources read from ``cache`` as they are), the study's learner and
@@ -146,10 +146,9 @@ def contextual_fine_tuning(folder: Path, option: str | None = None, families: It
                 for on in (False, True) if option else (None,):
                     for count in starts:
                         counter = TurnCounter(pool, targets)
-                        learner = TransferLearner(targets, LearnConfig(
-                            method=FINE_TUNE, budget=FULL.budget, seed=g,
-                            **{**FINE_TUNE_OPTIONS, **({option: on} if option else {})}),
-                            skills, start_weights=contextual.starts_for(targets, count))
+                        learner = new_run(FINE_TUNE, targets, skills, contextual.starts_for(targets, count),
+                                          budget=FULL.budget, seed=g,
+                                          **{**FINE_TUNE_OPTIONS, **({option: on} if option else {})})
                         result = learner.run(counter, should_stop=lambda r=learner: first_at(r.history) is not None)
                         runs.append({"family": family, "group": g, **({option: on} if option else {}), "starts": count,
                                      "zero_shot_success": float(np.mean(learner.history[0].task_success)),
