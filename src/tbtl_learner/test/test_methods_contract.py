@@ -7,7 +7,7 @@ import pickle
 import numpy as np
 import pytest
 
-from tbtl_learner.core.methods import CHECKPOINT_VERSION, METHODS, LearningRun, configure, method_config, new_run
+from tbtl_learner.core.methods import CHECKPOINT_VERSION, METHODS, LearningRun, configure, method_config, needs_sources, new_run
 from tbtl_learner.core.policy_classes import POLICY_CLASSES
 from tbtl_learner.core.sources import imitation_sources
 from tbtl_sim.core.episode import EpisodeResult
@@ -102,6 +102,17 @@ def test_a_method_refuses_a_bad_config_by_name(name):
         method_config(name, **{numeric: 0})
     with pytest.raises(ValueError, match="budget must be >= 1 rollout"):
         configure(name, budget=0)
+
+
+@pytest.mark.parametrize("name", sorted(METHODS))
+def test_a_method_says_whether_it_needs_sources_and_refuses_to_run_without_them(name):
+    """needs_sources is what the study and the learner node read to give a run sources (or none)."""
+    targets, sources, _ = setting(name)
+    if needs_sources(name):
+        with pytest.raises(ValueError, match=f"method {name} needs source policies"):
+            new_run(name, targets)
+    else:
+        assert sources is None and new_run(name, targets).method.phase in ("w", "s")
 
 
 def test_an_unknown_method_and_missing_sources_are_named():

@@ -94,6 +94,7 @@ class Direct(Scratch):
     """Scratch's search from a source policy per target (or the best of those tried on it)."""
 
     Config = DirectConfig
+    needs_sources = True
 
     def _starts(self) -> list[np.ndarray]:
         cfg, pc, T = self.config, self.context.policy, self.context.task_count
