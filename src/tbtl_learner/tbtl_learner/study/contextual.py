@@ -19,6 +19,7 @@ of starts is one rollout per failing task, a generation of the W search 16 per t
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -29,7 +30,7 @@ import numpy as np
 from tbtl_learner.core.artifacts import save_contextual
 from tbtl_learner.core.contextual import fit_contextual_sets
 from tbtl_learner.core.evaluation import Evaluator, RolloutJob
-from tbtl_learner.core.methods import new_run
+from tbtl_learner.core.methods import method_config, new_run
 from tbtl_learner.core.sources import imitation_sources, refined_sources
 from tbtl_learner.study.schema import Scale
 from tbtl_sim.core.families import FAMILIES
@@ -132,7 +133,8 @@ def contextual_study(scale: Scale, evaluator: Evaluator, out: Path, cache: str |
                 f"{families[family]['zero_shot_success']:.0%} on {len(held)} held-out variants; rollouts to 90% "
                 f"from it {ours_90}, Tensor {tensor_90}")
     study = {"scale": scale.__dict__, "families": families, "fine_tune": FINE_TUNE,
-             "fine_tune_options": FINE_TUNE_OPTIONS, "fine_tune_starts": FINE_TUNE_STARTS, "budget": scale.budget,
+             "fine_tune_options": dataclasses.asdict(method_config(FINE_TUNE, **FINE_TUNE_OPTIONS)),
+             "fine_tune_starts": FINE_TUNE_STARTS, "budget": scale.budget,
              "wall_s": time.perf_counter() - started}
     (out / CONTEXTUAL_FILE).write_text(json.dumps(study))
     return study

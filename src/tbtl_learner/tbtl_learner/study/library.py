@@ -13,6 +13,7 @@ resume.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -22,6 +23,7 @@ import numpy as np
 from tbtl_learner.core.artifacts import save_library
 from tbtl_learner.core.evaluation import Evaluator
 from tbtl_learner.core.library import SkillLibrary, add_tasks, empty_library
+from tbtl_learner.core.methods import method_config
 from tbtl_learner.core.sources import imitation_sources, refined_sources, source_fingerprint
 from tbtl_learner.study.schema import METHODS, Scale, StudyProgress, learn, seed_targets
 from tbtl_learner.study.transfer import run_row
@@ -58,7 +60,9 @@ def library_study(scale: Scale, evaluator: Evaluator, out: Path, cache: str | Pa
               for warm, cold in zip(whole.history, hosvd.history)]
     journal = out / "library.runs.jsonl"
     # The journal resumes only the same study: same scale, method and options, and sources of the same code.
-    key = json.dumps({"scale": scale.__dict__, "method": method, "options": METHODS[method][2],
+    learner_method, _, changes = METHODS[method]
+    options = dataclasses.asdict(method_config(learner_method, **changes))  # the method's whole config
+    key = json.dumps({"scale": scale.__dict__, "method": method, "options": options,
                       "fingerprints": {f: source_fingerprint(f) for f in FAMILIES}}, sort_keys=True)
     done = {}
     if journal.exists():
