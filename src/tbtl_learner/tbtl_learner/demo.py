@@ -173,7 +173,7 @@ def learning_curve_png(history: list, path: Path, title: str) -> Path:
     return path
 
 
-def main(argv: list[str] | None = None) -> int:
+def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
     parser.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
@@ -188,18 +188,82 @@ def main(argv: list[str] | None = None) -> int:
                         help="who runs the learning rollouts (default pool: worker processes)")
     parser.add_argument("--workers", type=int, default=0, help="pool processes (0 = one per core)")
     parser.add_argument("--params", default=None, help="parameter file (default: tbtl_bringup's config/tbtl.yaml)")
-    args = parser.parse_args(argv)
+    return parser.parse_args(argv)
+
+
+def source_artifact(source: str, out: Path) -> Path:
+    """The source family's latent skills: loaded from ``out/sources`` if a previous run left them, else learned."""
+    print(f"[demo] sources: {source} (cache {out / 'sources'})", flush=True)
+    artifact = out / "sources" / f"{source}_imitation_16.npz"
+    cached = artifact.exists()
+    imitation_sources(source, cache=out / "sources")
+    print(f"[demo] {'loaded' if cached else 'learned and saved'} the latent skills {artifact}", flush=True)
+    return artifact
+
+
+def learn_step(context, args: argparse.Namespace, artifact: Path) -> tuple:
+    """The learner node's ``learn`` action; (result, history, wall seconds, zero-shot start)."""
+    goal = Learn.Goal(family=args.family, method=args.method, source_artifact=str(artifact),
+                      target_task_count=args.targets, rollout_budget=args.budget, seed=args.seed,
+                      evaluator=args.evaluator)
+    print(f"[demo] learn: {args.family} by {args.method} transfer from {args.source}, {args.targets} targets, "
+          f"{args.budget} rollouts on the {args.evaluator} evaluator", flush=True)
+    began = time.monotonic()
+    result, history = learn_over_ros(context, goal, timeout=3600.0)
+    wall = time.monotonic() - began
+    if not result.success:
+        raise RuntimeError(f"learning failed: {result.message}")
+    print(f"[demo] learned in {wall:.0f} s: {result.message}", flush=True)
+    start = zero_shot_start(history, args.method)
+    if start is not None:
+        print(f"[demo] zero-shot start (each target's best source or the default policy, before any search): "
+              f"{start[1]:.0%} of {args.targets} targets solved after {start[0]} rollouts; learned: "
+              f"{history[-1][2]:.0%}", flush=True)
+    return result, history, wall, start
+
+
+def drive_over_ros(commander, rollout, variants, policies, family: str) -> list[dict]:
+    """Every learned policy over ROS, beside its in-process result."""
+    rows = []
+    for i, (variant, weights) in enumerate(zip(variants, policies)):
+        over_ros = commander.run(variant, weights)
+        in_process = rollout(variant, weights).result
+        rows.append({"parameters": variant.named(), "success_ros": bool(over_ros.success), "cost_ros": over_ros.cost,
+                     "cost_in_process": in_process.cost, "success_in_process": bool(in_process.success)})
+        print(f"[ros] target {i + 1}/{len(variants)} {variant.named()}: "
+              f"{'success' if over_ros.success else 'miss'}, cost {over_ros.cost:.2f} over ROS "
+              f"(in-process {in_process.cost:.2f})", flush=True)
+    print(f"[demo] success rate over ROS: {np.mean([r['success_ros'] for r in rows]):.0%} of {len(rows)} {family} "
+          "targets", flush=True)
+    return rows
+
+
+def best_rollout_outputs(commander, rollout, args, variants, policies, rows, history, out: Path) -> dict:
+    """The best target's rollout recorded as a bag, its picture and the learning curve."""
+    best = int(np.argmin([r["cost_ros"] for r in rows]))
+    bag_path = out / "best_rollout_bag"
+    recorded = record_episode_bag(commander, variants[best], policies[best], bag_path)
+    counts = {t: v["count"] for t, v in recorded["bag"]["topics"].items()}
+    print(f"[demo] best rollout (target {best + 1}, cost {recorded['result'].cost:.2f}) recorded to {bag_path}: "
+          f"{counts}", flush=True)
+    episode = rollout(variants[best], policies[best])
+    pictures = [
+        plot_episode(episode, variants[best], out / f"{args.family}_best.png",
+                     title=f"{args.family} by {args.method} transfer from {args.source}: best target\n"
+                           f"cost {episode.result.cost:.1f}, {'success' if episode.result.success else 'miss'}"),
+        learning_curve_png(history, out / "learning_curve.png",
+                           f"{args.family}: {args.method} transfer from {args.source}, {args.targets} targets"),
+    ]
+    return {"bag": str(bag_path), "bag_counts": counts, "pictures": [str(p) for p in pictures]}
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_arguments(argv)
     out = Path(args.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     started = time.monotonic()
-
-    print(f"[demo] sources: {args.source} (cache {out / 'sources'})", flush=True)
-    cached = (out / "sources" / f"{args.source}_imitation_16.npz").exists()
-    imitation_sources(args.source, cache=out / "sources")
-    artifact = out / "sources" / f"{args.source}_imitation_16.npz"
-    print(f"[demo] {'loaded' if cached else 'learned and saved'} the latent skills {artifact}", flush=True)
-
+    artifact = source_artifact(args.source, out)
     runs_dir = out / "runs"
     if runs_dir.exists():
         shutil.rmtree(runs_dir)  # a fresh run each time (the learner would resume a finished one)
@@ -207,67 +271,25 @@ def main(argv: list[str] | None = None) -> int:
     context, commander = None, None
     try:
         context = init_context()
-        goal = Learn.Goal(family=args.family, method=args.method, source_artifact=str(artifact),
-                          target_task_count=args.targets, rollout_budget=args.budget, seed=args.seed,
-                          evaluator=args.evaluator)
-        print(f"[demo] learn: {args.family} by {args.method} transfer from {args.source}, {args.targets} targets, "
-              f"{args.budget} rollouts on the {args.evaluator} evaluator", flush=True)
-        learn_started = time.monotonic()
-        result, history = learn_over_ros(context, goal, timeout=3600.0)
-        learn_wall = time.monotonic() - learn_started
-        if not result.success:
-            raise RuntimeError(f"learning failed: {result.message}")
-        print(f"[demo] learned in {learn_wall:.0f} s: {result.message}", flush=True)
-        start = zero_shot_start(history, args.method)
-        if start is not None:
-            print(f"[demo] zero-shot start (each target's best source or the default policy, before any search): "
-                  f"{start[1]:.0%} of {args.targets} targets solved after {start[0]} rollouts; learned: "
-                  f"{history[-1][2]:.0%}", flush=True)
+        result, history, learn_wall, start = learn_step(context, args, artifact)
         nodes.check()
-
         policies, _ = load_policies(Path(result.artifact_path) / "policies.npz")
         variants = target_variants(args.family, args.targets)
         commander = EpisodeCommander("/tbtl", node_name="demo_commander", context=context)
         commander.wait_for_servers(30.0)
         rollout = InProcessRollout()
-        rows = []
-        for i, (variant, weights) in enumerate(zip(variants, policies)):
-            over_ros = commander.run(variant, weights)
-            in_process = rollout(variant, weights).result
-            rows.append({"parameters": variant.named(), "success_ros": bool(over_ros.success), "cost_ros": over_ros.cost,
-                         "cost_in_process": in_process.cost, "success_in_process": bool(in_process.success)})
-            print(f"[ros] target {i + 1}/{len(variants)} {variant.named()}: "
-                  f"{'success' if over_ros.success else 'miss'}, cost {over_ros.cost:.2f} over ROS "
-                  f"(in-process {in_process.cost:.2f})", flush=True)
-        success_ros = float(np.mean([r["success_ros"] for r in rows]))
-        print(f"[demo] success rate over ROS: {success_ros:.0%} of {len(rows)} {args.family} targets", flush=True)
-
-        best = int(np.argmin([r["cost_ros"] for r in rows]))
-        bag_path = out / "best_rollout_bag"
-        recorded = record_episode_bag(commander, variants[best], policies[best], bag_path)
-        counts = {t: v["count"] for t, v in recorded["bag"]["topics"].items()}
-        print(f"[demo] best rollout (target {best + 1}, cost {recorded['result'].cost:.2f}) recorded to {bag_path}: "
-              f"{counts}", flush=True)
-
-        episode = rollout(variants[best], policies[best])
-        pictures = [
-            plot_episode(episode, variants[best], out / f"{args.family}_best.png",
-                         title=f"{args.family} by {args.method} transfer from {args.source}: best target\n"
-                               f"cost {episode.result.cost:.1f}, {'success' if episode.result.success else 'miss'}"),
-            learning_curve_png(history, out / "learning_curve.png",
-                               f"{args.family}: {args.method} transfer from {args.source}, {args.targets} targets"),
-        ]
+        rows = drive_over_ros(commander, rollout, variants, policies, args.family)
+        outputs = best_rollout_outputs(commander, rollout, args, variants, policies, rows, history, out)
         rollout.close()
         summary = {
             "source": args.source, "family": args.family, "method": args.method, "targets": args.targets,
             "budget": args.budget, "seed": args.seed, "evaluator": args.evaluator, "learn_message": result.message,
             "zero_shot_start": None if start is None else {"rollouts": start[0], "success_rate": start[1]},
-            "learn_wall_s": learn_wall, "success_rate_ros": success_ros, "episodes": rows,
-            "bag": str(bag_path), "bag_counts": counts, "pictures": [str(p) for p in pictures],
-            "wall_s": time.monotonic() - started,
+            "learn_wall_s": learn_wall, "success_rate_ros": float(np.mean([r["success_ros"] for r in rows])),
+            "episodes": rows, **outputs, "wall_s": time.monotonic() - started,
         }
         (out / "summary.json").write_text(json.dumps(summary, indent=1))
-        print(f"[demo] pictures {', '.join(str(p) for p in pictures)}; summary {out / 'summary.json'}; "
+        print(f"[demo] pictures {', '.join(outputs['pictures'])}; summary {out / 'summary.json'}; "
               f"{summary['wall_s']:.0f} s in all", flush=True)
         return 0
     except (RuntimeError, EpisodeError, ValueError) as error:

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from tbtl_learner.study.arm import ARM_FILE
+from tbtl_learner.study.claims import Claim, TransferEvidence, comparisons, measured_text, transfer_claims
 from tbtl_learner.study.contextual import CONTEXTUAL_FILE, HELD_OUT_FIRST
 from tbtl_learner.study.curriculum import curriculum_file
 from tbtl_learner.study.library import LIBRARY_FILE
@@ -28,7 +29,6 @@ from tbtl_learner.study.pictures import (
 from tbtl_learner.study.schema import COMPETITORS, LABELS, NAMES, OURS, PAPER_METHODS, cost_text, mean_of, pair_rows
 from tbtl_learner.study.statistics import (
     bootstrap_interval,
-    holm,
     lower_significantly,
     pair_units,
     paired_test,
@@ -114,134 +114,101 @@ def _p_text(test: dict) -> str:
     return f"{sign} p={test['p']:.2g}"
 
 
+CLAIMS_FILE = "claims.json"  # the transfer section's claims as data (study.claims.Claim)
+
+
 def transfer_section(transfer: dict, methods: list[str], ours: list[str], folder: Path | None = None) -> list[str]:
     """Sec. 4.2 with intervals and tests: per pair and method, success, in-cup-at-end, mean cost per rollout
     and the area under the success curve (95% bootstrap intervals over (seed, target) units); the orderings
-    by paired Wilcoxon tests on mean cost per rollout."""
-    families = transfer["families"]
-    pairs = [(s, t) for s in families for t in families]
-    table = methods + ours
-    units = {(s, t, m): pair_units(transfer, s, t, m) for s, t in pairs for m in table}
-    n_units = max((len(u) for u in units.values()), default=0)
+    by paired Wilcoxon tests on mean cost per rollout; the claims (:mod:`tbtl_learner.study.claims`)."""
+    evidence = TransferEvidence(transfer, methods + ours)
+    claims = transfer_claims(evidence, ours)
+    if folder is not None:
+        (folder / CLAIMS_FILE).write_text(json.dumps([c.as_dict() for c in claims], indent=1) + "\n")
+    lines = metric_tables(evidence) + paired_tests_table(evidence, ours) + claims_table(claims)
+    lines += guard_note(transfer, evidence)
+    if transfer.get("ours_partial"):
+        lines += ["", f"**{LABELS['shaped']} is partial: {transfer['ours_partial']}; its counts are over the units "
+                  "it has.**"]
+    lines += catch_table(evidence)
+    return lines + keep_in_section(folder, transfer) if folder is not None else lines
+
+
+def metric_tables(e: TransferEvidence) -> list[str]:
+    n_units = max((len(u) for u in e.units.values()), default=0)
     lines = ["", "## 1. Transfer matrix (Sec. 4.2, Fig. 4)", "",
              f"Each cell: mean over the {n_units} (seed, target) units with its 95% bootstrap interval. "
              "Success is the paper's criterion (ball within the cup's inner radius when it descends through the "
              "rim height, t_m); *in cup at end* is the ball inside the cup when the episode ends; cost is the "
-             "mean J per rollout over the whole run (every method spends exactly the budget); AUC is the area "
-             "under the success curve over the budget (0..1).", ""]
+             "mean J per rollout of each target's rollouts (every method spends exactly the budget); AUC is the "
+             "area under the success curve over the budget (0..1).", ""]
     for metric, title, percent in (("success", "success at the end (t_m criterion)", True),
                                    ("in_cup", "ball in the cup at the end of the episode", True),
                                    ("cost_per_rollout", "mean cost per rollout (lower is better)", False),
                                    ("auc", "area under the success curve", True)):
-        if metric == "in_cup":
-            rows = [(s, t) for s, t in pairs if t != "reach"]
-        else:
-            rows = pairs
-        lines += [f"### {title}", "", "| source -> target | " + " | ".join(LABELS[m] for m in table) + " |",
-                  "|---|" + "---|" * len(table)]
+        rows = [(s, t) for s, t in e.pairs if t != "reach"] if metric == "in_cup" else e.pairs
+        lines += [f"### {title}", "", "| source -> target | " + " | ".join(LABELS[m] for m in e.methods) + " |",
+                  "|---|" + "---|" * len(e.methods)]
         for s, t in rows:
-            cells = [_ci_text([u[metric] for u in units[(s, t, m)].values()], percent) for m in table]
+            cells = [_ci_text([u[metric] for u in e.units[(s, t, m)].values()], percent) for m in e.methods]
             lines.append(f"| {NAMES[s]} -> {NAMES[t]} | " + " | ".join(cells) + " |")
         lines.append("")
-    comparisons = [(a, b) for a, b in (("tensor", "matrix"), ("tensor", "direct"), ("tensor", "scratch"),
-                                       ("matrix", "direct"), ("direct", "scratch"),
-                                       *[(o, m) for o in ours for m in ("tensor", "direct")],
-                                       ("shaped", "matrix"), ("shaped", "scratch"), ("shaped", "tensor_best"))
-                   if a in table and b in table]
-    tests = {(s, t, a, b): paired_test(units[(s, t, a)], units[(s, t, b)], "cost_per_rollout")
-             for s, t in pairs for a, b in comparisons}
-    lines += ["### Paired tests on mean cost per rollout", "",
-              "Two-sided Wilcoxon signed-rank over the paired (seed, target) units; `<` means the first method's "
-              "cost is lower (better). Uncorrected p per cell; the counts below also give Holm's correction over "
-              "the 16 pairs.", "",
-              "| source -> target | " + " | ".join(f"{LABELS[a]} vs {LABELS[b]}" for a, b in comparisons) + " |",
-              "|---|" + "---|" * len(comparisons)]
-    for s, t in pairs:
-        lines.append(f"| {NAMES[s]} -> {NAMES[t]} | "
-                     + " | ".join(_p_text(tests[(s, t, a, b)]) for a, b in comparisons) + " |")
+    return lines
 
-    def significant(a: str, b: str, corrected: bool = False) -> list[bool]:
-        """Per pair: a's cost is significantly lower than b's (the test of (a, b), or that of (b, a) turned)."""
-        if (pairs[0][0], pairs[0][1], a, b) in tests:
-            ts = [tests[(s, t, a, b)] for s, t in pairs]
-        else:
-            ts = [{**tests[(s, t, b, a)], "mean_difference": -tests[(s, t, b, a)]["mean_difference"]} for s, t in pairs]
-        lower = [lower_significantly(x) for x in ts]
-        if not corrected:
-            return lower
-        keep = holm([x["p"] if np.isfinite(x["p"]) else 1.0 for x in ts])
-        return [lo and k for lo, k in zip(lower, keep)]
 
-    def success_at_least(m: str, level: float = 0.9) -> int:
-        return sum(np.mean([u["success"] for u in units[(s, t, m)].values()] or [0.0]) >= level for s, t in pairs)
+def paired_tests_table(e: TransferEvidence, ours: list[str]) -> list[str]:
+    tested = comparisons(e.methods, ours)
+    lines = ["### Paired tests on mean cost per rollout", "",
+             "Two-sided Wilcoxon signed-rank over the paired (seed, target) units; `<` means the first method's "
+             "cost is lower (better). Uncorrected p per cell; the counts below also give Holm's correction over "
+             "the 16 pairs.", "",
+             "| source -> target | " + " | ".join(f"{LABELS[a]} vs {LABELS[b]}" for a, b in tested) + " |",
+             "|---|" + "---|" * len(tested)]
+    for s, t in e.pairs:
+        lines.append(f"| {NAMES[s]} -> {NAMES[t]} | " + " | ".join(_p_text(e.test(s, t, a, b)) for a, b in tested)
+                     + " |")
+    return lines
 
-    lines += ["", "| paper claim / our goal | measured (of 16 pairs; Holm-corrected in brackets) | verdict |",
-              "|---|---|---|"]
 
-    def verdict(holds: bool) -> str:
-        return "holds" if holds else "**does not hold**"
+def claims_table(claims: list[Claim]) -> list[str]:
+    lines = ["", "| paper claim / our goal | measured (of 16 pairs; Holm-corrected in brackets) | verdict |",
+             "|---|---|---|"]
+    for c in claims:
+        shown = "**does not hold**" if c.verdict == "does not hold" else c.verdict
+        lines.append(f"| {c.claim} | {measured_text(c)} | {shown} |")
+    return lines
 
-    if "tensor" in table:
-        n = success_at_least("tensor")
-        lines.append(f"| Tensor reaches >= 90% success on every pair | {n} of 16 | {verdict(n == 16)} |")
-    if all(m in table for m in PAPER_METHODS):
-        chain = [all(x) for x in zip(significant("tensor", "matrix"), significant("matrix", "direct"),
-                                     significant("direct", "scratch"))]
-        chain_holm = [all(x) for x in zip(significant("tensor", "matrix", True), significant("matrix", "direct", True),
-                                          significant("direct", "scratch", True))]
-        lines.append(f"| cost Tensor < Matrix < Direct < Scratch, each step p < 0.05, on >= 12 pairs | "
-                     f"{sum(chain)} [{sum(chain_holm)}] | {verdict(sum(chain) >= 12)} |")
-    for a, b in comparisons:
-        better, worse = sum(significant(a, b)), sum(significant(b, a))
-        lines.append(f"| {LABELS[a]} cost significantly lower than {LABELS[b]} | {better} "
-                     f"[{sum(significant(a, b, True))}]; the reverse: {worse} | "
-                     f"{'better on more pairs' if better > worse else ('worse on more pairs' if worse > better else 'tied')} |")
-    if "scratch" in table:
-        scratch = {t: np.mean([u["success"] for u in units[(families[0], t, "scratch")].values()] or [np.nan])
-                   for t in families}
-        holds = all(scratch.get(f, np.nan) >= 0.5 for f in ("reach", "throw")) and \
-            all(scratch.get(f, np.nan) < 0.5 for f in ("bic", "cast"))
-        lines.append("| Scratch succeeds on reach and throw, mostly fails BIC and casting | "
-                     + ", ".join(f"{NAMES[t]} {v:.0%}" for t, v in scratch.items()) + f" | {verdict(holds)} |")
-    for m in ours:
-        lines.append(f"| (ours) {LABELS[m]} reaches >= 90% success | {success_at_least(m)} of 16 | - |")
-    baselines = [b for b in PAPER_METHODS if b in table]
-    if "shaped" in table and baselines:
-        wins = [all(x) for x in zip(*[significant("shaped", b) for b in baselines])]
-        wins_holm = [all(x) for x in zip(*[significant("shaped", b, True) for b in baselines])]
-        n = success_at_least("shaped")
-        lines += [f"| (ours, issue 14) {LABELS['shaped']} >= 90% success on all 16 pairs | {n} of 16 | "
-                  f"{verdict(n == 16)} |",
-                  f"| (ours, issue 14) {LABELS['shaped']} cost significantly lower than each of "
-                  f"{', '.join(LABELS[b] for b in baselines)} on >= 12 pairs | {sum(wins)} [{sum(wins_holm)}]: "
-                  + ", ".join(f"{NAMES[s]} -> {NAMES[t]}" for (s, t), w in zip(pairs, wins) if w)
-                  + f" | {verdict(sum(wins) >= 12)} |"]
-    guarded = {(r["source"], r["target"]): 0 for r in transfer["runs"] if r["method"] == "shaped"}
+
+def guard_note(transfer: dict, e: TransferEvidence) -> list[str]:
+    """Where Shaped's guard took the default policy, per pair."""
+    guarded: dict[tuple, int] = {}
     for r in transfer["runs"]:
         if r["method"] == "shaped":
-            guarded[(r["source"], r["target"])] += sum(r.get("from_default", []))
-    if any(guarded.values()):
-        lines += ["", f"{LABELS['shaped']}'s guard against negative transfer (the default policy joins the pick; a "
-                  "target on which it does the task better than every source is searched from it) took the default "
-                  "on: " + ", ".join(f"{NAMES[s]} -> {NAMES[t]} {n} of {len(units[(s, t, 'shaped')])} units"
-                                      for (s, t), n in guarded.items() if n) + "."]
-    if transfer.get("ours_partial"):
-        lines += ["", f"**{LABELS['shaped']} is partial: {transfer['ours_partial']}; its counts are over the units "
-                  "it has.**"]
-    catch = [(s, t) for s, t in pairs if t in ("bic", "cast")]
-    if catch:
-        lines += ["", "Catches that mean it: over the BIC and casting targets, the paper's t_m criterion against "
-                  "the ball in the cup at the end (mean over pairs and units):", "",
-                  "| method | BIC t_m success | BIC in cup at end | Cast t_m success | Cast in cup at end |",
-                  "|---|---|---|---|---|"]
-        for m in table:
-            cells = []
-            for t in ("bic", "cast"):
-                us = [u for s in families for u in units[(s, t, m)].values()]
-                cells += [f"{np.mean([u['success'] for u in us]):.0%}" if us else "-",
-                          f"{np.mean([u['in_cup'] for u in us]):.0%}" if us else "-"]
-            lines.append(f"| {LABELS[m]} | " + " | ".join(cells) + " |")
-    return lines + keep_in_section(folder, transfer) if folder is not None else lines
+            guarded[(r["source"], r["target"])] = guarded.get((r["source"], r["target"]), 0) + sum(
+                r.get("from_default", []))
+    if not any(guarded.values()):
+        return []
+    return ["", f"{LABELS['shaped']}'s guard against negative transfer (the default policy joins the pick; a target "
+            "on which it does the task better than every source is searched from it) took the default on: "
+            + ", ".join(f"{NAMES[s]} -> {NAMES[t]} {n} of {len(e.units[(s, t, 'shaped')])} units"
+                        for (s, t), n in guarded.items() if n) + "."]
+
+
+def catch_table(e: TransferEvidence) -> list[str]:
+    if not any(t in ("bic", "cast") for _, t in e.pairs):
+        return []
+    lines = ["", "Catches that mean it: over the BIC and casting targets, the paper's t_m criterion against "
+             "the ball in the cup at the end (mean over pairs and units):", "",
+             "| method | BIC t_m success | BIC in cup at end | Cast t_m success | Cast in cup at end |",
+             "|---|---|---|---|---|"]
+    for m in e.methods:
+        cells = []
+        for t in ("bic", "cast"):
+            us = [u for s in e.families for u in e.units.get((s, t, m), {}).values()]
+            cells += [f"{np.mean([u['success'] for u in us]):.0%}" if us else "-",
+                      f"{np.mean([u['in_cup'] for u in us]):.0%}" if us else "-"]
+        lines.append(f"| {LABELS[m]} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def sweep_section(folder: Path, transfer: dict) -> list[str]:
@@ -437,40 +404,48 @@ def library_section(folder: Path, transfer: dict) -> list[str]:
               "best single | success at half the budget: library / best single |",
               "|---|---|---|---|---|---|---|---|---|"]
 
-    def success_at(rows: list[dict], rollouts: int | None) -> str:
-        """Mean over runs of the incumbents' success after the pick (None; the first generation in a row from
-        before ``pick_rollouts`` was kept, when no pick was raced) or at ``rollouts``."""
-        values = []
-        for r in rows:
-            until = r.get("pick_rollouts", r["curve"][0][0]) if rollouts is None else rollouts
-            curve = [c for c in r["curve"] if c[0] <= until]
-            values.append(curve[-1][2] if curve else 0.0)
-        return f"{np.mean(values):.0%}" if values else "-"
-
     for target in transfer["families"]:
-        library_units = {u["key"]: u for r in study["runs"] if r["target"] == target
-                         for u in unit_outcomes(r, budget)}
-        singles = {s: pair_units(transfer, s, target, method) for s in transfer["families"] if s != target}
-        singles = {s: u for s, u in singles.items() if u}
-        if not library_units:
-            continue
-        cells = [_ci_text([u["success"] for u in library_units.values()], True),
-                 _ci_text([u["cost_per_rollout"] for u in library_units.values()], False)]
-        library_rows = [r for r in study["runs"] if r["target"] == target]
-        if singles:
-            best = min(singles, key=lambda s: np.mean([u["cost_per_rollout"] for u in singles[s].values()]))
-            test = paired_test(library_units, singles[best], "cost_per_rollout")
-            single_rows = pair_rows(transfer, best, target, method)
-            cells += [NAMES[best], _ci_text([u["success"] for u in singles[best].values()], True),
-                      _ci_text([u["cost_per_rollout"] for u in singles[best].values()], False),
-                      f"{test['mean_difference']:+.1f} ({_p_text(test)}, n={test['n']})",
-                      f"{success_at(library_rows, None)} / {success_at(single_rows, None)}",
-                      f"{success_at(library_rows, budget // 2)} / {success_at(single_rows, budget // 2)}"]
-        else:
-            cells += ["(no single-family runs of this method)", "-", "-", "-", success_at(library_rows, None),
-                      success_at(library_rows, budget // 2)]
-        lines.append(f"| {NAMES[target]} | " + " | ".join(cells) + " |")
+        row = library_row(target, study, transfer)
+        if row:
+            lines.append(row)
     return lines
+
+
+def success_at(rows: list[dict], rollouts: int | None) -> str:
+    """Mean over runs of the incumbents' success after the pick (None; the first generation in a row from before
+    ``pick_rollouts`` was kept, when no pick was raced) or at ``rollouts``."""
+    values = []
+    for r in rows:
+        until = r.get("pick_rollouts", r["curve"][0][0]) if rollouts is None else rollouts
+        curve = [c for c in r["curve"] if c[0] <= until]
+        values.append(curve[-1][2] if curve else 0.0)
+    return f"{np.mean(values):.0%}" if values else "-"
+
+
+def library_row(target: str, study: dict, transfer: dict) -> str | None:
+    """One target family's row: the library against the best single source family (None without library runs)."""
+    method, budget = study["method"], study["scale"]["budget"]
+    library_units = {u["key"]: u for r in study["runs"] if r["target"] == target for u in unit_outcomes(r, budget)}
+    singles = {s: pair_units(transfer, s, target, method) for s in transfer["families"] if s != target}
+    singles = {s: u for s, u in singles.items() if u}
+    if not library_units:
+        return None
+    cells = [_ci_text([u["success"] for u in library_units.values()], True),
+             _ci_text([u["cost_per_rollout"] for u in library_units.values()], False)]
+    library_rows = [r for r in study["runs"] if r["target"] == target]
+    if singles:
+        best = min(singles, key=lambda s: np.mean([u["cost_per_rollout"] for u in singles[s].values()]))
+        test = paired_test(library_units, singles[best], "cost_per_rollout")
+        single_rows = pair_rows(transfer, best, target, method)
+        cells += [NAMES[best], _ci_text([u["success"] for u in singles[best].values()], True),
+                  _ci_text([u["cost_per_rollout"] for u in singles[best].values()], False),
+                  f"{test['mean_difference']:+.1f} ({_p_text(test)}, n={test['n']})",
+                  f"{success_at(library_rows, None)} / {success_at(single_rows, None)}",
+                  f"{success_at(library_rows, budget // 2)} / {success_at(single_rows, budget // 2)}"]
+    else:
+        cells += ["(no single-family runs of this method)", "-", "-", "-", success_at(library_rows, None),
+                  success_at(library_rows, budget // 2)]
+    return f"| {NAMES[target]} | " + " | ".join(cells) + " |"
 
 
 def _fine_tune_starts(study: dict) -> str:
@@ -481,6 +456,33 @@ def _fine_tune_starts(study: dict) -> str:
     return (f"{count} starts per task: W(c) first (its first generation is the zero-shot rollouts), then, while a task "
             "fails, one rollout per round of the next of the policies of the nearest learned tasks (both policy sets "
             "in turn, `ContextualWeights.starts_for`), the W search from each task's best start")
+
+
+def median_all(runs: list[dict], by_rollout: bool) -> float:
+    """The median over every group, a group that never reaches 90% counted as never (infinite)."""
+    values = [r["first_90_at_rollout" if by_rollout else "first_90_at"] for r in runs]
+    return float(np.median([np.inf if v is None else v for v in values]))
+
+
+def ratio_text(ours: float, tensor: float) -> str:
+    if not np.isfinite(ours):
+        return "- (ours not reached in most groups)"
+    ratio = ours / tensor
+    return f"{ratio:.3f} ({ours:g} / {tensor:g}): {'met' if ratio <= 0.25 else 'not met'}"
+
+
+def reached(runs: list[dict], by_rollout: bool) -> str:
+    values = [r["first_90_at_rollout" if by_rollout else "first_90_at"] for r in runs]
+    hit = sorted(v for v in values if v is not None)
+    median = f"median {np.median(hit):g}" if hit else "none"
+    each = ", ".join("not reached" if v is None else (f"{v} ({r['first_90_at']})" if by_rollout else str(v))
+                     for v, r in zip(values, runs))
+    return f"{len(hit)} of {len(values)} groups reach it ({median}; each: {each})"
+
+
+def loo_text(candidates: dict) -> str:
+    return " / ".join(f"{candidates[r]['loo_success']:.0%}" if r in candidates else "-"
+                      for r in ("nearest", "linear", "kernel"))
 
 
 def contextual_section(folder: Path) -> list[str]:
@@ -515,33 +517,6 @@ def contextual_section(folder: Path) -> list[str]:
              "90%: Tensor | ours / Tensor (medians of all groups; goal <= 0.25) |",
              "|---|---|---|---|---|---|---|---|"]
 
-    def median_all(runs: list[dict]) -> float:
-        """The median over every group, a group that never reaches 90% counted as never (infinite)."""
-        values = [r["first_90_at_rollout" if by_rollout else "first_90_at"] for r in runs]
-        return float(np.median([np.inf if v is None else v for v in values]))
-
-    def ratio_text(ours: float, tensor: float) -> str:
-        if not np.isfinite(ours):
-            return "- (ours not reached in most groups)"
-        ratio = ours / tensor
-        return f"{ratio:.3f} ({ours:g} / {tensor:g}): {'met' if ratio <= 0.25 else 'not met'}"
-
-    def reached_at(value: int | None, run: dict) -> str:
-        if value is None:
-            return "not reached"
-        return f"{value} ({run['first_90_at']})" if by_rollout else str(value)
-
-    def reached(runs: list[dict]) -> str:
-        values = [r["first_90_at_rollout" if by_rollout else "first_90_at"] for r in runs]
-        hit = sorted(v for v in values if v is not None)
-        median = f"median {np.median(hit):g}" if hit else "none"
-        each = ", ".join(reached_at(v, r) for v, r in zip(values, runs))
-        return f"{len(hit)} of {len(values)} groups reach it ({median}; each: {each})"
-
-    def loo_text(candidates: dict) -> str:
-        return " / ".join(f"{candidates[r]['loo_success']:.0%}" if r in candidates else "-"
-                          for r in ("nearest", "linear", "kernel"))
-
     for family, f in families.items():
         sets = f["selection"].get("sets") or {"refined": f["selection"]["candidates"]}  # before policy sets: refined
         loo = "; ".join(f"{name} {loo_text(candidates)}" for name, candidates in sets.items())
@@ -549,9 +524,9 @@ def contextual_section(folder: Path) -> list[str]:
         lines.append(f"| {NAMES[family]} | {chosen} | {loo} | "
                      f"{_ci_text([z['success'] for z in f['zero_shot']], True)} | "
                      f"{cost_text(np.mean([z['cost'] for z in f['zero_shot']]))} | "
-                     f"{reached([g['contextual'] for g in f['groups']])} | "
-                     f"{reached([g['tensor'] for g in f['groups']])} | "
-                     f"{ratio_text(*(median_all([g[m] for g in f['groups']]) for m in ('contextual', 'tensor')))} |")
+                     f"{reached([g['contextual'] for g in f['groups']], by_rollout)} | "
+                     f"{reached([g['tensor'] for g in f['groups']], by_rollout)} | "
+                     f"{ratio_text(*(median_all([g[m] for g in f['groups']], by_rollout) for m in ('contextual', 'tensor')))} |")
     lines += ["", "Goals: zero-shot >= 80% on reach and throw and >= 50% on BIC and casting; fine-tuning from W(c) "
               "reaches 90% in at most a quarter of Tensor's rollouts."]
     return lines
@@ -584,10 +559,8 @@ def curriculum_ours_section(folder: Path, curriculum: dict | None) -> list[str]:
     return lines
 
 
-def write_report(folder: str | Path) -> Path:
-    """REPORT.md and the pictures from ``folder``'s transfer.json (with ``competitors/transfer.json``'s
-    methods merged in when it exists), curriculum.json, keep_in/, sweep/ and validation.json."""
-    folder = Path(folder)
+def load_transfer(folder: Path) -> dict:
+    """transfer.json with the competitors' and ours' studies merged in (from their journals while partial)."""
     transfer = json.loads((folder / "transfer.json").read_text())
     for name in (COMPETITORS_FOLDER, OURS_FOLDER):
         extra_folder = folder / name
@@ -595,19 +568,15 @@ def write_report(folder: str | Path) -> Path:
             transfer = merged_studies(transfer, json.loads((extra_folder / "transfer.json").read_text()))
         elif (extra := journal_study(extra_folder, transfer)) is not None:
             transfer = {**merged_studies(transfer, extra), f"{name}_partial": extra["partial"]}
-    curriculum_path = folder / "curriculum.json"
-    curriculum = json.loads(curriculum_path.read_text()) if curriculum_path.exists() else None
-    families = transfer["families"]
-    scale = transfer["scale"]
-    methods = [m for m in PAPER_METHODS if m in transfer["methods"]]
-    ours = [m for m in OURS if m in transfer["methods"]]
-    curves = methods + ours
+    return transfer
+
+
+def report_pictures(folder: Path, transfer: dict, curves: list[str], comparison: dict | None,
+                    curriculum: dict | None) -> list[Path]:
     pictures = [learning_curves(transfer, curves, folder / "fig4a_learning_curves.png"),
                 learning_curves(transfer, curves, folder / "fig4a_success_curves.png", 2, "success rate"),
                 matrix_heatmaps(transfer, folder / "fig4b_success_and_total_cost.png")]
-    comparison = None
-    if any(m in transfer["methods"] for m in COMPETITORS) and "tensor" in transfer["methods"]:
-        comparison = competitor_comparison(transfer)
+    if comparison is not None:
         pictures.append(comparison_bars(comparison, folder / "fig5ab_comparison.png"))
         pictures.append(learning_curves(transfer, ["tensor", *[m for m in COMPETITORS if m in transfer["methods"]]],
                                         folder / "fig5a_competitor_curves.png"))
@@ -616,9 +585,13 @@ def write_report(folder: str | Path) -> Path:
         pictures.insert(0, trajectory)
     if curriculum:
         pictures.append(curriculum_curves(curriculum, folder / "fig5cd_curriculum.png"))
+    return pictures
 
+
+def setup_section(transfer: dict, curriculum: dict | None) -> list[str]:
+    families, scale = transfer["families"], transfer["scale"]
     quick = scale.get("name") == "quick"
-    lines = [
+    return [
         "# Reproduction report: tensor-based knowledge transfer across skill categories",
         "",
         "Generated by `python -m tbtl_learner.study report` from the JSON results in this folder.",
@@ -649,66 +622,98 @@ def write_report(folder: str | Path) -> Path:
         "- Reproduce: `bash scripts/reproduce.sh` (full) or `bash scripts/reproduce.sh --quick`.",
         "",
     ]
-    lines += sources_section(transfer)
-    lines += [
-        "Source policies, success on their own source tasks:",
-        "",
-        "| family | " + " | ".join(transfer["source_success"][families[0]]) + " |",
-        "|---|" + "---|" * len(transfer["source_success"][families[0]]),
-    ]
+
+
+def source_success_table(transfer: dict) -> list[str]:
+    families = transfer["families"]
+    lines = ["Source policies, success on their own source tasks:", "",
+             "| family | " + " | ".join(transfer["source_success"][families[0]]) + " |",
+             "|---|" + "---|" * len(transfer["source_success"][families[0]])]
     for f in families:
         lines.append(f"| {NAMES[f]} | " + " | ".join(f"{v:.0%}" for v in transfer["source_success"][f].values()) + " |")
+    return lines
+
+
+def comparison_section(comparison: dict | None, transfer: dict) -> list[str]:
+    if not comparison:
+        return []
+    lines = ["", "## 2. Comparative analysis (Sec. 4.3, Fig. 5a,b)", "",
+             "ELLA and RBF-ELLA learn by PG-ELLA on CMA-ES (`core/ella.py`), FCNN by matrix transfer, each "
+             "from its own sources (behavioural clones of the RBF+PD imitation fits refined by RL, their success "
+             "above), on the same pairs, seeds and targets."
+             + (f" **Partial: {transfer['competitors_partial']}; the counts are over the pairs it has.**"
+                if transfer.get("competitors_partial") else ""), "",
+             "| method | average total cost | Tensor wins (lower mean total cost) | Tensor significantly lower "
+             "(Wilcoxon p < 0.05, cost per rollout) |", "|---|---|---|---|"]
+    for m, v in comparison["average_total_cost"].items():
+        win = comparison["tensor_wins"].get(m)
+        sig = comparison["tensor_significant_wins"].get(m)
+        compared = comparison["pairs"].get(m)
+        lines.append(f"| {LABELS[m]} | {cost_text(v)} | {'-' if win is None else f'{win:.0%} of pairs'} | "
+                     f"{'-' if sig is None else f'{sig} of {compared} pairs'} |")
+    return lines + ["", "Goal: Tensor wins >= 80% against each: "
+                    + ", ".join(f"{LABELS[m]} {v:.0%}" for m, v in comparison["tensor_wins"].items()) + "."]
+
+
+def curriculum_section(curriculum: dict | None, scale: dict) -> list[str]:
+    if not curriculum:
+        return []
+    runs = curriculum["runs"]
+    seeds = sorted(r["seed"] for r in runs)
+    older = seeds != sorted(scale["seeds"]) and scale.get("name") != "quick"
+    lines = ["", "## 3. Curriculum (Sec. 4.4, Fig. 5c,d)", "",
+             *([f"**From an earlier run of the study (seeds {seeds}, not the transfer study's): not re-run with "
+                "this code.**", ""] if older else []),
+             f"CL: Reach -> Throw ({runs[0]['pretrain']} pretraining trials split evenly, multi-task RL from a "
+             f"random latent basis, then tensor transfer), then {runs[0]['budget']} on BIC; NC: "
+             f"{runs[0]['pretrain'] + runs[0]['budget']} trials on BIC from a random latent basis; "
+             f"{runs[0]['targets']} targets per family; no demonstrations.", "",
+             "| seed | CL BIC success | CL first >= 90% at trial | NC BIC success | NC first >= 90% at trial | "
+             "BIC total cost, last stage: CL vs NC (same trials) |", "|---|---|---|---|---|---|"]
+    for r in runs:
+        lines.append(f"| {r['seed']} | {r['cl_success']:.0%} | {r['cl_first_90_at'] or 'not reached'} | "
+                     f"{r['nc_success']:.0%} | {r['nc_first_90_at'] or 'not reached'} | "
+                     f"{cost_text(r['cl_last_stage_cost'])} vs {cost_text(r['nc_cost_same_trials'])} |")
+    reached = sum(r["cl_first_90_at"] is not None for r in runs)
+    return lines + ["", f"Goal: CL reaches >= 90% BIC success within the trials: {reached} of {len(runs)} seeds."]
+
+
+def validation_section(folder: Path) -> list[str]:
+    path = folder / "validation.json"
+    if not path.exists():
+        return []
+    v = json.loads(path.read_text())
+    return ["", "## Validation over ROS", "",
+            f"{v['count']} learned Tensor / Tensor-best / Tensor-wide policies, drawn at random, re-run on "
+            f"a sim_node + policy_node pair (lockstep): {v['equal']} of {v['count']} have exactly the in-process cost "
+            f"({sum(e['success_ros'] for e in v['episodes'])} succeed over ROS). `python -m "
+            "tbtl_learner.study validate`."]
+
+
+def write_report(folder: str | Path) -> Path:
+    """REPORT.md, claims.json and the pictures from ``folder``'s transfer.json (with ``competitors/`` and
+    ``ours/`` merged in when they exist), curriculum.json, keep_in/, sweep/, the arm, contextual and library
+    studies and validation.json."""
+    folder = Path(folder)
+    transfer = load_transfer(folder)
+    curriculum_path = folder / "curriculum.json"
+    curriculum = json.loads(curriculum_path.read_text()) if curriculum_path.exists() else None
+    methods = [m for m in PAPER_METHODS if m in transfer["methods"]]
+    ours = [m for m in OURS if m in transfer["methods"]]
+    comparison = None
+    if any(m in transfer["methods"] for m in COMPETITORS) and "tensor" in transfer["methods"]:
+        comparison = competitor_comparison(transfer)
+    pictures = report_pictures(folder, transfer, methods + ours, comparison, curriculum)
+    lines = setup_section(transfer, curriculum) + sources_section(transfer) + source_success_table(transfer)
     lines += transfer_section(transfer, methods, ours, folder)
     lines += sweep_section(folder, transfer)
-    if comparison:
-        lines += ["", "## 2. Comparative analysis (Sec. 4.3, Fig. 5a,b)", "",
-                  "ELLA and RBF-ELLA learn by PG-ELLA on CMA-ES (`core/ella.py`), FCNN by matrix transfer, each "
-                  "from its own sources (behavioural clones of the RBF+PD imitation fits refined by RL, their success "
-                  "above), on "
-                  "the same pairs, seeds and targets."
-                  + (f" **Partial: {transfer['competitors_partial']}; the counts are over the pairs it has.**"
-                     if transfer.get("competitors_partial") else ""), "",
-                  "| method | average total cost | Tensor wins (lower mean total cost) | Tensor significantly lower "
-                  "(Wilcoxon p < 0.05, cost per rollout) |", "|---|---|---|---|"]
-        for m, v in comparison["average_total_cost"].items():
-            win = comparison["tensor_wins"].get(m)
-            sig = comparison["tensor_significant_wins"].get(m)
-            compared = comparison["pairs"].get(m)
-            lines.append(f"| {LABELS[m]} | {cost_text(v)} | {'-' if win is None else f'{win:.0%} of pairs'} | "
-                         f"{'-' if sig is None else f'{sig} of {compared} pairs'} |")
-        lines += ["", "Goal: Tensor wins >= 80% against each: "
-                  + ", ".join(f"{LABELS[m]} {v:.0%}" for m, v in comparison["tensor_wins"].items()) + "."]
-    if curriculum:
-        runs = curriculum["runs"]
-        seeds = sorted(r["seed"] for r in runs)
-        older = seeds != sorted(scale["seeds"]) and scale.get("name") != "quick"
-        lines += ["", "## 3. Curriculum (Sec. 4.4, Fig. 5c,d)", "",
-                  *([f"**From an earlier run of the study (seeds {seeds}, not the transfer study's): not re-run with "
-                     "this code.**", ""] if older else []),
-                  f"CL: Reach -> Throw ({runs[0]['pretrain']} pretraining trials split evenly, multi-task RL from a "
-                  f"random latent basis, then tensor transfer), then {runs[0]['budget']} on BIC; NC: "
-                  f"{runs[0]['pretrain'] + runs[0]['budget']} trials on BIC from a random latent basis; "
-                  f"{runs[0]['targets']} targets per family; no demonstrations.", "",
-                  "| seed | CL BIC success | CL first >= 90% at trial | NC BIC success | NC first >= 90% at trial | "
-                  "BIC total cost, last stage: CL vs NC (same trials) |", "|---|---|---|---|---|---|"]
-        for r in runs:
-            lines.append(f"| {r['seed']} | {r['cl_success']:.0%} | {r['cl_first_90_at'] or 'not reached'} | "
-                         f"{r['nc_success']:.0%} | {r['nc_first_90_at'] or 'not reached'} | "
-                         f"{cost_text(r['cl_last_stage_cost'])} vs {cost_text(r['nc_cost_same_trials'])} |")
-        reached = sum(r["cl_first_90_at"] is not None for r in runs)
-        lines += ["", f"Goal: CL reaches >= 90% BIC success within the trials: {reached} of {len(runs)} seeds."]
+    lines += comparison_section(comparison, transfer)
+    lines += curriculum_section(curriculum, transfer["scale"])
     lines += curriculum_ours_section(folder, curriculum)
     lines += arm_section(folder, pictures)
     lines += contextual_section(folder)
     lines += library_section(folder, transfer)
-    validation_path = folder / "validation.json"
-    if validation_path.exists():
-        v = json.loads(validation_path.read_text())
-        lines += ["", "## Validation over ROS", "",
-                  f"{v['count']} learned Tensor / Tensor-best / Tensor-wide policies, drawn at random, re-run on "
-                  f"a sim_node + policy_node pair (lockstep): {v['equal']} of {v['count']} have exactly the in-process cost "
-                  f"({sum(e['success_ros'] for e in v['episodes'])} succeed over ROS). `python -m "
-                  "tbtl_learner.study validate`."]
+    lines += validation_section(folder)
     lines += ["", "## Pictures", ""] + [f"- [{p.name}]({p.name})" for p in pictures] + [""]
     path = folder / "REPORT.md"
     path.write_text("\n".join(lines))
