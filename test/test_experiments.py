@@ -71,8 +71,12 @@ def test_quick_study_runs_every_pair_and_method_and_writes_the_report(tmp_path, 
         r["source"] == "library" and r["rollouts"] == QUICK.budget for r in library["runs"])
     assert load_library(tmp_path / "library.npz").task_count == len(FAMILIES) * QUICK.sources
     for section in ("Contextual task weights (ours)", "Lifelong latent-skill library (ours)", "Leave one family out",
-                    "Curriculum with Shaped (ours)", "(ours, issue 14) Shaped (ours) >= 90% success on all 16 pairs"):
+                    "Curriculum with Shaped (ours)"):
         assert section in report
+    claims = json.loads((tmp_path / "claims.json").read_text())  # the claims as data, each rendered in the report
+    assert {c["verdict"] for c in claims} <= {"holds", "does not hold", "better on more pairs", "worse on more pairs",
+                                              "tied", "-"}
+    assert all(c["claim"] in report for c in claims) and any(c["claim"].startswith("(ours) Shaped") for c in claims)
     for family in FAMILIES:  # competitor sources refined by RL in their own class, with what it cost
         assert set(transfer["sources"][family]["clone_refinement"]) == {"ella", "rbf_ella", "fcnn"}
     for name in ("fig4a_learning_curves", "fig4b_success_and_total_cost", "fig5ab_comparison", "fig5cd_curriculum",

@@ -32,7 +32,7 @@ def test_two_worker_pairs_share_a_population_and_give_the_in_process_results(tmp
         local.close()
         assert progress_ros.rollouts_used == progress_local.rollouts_used == 32
         assert progress_ros.mean_cost == progress_local.mean_cost  # bit for bit, whichever pair ran a job
-        assert np.array_equal(over_ros.best_cost, in_process.best_cost)
+        assert np.array_equal(over_ros.incumbents.cost, in_process.incumbents.cost)
         assert min(evaluator.episodes_per_pair.values()) >= 8, evaluator.episodes_per_pair  # both pairs worked
         assert sum(evaluator.episodes_per_pair.values()) == 32
     finally:

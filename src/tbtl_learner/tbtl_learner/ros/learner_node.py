@@ -285,56 +285,62 @@ class LearnerNode(Node):
             return self._abort(goal_handle, result, "a learning run is in progress")
         try:
             self._cancel.clear()
-            evaluator = None
-            try:
-                sources = self._sources(request)
-                evaluator = self._running_evaluator = self._evaluator(request.evaluator)
-                runs_dir = self.config.runs_dir
-
-                def report(progress, stage_family: str) -> None:
-                    msg = progress_message(request, progress, stage_family, self.get_clock().now().to_msg())
-                    self.progress_pub.publish(msg)
-                    goal_handle.publish_feedback(Learn.Feedback(progress=msg))
-
-                outcome = run_learning(request, sources, evaluator, runs_dir, report,
-                                       lambda: self._cancel.is_set() or self._stopping.is_set())
-                if outcome.skills is not None:
-                    self.skills = outcome.skills
-                    self._last_policies = outcome.policies_file
-                result.final_progress = progress_message(request, outcome.last_progress, request.family,
-                                                         self.get_clock().now().to_msg())
-                result.artifact_path = str(outcome.run_dir)
-                result.success = not outcome.stopped
-                why = "canceled" if goal_handle.is_cancel_requested else "learner node stopping"
-                result.message = (f"{why} after generation {outcome.generations}, checkpointed; send the same goal "
-                                  "to resume" if outcome.stopped else
-                                  f"run completed: {int(outcome.result.success.sum())} of {len(outcome.result.success)} "
-                                  f"targets solved (success rate {outcome.result.success_rate:.0%}) after "
-                                  f"{outcome.result.rollouts_used} rollouts")
-                self.get_logger().info(f"learn {request.run_id}: {result.message}")
-                if not outcome.stopped:
-                    goal_handle.succeed()
-                elif goal_handle.is_cancel_requested:
-                    goal_handle.canceled()
-                else:
-                    goal_handle.abort()
-            except EvaluationInterrupted:
-                result.success = False
-                result.message = ("learner node stopping during a generation (its rollouts over ROS were cut); the "
-                                  "checkpoint of the generation before stands; send the same goal to resume")
-                self.get_logger().info(f"learn {request.run_id}: {result.message}")
-                goal_handle.abort()
-            except (ValueError, EpisodeError, OSError) as error:
-                result.success, result.message = False, str(error)
-                self.get_logger().error(f"learn failed: {error}")
-                goal_handle.abort()
-            finally:
-                self._running_evaluator = None
-                if evaluator is not None:
-                    evaluator.close()
+            self._run_goal(goal_handle, request, result)
         finally:
             self._learning.release()
         return result
+
+    def _run_goal(self, goal_handle, request: LearnRequest, result: Learn.Result) -> None:
+        """Run (or resume) the request with feedback; the goal ends succeeded, canceled or aborted with the reason."""
+        evaluator = None
+        try:
+            sources = self._sources(request)
+            evaluator = self._running_evaluator = self._evaluator(request.evaluator)
+
+            def report(progress, stage_family: str) -> None:
+                msg = progress_message(request, progress, stage_family, self.get_clock().now().to_msg())
+                self.progress_pub.publish(msg)
+                goal_handle.publish_feedback(Learn.Feedback(progress=msg))
+
+            outcome = run_learning(request, sources, evaluator, self.config.runs_dir, report,
+                                   lambda: self._cancel.is_set() or self._stopping.is_set())
+            self._finish_goal(goal_handle, request, outcome, result)
+        except EvaluationInterrupted:
+            result.success = False
+            result.message = ("learner node stopping during a generation (its rollouts over ROS were cut); the "
+                              "checkpoint of the generation before stands; send the same goal to resume")
+            self.get_logger().info(f"learn {request.run_id}: {result.message}")
+            goal_handle.abort()
+        except (ValueError, EpisodeError, OSError) as error:
+            result.success, result.message = False, str(error)
+            self.get_logger().error(f"learn failed: {error}")
+            goal_handle.abort()
+        finally:
+            self._running_evaluator = None
+            if evaluator is not None:
+                evaluator.close()
+
+    def _finish_goal(self, goal_handle, request: LearnRequest, outcome, result: Learn.Result) -> None:
+        if outcome.skills is not None:
+            self.skills = outcome.skills
+            self._last_policies = outcome.policies_file
+        result.final_progress = progress_message(request, outcome.last_progress, request.family,
+                                                 self.get_clock().now().to_msg())
+        result.artifact_path = str(outcome.run_dir)
+        result.success = not outcome.stopped
+        why = "canceled" if goal_handle.is_cancel_requested else "learner node stopping"
+        result.message = (f"{why} after generation {outcome.generations}, checkpointed; send the same goal "
+                          "to resume" if outcome.stopped else
+                          f"run completed: {int(outcome.result.success.sum())} of {len(outcome.result.success)} "
+                          f"targets solved (success rate {outcome.result.success_rate:.0%}) after "
+                          f"{outcome.result.rollouts_used} rollouts")
+        self.get_logger().info(f"learn {request.run_id}: {result.message}")
+        if not outcome.stopped:
+            goal_handle.succeed()
+        elif goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        else:
+            goal_handle.abort()
 
     def _abort(self, goal_handle, result: Learn.Result, reason: str) -> Learn.Result:
         self.get_logger().warning(f"learn goal aborted: {reason}")

@@ -175,6 +175,67 @@ def cmd_hz(node: Node, args) -> int:
     return 0
 
 
+class _Recording:
+    """The topics a ``tbtl record`` writes to its bag, each added with a raw subscription as it appears."""
+
+    def __init__(self, node: Node, bag: BagWriter, explicit: list[str]) -> None:
+        self.node, self.bag, self.explicit = node, bag, explicit
+        self.errors: list[str] = []
+        self.matched: set[str] = set()
+
+    def wanted(self, topic: str) -> bool:
+        return topic in self.explicit if self.explicit else topic.startswith("/tbtl/") and not _is_action_topic(topic)
+
+    def add(self, topic: str, type_name: str) -> None:
+        self.bag.add_topic(topic, type_name, [i.qos_profile for i in self.node.get_publishers_info_by_topic(topic)])
+
+        def on_message(data: bytes) -> None:
+            if self.errors:
+                return
+            try:
+                self.bag.write(topic, time.time_ns(), data)
+            except BagError as error:
+                self.errors.append(str(error))
+
+        def on_matched(info) -> None:
+            if info.current_count > 0 and topic not in self.matched:
+                self.matched.add(topic)
+                print(f"matched {topic}", flush=True)  # a publisher is connected: its messages will be recorded
+
+        self.node.create_subscription(message_class(type_name), topic, on_message, _qos_for(self.node, topic, 1000),
+                                      raw=True, event_callbacks=SubscriptionEventCallbacks(matched=on_matched))
+
+    def watch(self, stop: dict, duration: float | None) -> None:
+        """Spin until stopped (or ``duration`` s), adding each wanted topic that appears on the graph."""
+        started = time.monotonic()
+        next_look = started + RECORD_DISCOVERY_PERIOD
+        while not stop["now"] and not self.errors:
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+            now = time.monotonic()
+            if now >= next_look:
+                next_look = now + RECORD_DISCOVERY_PERIOD
+                for name, types in sorted(self.node.get_topic_names_and_types()):
+                    if self.wanted(name) and name not in self.bag.counts:
+                        self.add(name, types[0])
+                        print(f"added {name} at +{now - started:.1f} s", flush=True)
+            if duration is not None and now - started >= duration:
+                break
+
+    def drain_and_close(self) -> None:
+        """What is still in flight (until 0.2 s pass without a message, at most 2 s), then the bag finalised
+        (metadata.yaml, MCAP summary)."""
+        quiet_since, drain_end = time.monotonic(), time.monotonic() + 2.0
+        while time.monotonic() - quiet_since < 0.2 and time.monotonic() < drain_end and not self.errors:
+            before = sum(self.bag.counts.values())
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+            if sum(self.bag.counts.values()) != before:
+                quiet_since = time.monotonic()
+        try:
+            self.bag.close()
+        except BagError as error:
+            self.errors.append(str(error))
+
+
 def cmd_record(node: Node, args) -> int:
     """Record to a new bag until Ctrl-C/SIGTERM (or ``--duration``). Like ``ros2 bag record -a``, the graph
     is watched while recording: a topic that appears later (its publisher still being discovered, or
@@ -182,12 +243,8 @@ def cmd_record(node: Node, args) -> int:
     publishers' profiles when it was added) goes into the bag's metadata."""
     explicit = list(args.topics)
     graph = _topic_types(node, args.wait, want=explicit or None)
-
-    def wanted(topic: str) -> bool:
-        return topic in explicit if explicit else topic.startswith("/tbtl/") and not _is_action_topic(topic)
-
     try:
-        bag = BagWriter(args.output)
+        recording = _Recording(node, BagWriter(args.output), explicit)
     except BagError as error:
         raise SystemExit(f"tbtl record: {error}") from None
     stop = {"now": False}
@@ -197,67 +254,22 @@ def cmd_record(node: Node, args) -> int:
 
     signal.signal(signal.SIGINT, request_stop)
     signal.signal(signal.SIGTERM, request_stop)
-    errors: list[str] = []
-    matched: set[str] = set()
-
-    def add(topic: str, type_name: str) -> None:
-        bag.add_topic(topic, type_name, [i.qos_profile for i in node.get_publishers_info_by_topic(topic)])
-
-        def on_message(data: bytes) -> None:
-            if errors:
-                return
-            try:
-                bag.write(topic, time.time_ns(), data)
-            except BagError as error:
-                errors.append(str(error))
-
-        def on_matched(info) -> None:
-            if info.current_count > 0 and topic not in matched:
-                matched.add(topic)
-                print(f"matched {topic}", flush=True)  # a publisher is connected: its messages will be recorded
-
-        node.create_subscription(message_class(type_name), topic, on_message, _qos_for(node, topic, 1000), raw=True,
-                                 event_callbacks=SubscriptionEventCallbacks(matched=on_matched))
-
-    topics = sorted(t for t in graph if wanted(t))
+    topics = sorted(t for t in graph if recording.wanted(t))
     for topic in topics:
-        add(topic, graph[topic])
+        recording.add(topic, graph[topic])
     waiting = [t for t in explicit if t not in graph]
     print(f"recording {', '.join(topics) or 'nothing yet'} to {args.output} (Ctrl-C to stop)", flush=True)
     if waiting or not topics:
         print(f"waiting for {', '.join(waiting) or 'the first /tbtl topic'} to appear on ROS_DOMAIN_ID "
               f"{os.environ.get('ROS_DOMAIN_ID', '0')}'s graph", flush=True)
-    started = time.monotonic()
-    next_look = started + RECORD_DISCOVERY_PERIOD
-    while not stop["now"] and not errors:
-        rclpy.spin_once(node, timeout_sec=0.05)
-        now = time.monotonic()
-        if now >= next_look:
-            next_look = now + RECORD_DISCOVERY_PERIOD
-            for name, types in sorted(node.get_topic_names_and_types()):
-                if wanted(name) and name not in bag.counts:
-                    add(name, types[0])
-                    print(f"added {name} at +{now - started:.1f} s", flush=True)
-        if args.duration is not None and now - started >= args.duration:
-            break
-    # Drain what is still in flight (until 0.2 s pass without a message, at most 2 s), then finalise the
-    # bag (metadata.yaml, MCAP summary).
-    quiet_since, drain_end = time.monotonic(), time.monotonic() + 2.0
-    while time.monotonic() - quiet_since < 0.2 and time.monotonic() < drain_end and not errors:
-        before = sum(bag.counts.values())
-        rclpy.spin_once(node, timeout_sec=0.05)
-        if sum(bag.counts.values()) != before:
-            quiet_since = time.monotonic()
-    try:
-        bag.close()
-    except BagError as error:
-        errors.append(str(error))
-    counts = ", ".join(f"{t}: {n}" for t, n in bag.counts.items())
-    if errors:
-        print(f"tbtl record: {errors[0]}", file=sys.stderr)
+    recording.watch(stop, args.duration)
+    recording.drain_and_close()
+    if recording.errors:
+        print(f"tbtl record: {recording.errors[0]}", file=sys.stderr)
         return 1
+    counts = ", ".join(f"{t}: {n}" for t, n in recording.bag.counts.items())
     print(f"wrote {args.output} ({counts or 'no topics'})", flush=True)
-    if never := [t for t in explicit if t not in bag.counts]:
+    if never := [t for t in explicit if t not in recording.bag.counts]:
         print(f"tbtl record: never appeared on the graph: {', '.join(never)}", file=sys.stderr)
     return 0
 

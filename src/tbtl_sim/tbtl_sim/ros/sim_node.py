@@ -328,7 +328,10 @@ class SimNode(Node):
                 goal_handle.publish_feedback(feedback)
             if self.config.marker_every and recorder.tick % self.config.marker_every == 0:
                 self._publish_markers()
-        # The state after the last tick, then the score.
+        return self._end_episode(goal_handle, result, recorder, fault, late)
+
+    def _end_episode(self, goal_handle, result: RunEpisode.Result, recorder, fault: str, late: int) -> RunEpisode.Result:
+        """The state after the last tick, then the score; the goal ends by how the episode did."""
         self._publish_tick(recorder.tick, recorder.times[recorder.tick], in_episode=False)
         episode = recorder.finish(fault)
         result.result = to_result_message(episode.result, stamp(self._now_ns()))
