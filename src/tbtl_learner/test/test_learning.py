@@ -808,3 +808,35 @@ def test_a_run_whose_balls_stop_at_the_catch_time_learns_the_same_and_reports_th
     keep = _ToEndEvaluator(force=False)
     new_run("direct", targets, sources, **config, keep_in=1.0).run(keep)
     assert keep.lazy_jobs == 0 and keep.jobs == 60
+
+
+def test_two_offers_that_improve_on_a_task_in_turn_restart_its_search_twice():
+    """share_solved: the incumbents of solved tasks 0 and 1 are offered to task 2 in that order, and each does
+    better there than what task 2 had when it was scored: each restarts task 2's W search (two new ES in that
+    generation; the shared order of the run's ES seeds depends on it), the last from the better offer."""
+    sources = imitation_sources("reach", 4)
+    targets = target_variants("reach", 3)
+    goal = default_weights()
+
+    def shifted(units: float) -> np.ndarray:
+        w = goal.copy()
+        w[:26] += units * RBF_PD.row_scales[:26]  # squared distance 52 units^2 in search units
+        return w
+
+    goals = {targets[0].parameters: shifted(0.8), targets[1].parameters: shifted(0.6), targets[2].parameters: goal}
+
+    class Evaluator:
+        def evaluate(self, jobs):
+            costs = [float((((j.weights - goals[j.variant.parameters]) / RBF_PD.row_scales) ** 2).sum()) for j in jobs]
+            return [dataclasses.replace(r, cost=c, success=c < 10.0)
+                    for r, c in zip(_DistanceEvaluator(goal).evaluate(jobs), costs)]
+
+    run = shaped(targets, sources, np.array([shifted(0.8), shifted(0.6), shifted(1.0)]), budget=300, seed=0,
+                 s_init="given", sigma_w=0.01, share_solved=True)
+    evaluator = Evaluator()
+    run.step(evaluator)  # the given starts: tasks 0 and 1 solved, task 2 at 52
+    made = run.method.searches.factory.count
+    run.step(evaluator)
+    assert run.method.searches.factory.count == made + 2  # one restart per improving offer
+    assert np.array_equal(run.method.searches.reference[2], shifted(0.6))
+    assert run.incumbents.cost[2] == pytest.approx(52 * 0.6**2)

@@ -69,6 +69,7 @@ class Rollout:
     fitness: float  # what a search ranks it by: J (+ keep-in term) + gain-repair excess + L2 on the weights
     cost: float | None  # the paper's J; None if the rollout failed (a fault, a NaN cost)
     task_cost: float  # the catch term of J
+    is_incumbent: bool = False  # right after it was scored, this policy was its task's incumbent
 
 
 @dataclass(frozen=True)

@@ -189,7 +189,8 @@ class LearningRun:
             extra = keep_in_term(self.targets[c.task].spec, self.config.keep_in, result)
             j, objective = self.incumbents.record(c.task, w, result, extra)
             fitness = objective + excess + pc.weight_penalty(w, self.config.weight_decay)
-            rollouts.append(Rollout(c, w, fitness, j, float(result.task_cost) if j is not None else float("inf")))
+            rollouts.append(Rollout(c, w, fitness, j, float(result.task_cost) if j is not None else float("inf"),
+                                    self.incumbents.weights[c.task] is w))
         return rollouts
 
     def _account(self, costs: list[float | None]) -> float:

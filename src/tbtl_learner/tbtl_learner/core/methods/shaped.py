@@ -101,9 +101,9 @@ class Shaped(Method):
             return
         if complete:
             self._asked.tell(rollouts)
-        # an offer won if it is its task's incumbent now; with settle a task solved in this generation searches on
-        won = [r.candidate.task for r in rollouts
-               if r.candidate.point is None and state.incumbent_weights[r.candidate.task] is r.weights]
+        # each offer that was its task's incumbent once scored (two offers that improve on each other in turn: two
+        # restarts); with settle a task solved in this generation searches on
+        won = [r.candidate.task for r in rollouts if r.candidate.point is None and r.is_incumbent]
         if self.config.settle:
             won += [int(t) for t in np.flatnonzero(state.incumbent_success & ~self._was_solved)
                     if t not in won and (not self.in_stage or t in self.own)]
