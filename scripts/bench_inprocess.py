@@ -237,7 +237,8 @@ def run_on_tree(tree: Path, jobs_path: Path, out_path: Path) -> float:
 def pool_rate(workers: int, jobs: list[RolloutJob], engine: str = "sequential") -> float:
     evaluator = ProcessPoolEvaluator(workers, engine=engine)
     try:
-        evaluator.evaluate(jobs)  # workers started, every scene built
+        evaluator.prepare(sorted({j.variant for j in jobs}, key=lambda v: v.parameters))  # every scene, every worker
+        evaluator.evaluate(jobs)  # workers warm
         start = time.perf_counter()
         evaluator.evaluate(jobs)
         return len(jobs) / (time.perf_counter() - start)

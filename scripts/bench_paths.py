@@ -56,6 +56,9 @@ class MapRuns:
     def __init__(self, workers: int) -> None:
         self.pool, self.workers = ProcessPoolEvaluator(workers), workers
 
+    def prepare(self, variants):
+        return self.pool.prepare(variants)
+
     def evaluate(self, jobs):
         size = max(1, -(-len(jobs) // (4 * self.workers)))
         calls = [(jobs[i:i + size],) for i in range(0, len(jobs), size)]
@@ -121,7 +124,9 @@ def shipped_bytes(path: str, results) -> float:
 def rate(path: str, workers: int, jobs: list[RolloutJob], domain: int) -> tuple[float, float, list]:
     evaluator = make_path(path, workers, domain)
     try:
-        evaluator.evaluate(jobs)  # workers started, every scene built
+        if hasattr(evaluator, "prepare"):  # every scene built in every worker, so no timed chunk builds one
+            evaluator.prepare(sorted({j.variant for j in jobs}, key=lambda v: v.parameters))
+        evaluator.evaluate(jobs)  # and warm
         began = time.perf_counter()
         results = evaluator.evaluate(jobs)
         return len(jobs) / (time.perf_counter() - began), shipped_bytes(path, results), results

@@ -1,5 +1,5 @@
 """The benchmark's baseline on another checkout: scripts/baseline_rollouts.py run through bench_inprocess's
-run_on_tree, here on this very tree (whose run_episode takes the float loop: the same bits as issue 13's path)."""
+run_on_tree, here on this very tree (whose run_episode takes the float loop: the same bits as the baseline's path)."""
 
 import sys
 from pathlib import Path

@@ -22,8 +22,8 @@ def test_bringup_runs_an_episode_over_ros_and_stops_cleanly(tmp_path):
     params = (ROOT / "src" / "tbtl_bringup" / "config" / "tbtl.yaml").read_text()
     params = params.replace("family: bic", "family: reach").replace("episodes_on_start: 3", "episodes_on_start: 1")
     (tmp_path / "params.yaml").write_text(params)
-    # 40 s: on a loaded machine the learner node took 14 s to come up (2026-12-18), and 12 s ended the
-    # bring-up before its start-up episode
+    # 40 s: on a loaded machine the learner node took 14 s to come up, and 12 s ended the bring-up before its
+    # start-up episode
     proc = subprocess.run(["bash", str(ROOT / "scripts" / "bringup.sh"), str(tmp_path / "params.yaml"),
                            "--duration", "40"], env=ros_env(new_domain_id()), capture_output=True, text=True,
                           timeout=180)

@@ -31,7 +31,7 @@ from tbtl_sim.ros.messages import stamp_ns
 
 pytestmark = pytest.mark.ros
 # Best effort, as the sim publishes states, with a queue for a whole episode instead of the sensor-data depth of 5
-# (a probe that looked for one tick's state missed it in a fresh clone's run, 2026-12-18; best effort may still drop)
+# (a probe that looked for one tick's state missed it in a fresh clone's run; best effort may still drop)
 EPISODE_QUEUE = QoSProfile(depth=2000, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
@@ -194,7 +194,7 @@ def test_the_unchanged_policy_node_drives_the_articulated_arm(tmp_path):
     commander = EpisodeCommander(context=context, node_name="arm_commander")
     node = rclpy.create_node("joint_probe", context=context)
     joints = []
-    # A fresh clone run beside a study (2026-12-18) got fewer than 600 within 10 s: the probe had not matched the
+    # A fresh clone run beside a study got fewer than 600 within 10 s: the probe had not matched the
     # publisher yet when the episode began, so it now waits for an idle state first.
     node.create_subscription(JointState, "/tbtl/joint_states", joints.append, EPISODE_QUEUE)
     executor = SingleThreadedExecutor(context=context)
@@ -286,7 +286,7 @@ def test_policy_killed_mid_episode_the_watchdog_brakes_and_reports(tmp_path):
         assert "policy not responding" in result.fault and "braked to rest" in result.fault
         assert result.command_timeouts >= 3 and result.ticks < 600
         # It was moving when the policy died: the first state from tick 40 on, which came before the kill (a best-effort
-        # state can be lost: a fresh clone's run had no tick 40 itself, 2026-12-18)
+        # state can be lost: a fresh clone's run had no tick 40 itself)
         moving = min((s for s in states if s.in_episode and s.tick >= 40), key=lambda s: s.tick)
         assert np.abs(moving.velocity).max() > 0.1
         wait_until(lambda: states and not states[-1].in_episode, 10.0, "an idle state")

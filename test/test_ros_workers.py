@@ -39,11 +39,8 @@ def test_two_worker_pairs_share_a_population_and_give_the_in_process_results(tmp
         if evaluator is not None:
             evaluator.close()
         rclpy.try_shutdown(context=context)
-        # children.sh gives the nodes up to 30 s in all (a node's own teardown bound is 15 s: lifecycle.TEARDOWN_LIMIT);
-        # a shorter wait here SIGKILLed the script during a node's rare bounded teardown hang (-9, 2026-12-18). It
-        # was SIGKILLed at 40 s again once (2026-12-22, the log silent after the nodes' "ready": no node printed a
-        # teardown timeout or stacks; cause not found). children.sh then gave each node its own 30 s one after the
-        # other, which could exceed 40 s; now one deadline, and the log says how long its stop took.
+        # children.sh gives the nodes one deadline of 30 s in all (a node's own teardown bound is 15 s:
+        # lifecycle.TEARDOWN_LIMIT), and its log says how long the stop took; 40 s leaves it that margin.
         code = workers.stop(timeout=40.0)
     log = workers.log_path.read_text()
     assert code == 0, log

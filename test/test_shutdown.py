@@ -265,7 +265,7 @@ def test_a_node_whose_teardown_hangs_exits_by_itself_with_its_stacks():
 def test_a_script_that_has_to_be_killed_leaves_none_of_its_programs_running(tmp_path):
     """NodeProcess(own_group=True), what the tests' node_process starts: a script that ignores SIGINT is SIGKILLed
     after the timeout, and so is what it started (killed by its process group), which would otherwise live on
-    as an orphan (seen 2026-12-18: a SIGKILLed ros_workers.sh left its sim and policy nodes running)."""
+    as an orphan (a SIGKILLed ros_workers.sh left its sim and policy nodes running)."""
     script = "trap '' INT; sleep 300 & echo child $!; wait"
     proc = node_process(["bash", "-c", script], new_domain_id(), tmp_path, "stubborn")
     wait_until(lambda: "child" in proc.log(), 10.0, "the script to start its child")

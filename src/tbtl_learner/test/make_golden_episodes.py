@@ -7,7 +7,7 @@ two source variants (balls caught, thrown into baskets, cups touched), a gentle 
 two violent ones. (The reference for the current file: the code after the speed-ups, checked equal
 to the code before them on 120 random ball-in-cup episodes and on the ball-in-cup imitation search;
 the task changes to throw and cast came after. Its results were re-recorded, on the same inputs, with
-``--rerecord`` on 2026-12-22, when the RBF basis's exp became the C library's (``network.libm_exp``):
+``--rerecord`` when the RBF basis's exp became the C library's (``network.libm_exp``):
 numpy has an exp kernel of its own for AVX-512, the earlier results were recorded on machines with it,
 and on a machine without it (AVX2) today's code gave them only to within 3e-11 relative, with the same
 successes; there numpy's exp is the C library's, so the re-recorded results are those of before.)

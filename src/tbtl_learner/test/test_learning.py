@@ -61,6 +61,26 @@ def test_pool_runs_whole_runs_in_its_workers_with_the_in_process_results(pool):
         assert np.array_equal(result.weights, alone.weights)
 
 
+def test_prepare_builds_every_scene_in_every_worker_so_that_no_generation_builds_one():
+    """A worker builds a scene on its first episode of it, and the pool hands chunks to whichever worker is free:
+    without prepare a generation's time depends on which worker drew which chunk (the pool's 1 -> 2 worker scaling
+    read 0.85x or 2x by that draw). After prepare every worker holds every scene, and a generation over those
+    variants builds none in any worker, however its chunks fall."""
+    variants = target_variants("bic", 3) + target_variants("cast", 2)
+    pool = ProcessPoolEvaluator(2)
+    try:
+        built = pool.prepare(variants)
+        assert len(built) == 2 and set(built.values()) == {5}  # two workers, each holding the 5 scenes
+        jobs = [RolloutJob(v, default_weights() + 0.01 * k) for k in range(4) for v in variants]
+        pool.evaluate(jobs)
+        assert pool.prepare(variants) == built  # the generation built nothing new in either worker
+    finally:
+        pool.close()
+    local = InProcessEvaluator()
+    assert list(local.prepare(variants[:2]).values()) == [2]
+    local.close()
+
+
 def test_gain_repair_keeps_pd_gains_stable():
     w = default_weights()
     w[26, 0], w[27, 1] = -50.0, 1e4

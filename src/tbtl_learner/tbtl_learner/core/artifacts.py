@@ -118,7 +118,7 @@ def load_contextual(path: str | Path) -> ContextualWeights:
         raise ValueError(f"{path}: 'parameters' (P x n) and 'search_weights' (P x m) must be finite and match")
     if metadata.get("regression") not in REGRESSIONS:
         raise ValueError(f"{path}: unknown regression {metadata.get('regression')!r}")
-    neighbours = arrays.get("neighbours")  # absent before fine-tuning took several starts (2026-12-18)
+    neighbours = arrays.get("neighbours")  # absent in files written before fine-tuning took several starts
     if neighbours is not None and (neighbours.ndim != 3 or neighbours.shape[1:] != y.shape or not np.array_equal(
             neighbours[0], y) or not np.isfinite(neighbours).all()):
         raise ValueError(f"{path}: 'neighbours' must be finite S x P x m policy sets, 'search_weights' the first")

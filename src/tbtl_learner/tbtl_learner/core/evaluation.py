@@ -103,6 +103,13 @@ class JobRunner:
                 results[i] = episode.result
         return results
 
+    def prepare(self, variants: Sequence[TaskVariant]) -> int:
+        """Build the sequential world's scene of each variant now (a scene is built on its first episode, about
+        40 ms for a ball scene; later episodes restore it); the count of scenes built."""
+        for variant in variants:
+            self.rollout.world.reset(variant.scene())
+        return self.rollout.world.built_scenes
+
     def close(self) -> None:
         self.rollout.close()
         if self.batched is not None:
@@ -123,6 +130,10 @@ class InProcessEvaluator:
     def evaluate(self, jobs: Sequence[RolloutJob]) -> list[EpisodeResult]:
         return self.runner.run(jobs)
 
+    def prepare(self, variants: Sequence[TaskVariant]) -> dict[int, int]:
+        """Build every variant's scene now; {this process's pid: scenes it holds}."""
+        return {os.getpid(): self.runner.prepare(variants)}
+
     def interrupt(self) -> None:
         """Nothing: the batch runs to its end in this process (a generation lasts seconds)."""
 
@@ -130,8 +141,10 @@ class InProcessEvaluator:
         self.runner.close()
 
 
-def _init_worker(parent: int, config: PhysicsConfig | None, duration: float, engine: str, batch_size: int) -> None:
-    global _WORKER_RUNNER
+def _init_worker(parent: int, barrier, config: PhysicsConfig | None, duration: float, engine: str,
+                 batch_size: int) -> None:
+    global _WORKER_RUNNER, _WORKER_BARRIER
+    _WORKER_BARRIER = barrier
     # Ctrl-C reaches the whole process group: the parent alone takes it and stops the workers (close), which
     # would otherwise each print a KeyboardInterrupt's traceback
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -154,6 +167,14 @@ def _run_jobs(jobs: list[RolloutJob]) -> list[EpisodeResult]:
     return _WORKER_RUNNER.run(jobs)
 
 
+def _prepare_worker(variants: list[TaskVariant]) -> tuple[int, int]:
+    """In a worker: build the scenes, then wait for every other worker at the barrier (so each of the pool's
+    prepare tasks runs in a worker of its own); (this worker's pid, the scenes it holds)."""
+    count = _WORKER_RUNNER.prepare(variants)
+    _WORKER_BARRIER.wait()
+    return os.getpid(), count
+
+
 class _WorkerEvaluator:
     """A pool worker's own world as the evaluator of a whole run in that worker (``ProcessPoolEvaluator.map_runs``)."""
 
@@ -174,6 +195,7 @@ def _run_whole(call: tuple) -> tuple:
 
 
 _WORKER_RUNNER: JobRunner | None = None
+_WORKER_BARRIER = None  # the pool's barrier: one prepare task per worker
 
 
 WORKER_THREAD_LIMITS = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
@@ -203,8 +225,8 @@ class ProcessPoolEvaluator:
         # The workers must see the thread limits before they import numpy, i.e. in the environment
         # they are spawned with; the parent's environment is restored at once.
         with _environment(WORKER_THREAD_LIMITS):
-            self.pool = context.Pool(self.workers, initializer=_init_worker,
-                                     initargs=(os.getpid(), config, duration, engine, batch_size))
+            self.pool = context.Pool(self.workers, initializer=_init_worker, initargs=(
+                os.getpid(), context.Barrier(self.workers), config, duration, engine, batch_size))
 
     @property
     def description(self) -> str:
@@ -217,6 +239,13 @@ class ProcessPoolEvaluator:
         size = max(1, -(-len(jobs) // pieces))
         chunks = [jobs[i:i + size] for i in range(0, len(jobs), size)]
         return [result for chunk in self.pool.map(_run_jobs, chunks, chunksize=1) for result in chunk]
+
+    def prepare(self, variants: Sequence[TaskVariant]) -> dict[int, int]:
+        """Build every variant's scene in every worker now; {worker pid: scenes it holds}. A worker builds a
+        scene on the first episode of it that it runs (about 40 ms for a ball scene, four times a restored one's
+        episode), and the pool hands each chunk to whichever worker is free, so until every worker has met every
+        variant a generation's time depends on which worker drew which chunk."""
+        return dict(self.pool.map(_prepare_worker, [list(variants)] * self.workers, chunksize=1))
 
     def map_runs(self, function, calls: Sequence[tuple]):
         """Independent whole runs, one per worker at a time: ``function(evaluator, *args)`` for each ``args`` in

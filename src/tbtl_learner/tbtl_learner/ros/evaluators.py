@@ -1,4 +1,4 @@
-"""The evaluator factory: the one place that knows every evaluator (STYLE 13: not the interface module).
+"""The evaluator factory: the one place that knows every evaluator (not the interface module: imports point down).
 
 It sits with the ROS adapters, above the core and beside the engines, because the learner node needs it;
 it imports no rclpy (nor ray) unless that evaluator is asked for.

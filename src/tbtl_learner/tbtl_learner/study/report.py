@@ -449,7 +449,7 @@ def library_row(target: str, study: dict, transfer: dict) -> str | None:
 
 
 def _fine_tune_starts(study: dict) -> str:
-    """How the contextual study's fine-tuning started (its starts per task; 1 before 2026-12-18)."""
+    """How the contextual study's fine-tuning started (its starts per task; 1 in files that do not say)."""
     count = study.get("fine_tune_starts", 1)
     if count == 1:
         return "W(c) (its first generation is the zero-shot rollouts)"
@@ -494,7 +494,7 @@ def contextual_section(folder: Path) -> list[str]:
     budget = study["budget"]
     families = study["families"]
     n = len(next(iter(families.values()))["held_out"])
-    # counts by rollout since 2026-12-18; before, only at generation ends
+    # counted by rollout where the file has it, else only at generation ends
     by_rollout = all("first_90_at_rollout" in g[m] for f in families.values() for g in f["groups"]
                      for m in ("contextual", "tensor"))
     counted = ("counted by rollout (a generation's rollouts taken in turn over the tasks) and, in brackets, at "

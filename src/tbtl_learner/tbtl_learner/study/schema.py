@@ -41,7 +41,7 @@ METHODS = {
     "fcnn": ("matrix", "fcnn", {}),
 }
 PAPER_METHODS = ("scratch", "direct", "matrix", "tensor")
-# The transfer study's; catch runs tensor_keep; shaped (ours, issue 14) joined once tuned on seeds 0-1.
+# The transfer study's methods (the catch study runs tensor_keep).
 TRANSFER_METHODS = tuple(m for m in METHODS if m != "tensor_keep")
 OURS = ("tensor_best", "tensor_wide", "tensor_keep", "shaped")
 COMPETITORS = ("ella", "rbf_ella", "fcnn")
@@ -54,8 +54,8 @@ class Scale:
     name: str = "full"
     targets: int = 4  # target variants per run
     budget: int = 1500  # rollouts per run (all targets together), spent exactly by every method
-    # Seeds 0 and 1 (target variants 0-7) tuned the methods in earlier studies (sigma_l of Tensor-wide,
-    # the task constants of TASK_NOTES.md); the study holds them out and runs on seeds 2-6 (targets 8-27).
+    # The tuning seeds 0, 1 and 7-11 (target variants 0-7 and 28-47) tuned the methods (results/tuning); the study
+    # holds them out and runs on seeds 2-6 (targets 8-27).
     seeds: tuple[int, ...] = (2, 3, 4, 5, 6)
     sources: int = 16  # source variants per family
     refine_budget: int = 6000  # rollouts of constructive MTL refining each family's sources (Sec. 3.3)

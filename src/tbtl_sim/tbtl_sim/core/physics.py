@@ -255,6 +255,11 @@ class ArmWorld:
         self.close()
 
     @property
+    def built_scenes(self) -> int:
+        """How many scenes this world holds built (each in its own client)."""
+        return len(self._built_scenes)
+
+    @property
     def _client(self) -> int | None:
         return None if self._built is None else self._built.client
 
