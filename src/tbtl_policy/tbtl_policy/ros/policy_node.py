@@ -12,8 +12,10 @@ wall time (a real arm, or the realtime simulator) a rate thread marks a tick as 
 ``1 / control_rate`` s on the monotonic clock (it sleeps until shortly before the tick and spins
 the last ``spin_margin`` s, which keeps the period jitter to tens of microseconds; the node logs
 its period statistics when it stops) and the command for a due tick is computed from the newest
-state no older than half a period. The policy's time
-input is ``ArmState.episode_time``.
+state that arrived at most ``max_state_age`` s before the tick, by this node's clock: a state is judged by
+how old it is when it arrives, never by comparing its stamp with this node's clock, so a driver on another
+machine whose clock is offset by any amount is answered as one on this machine (the command still carries
+the state's own stamp). The policy's time input is ``ArmState.episode_time``.
 
 Executor (parameter ``executor``): rclpy's EventsExecutor by default, spun by the node's main thread
 (:mod:`tbtl_policy.ros.lifecycle`), or the SingleThreadedExecutor; ``scripts/bench_ros.py``
@@ -67,6 +69,7 @@ class PolicyNodeConfig:
     weights: np.ndarray | None  # W (28 x 2) from weights_file, or None
     spin_margin: float  # s
     executor: str = "events"  # EXECUTORS
+    max_state_age: float = 0.0125  # s, wall clock: the newest state is answered if it arrived within this
 
     @property
     def control_period(self) -> float:
@@ -84,7 +87,11 @@ def policy_config(values: dict) -> PolicyNodeConfig:
     weights = None
     if values["weights_file"]:
         weights = load_weights_file(values["weights_file"], int(values["weights_index"]))
-    return PolicyNodeConfig(rate, float(values["max_acceleration"]), weights, float(values["spin_margin"]), executor)
+    age = float(values["max_state_age"])
+    if not (0.0 < age <= 1.0):
+        raise ValueError(f"max_state_age must be in (0, 1] s, got {age}")
+    return PolicyNodeConfig(rate, float(values["max_acceleration"]), weights, float(values["spin_margin"]), executor,
+                            age)
 
 
 EXECUTORS = ("events", "single_threaded")  # rclpy's EventsExecutor (experimental) | SingleThreadedExecutor
@@ -100,6 +107,10 @@ PARAMETERS = {
         type=ParameterType.PARAMETER_STRING)),
     "spin_margin": _double("s, wall clock: how long before a tick the rate thread stops sleeping and spins",
                            0.0005, 0.0, 0.01),
+    "max_state_age": _double("s, wall clock: a tick is answered from the newest state if it arrived at most this long "
+                             "before the tick, by this node's clock (its stamp may come from any clock); default 1.5 "
+                             "periods at 120 Hz, so a driver publishing at the control rate is answered every tick",
+                             0.0125, 1e-4, 1.0),
     "executor": ("events", ParameterDescriptor(
         description="the rclpy executor: events (EventsExecutor, spun by the main thread; the faster lockstep and "
                     "the steadier rate loop, scripts/bench_ros.py) or single_threaded (SingleThreadedExecutor)",
@@ -142,12 +153,13 @@ class PolicyNode(Node):
         self.control_rate = self.config.control_rate
         self.control_period = self.config.control_period
         self.max_acceleration = self.config.max_acceleration
-        self._period_ns = int(round(1e9 / self.control_rate))
         self._lock = threading.Lock()
         self.policy: RbfPdPolicy | None = None
         if self.config.weights is not None:
             self.policy = RbfPdPolicy(self.config.weights, self.control_period)
         self._state: ArmState | None = None
+        self._state_arrived_ns = 0  # this node's clock when the newest state arrived (wall clock)
+        self._max_age_ns = int(round(self.config.max_state_age * 1e9))
         self._due_ns: int | None = None
         self._answered_ns = -1
         self.commands_published = 0
@@ -196,8 +208,9 @@ class PolicyNode(Node):
         return response
 
     def _on_state(self, msg: ArmState) -> None:
+        arrived = self.get_clock().now().nanoseconds
         with self._lock:
-            self._state = msg
+            self._state, self._state_arrived_ns = msg, arrived
             if self._rate_thread is None:  # sim time: every new tick's state is due when it arrives
                 self._due_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         self._answer()
@@ -250,7 +263,8 @@ class PolicyNode(Node):
             if state is None or due is None or policy is None or not state.in_episode:
                 return
             state_ns = state.header.stamp.sec * 1_000_000_000 + state.header.stamp.nanosec
-            if state_ns == self._answered_ns or state_ns < due - self._period_ns // 2:
+            stale = self._rate_thread is not None and self._state_arrived_ns < due - self._max_age_ns
+            if state_ns == self._answered_ns or stale:  # answered already, or (wall clock) too old on arrival
                 return
             self._answered_ns = state_ns
             self._due_ns = None

@@ -1,0 +1,72 @@
+"""The policy node on the wall clock answers a driver whose clock is off: a state is judged by how old it is when it
+arrives (by the node's own clock), not by its stamp."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import AccelStamped
+from rclpy.duration import Duration
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from ros_support import command, new_domain_id, node_process, spinning_node, wait_until
+
+from tbtl_learner.ros.commander import call_service, init_context
+from tbtl_msgs.msg import ArmState, PolicyWeights
+from tbtl_msgs.srv import SetPolicy
+from tbtl_policy.core.network import weights_to_message_fields
+
+pytestmark = pytest.mark.ros
+DT = 1.0 / 120.0
+RELIABLE = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def test_states_stamped_by_a_clock_two_seconds_off_are_answered_every_tick_with_their_own_stamps(tmp_path):
+    """A driver on another machine: its states are stamped by its clock, 2 s behind or 2 s ahead of the node's. At the
+    control rate, 120 states of each are answered (each command carrying its state's stamp), as those of a driver on
+    the node's own clock; a state that then stops coming is answered once, not again from an old stamp. Judged by
+    stamp against the node's clock (the state's stamp at most half a period before the tick), the states 2 s behind
+    got no command at all."""
+    domain = new_domain_id()
+    code = None
+    policy = node_process([*command("policy_node", "tbtl_policy.ros.policy_node"), "--ros-args", "-r", "__ns:=/wall"],
+                          domain, tmp_path, "wall_policy")
+    context = init_context(domain)
+    try:
+        with spinning_node("clock_driver", context) as node:
+            commands: list[AccelStamped] = []
+            node.create_subscription(AccelStamped, "/wall/ee_accel_cmd", commands.append, RELIABLE)
+            set_policy = node.create_client(SetPolicy, "/wall/set_policy")
+            assert set_policy.wait_for_service(timeout_sec=30.0)
+            w = np.zeros((28, 2))
+            w[26], w[27] = 400.0, 40.0
+            assert call_service(set_policy, SetPolicy.Request(weights=PolicyWeights(**weights_to_message_fields(w, DT))),
+                                10.0).success
+            states = node.create_publisher(ArmState, "/wall/arm_state", qos_profile_sensor_data)
+            wait_until(lambda: states.get_subscription_count() > 0, 20.0, "the policy's state subscription")
+            answered = {}
+            for offset in (-2.0, 2.0, 0.0):
+                stamps = set()
+                for k in range(120):
+                    state = ArmState(in_episode=True, tick=k, episode_time=k * DT, position=[0.01, 0.0],
+                                     velocity=[0.0, 0.0])
+                    state.header.stamp = (node.get_clock().now() + Duration(seconds=offset)).to_msg()
+                    stamps.add((state.header.stamp.sec, state.header.stamp.nanosec))
+                    states.publish(state)
+                    time.sleep(DT)
+                time.sleep(0.3)
+                got = [(c.header.stamp.sec, c.header.stamp.nanosec) for c in commands]
+                answered[offset] = len(stamps & set(got))
+                assert len(got) == len(set(got)), "a state was answered twice"
+                commands.clear()
+            assert answered[-2.0] >= 100 and answered[2.0] >= 100, answered  # at least 100 of 120 ticks
+            assert abs(answered[-2.0] - answered[0.0]) <= 12 and abs(answered[2.0] - answered[0.0]) <= 12, answered
+            time.sleep(0.5)
+            assert commands == [], "a state that stopped coming was answered again"
+    finally:
+        from rclpy import try_shutdown
+
+        try_shutdown(context=context)
+        code = policy.stop()
+    assert code == 0, policy.log()
