@@ -60,6 +60,7 @@ def test_states_stamped_by_a_clock_two_seconds_off_are_answered_every_tick_with_
                 answered[offset] = len(stamps & set(got))
                 assert len(got) == len(set(got)), "a state was answered twice"
                 commands.clear()
+            print(f"answered of 120 states, by clock offset: {answered}")
             assert answered[-2.0] >= 100 and answered[2.0] >= 100, answered  # at least 100 of 120 ticks
             assert abs(answered[-2.0] - answered[0.0]) <= 12 and abs(answered[2.0] - answered[0.0]) <= 12, answered
             time.sleep(0.5)
