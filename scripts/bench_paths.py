@@ -9,7 +9,7 @@ perturbations of an imitation policy on the family's target variants (balls to t
 is the second of two evaluations of the jobs (the first builds every worker's scenes); "shipped" is the pickled
 size of what the path returns per episode (ROS: the serialised EpisodeResult message of the action result).
 
-    python scripts/bench_paths.py [--jobs 96] [--ros-jobs 12] [--families reach throw bic cast]
+    python scripts/bench_paths.py [--jobs 400] [--ros-jobs 12] [--families reach throw bic cast]
                                   [--paths inprocess pool-sequential pool-batched map_runs ray ros]
 """
 
@@ -113,12 +113,12 @@ def shipped_bytes(path: str, results) -> float:
     """What the path returns per episode: pickled results, or (ROS) the serialised result messages."""
     if path != "ros":
         return len(pickle.dumps(list(results), protocol=pickle.HIGHEST_PROTOCOL)) / len(results)
+    from builtin_interfaces.msg import Time
     from rclpy.serialization import serialize_message
 
     from tbtl_sim.ros.messages import to_result_message
 
-    stamp = to_result_message(results[0], None).header.stamp
-    return float(np.mean([len(serialize_message(to_result_message(r, stamp))) for r in results]))
+    return float(np.mean([len(serialize_message(to_result_message(r, Time()))) for r in results]))
 
 
 def rate(path: str, workers: int, jobs: list[RolloutJob], domain: int) -> tuple[float, float, list]:
@@ -136,7 +136,7 @@ def rate(path: str, workers: int, jobs: list[RolloutJob], domain: int) -> tuple[
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--jobs", type=int, default=96, help="jobs per family (every path but ROS)")
+    parser.add_argument("--jobs", type=int, default=400, help="jobs per family (every path but ROS)")
     parser.add_argument("--ros-jobs", type=int, default=12, help="jobs per family over ROS (lockstep: slow)")
     parser.add_argument("--families", nargs="+", choices=FAMILIES, default=list(FAMILIES))
     parser.add_argument("--paths", nargs="+", choices=PATHS, default=list(PATHS))
@@ -149,9 +149,13 @@ def main() -> None:
     domain = 90
     for family in args.families:
         base = imitation_policy(source_variants(family)[0], rollout.world, 0)
+        jobs_of = {n: family_jobs(family, base, n) for n in {args.jobs, args.ros_jobs}}
+        local = InProcessEvaluator(engine="sequential")  # the reference J (a scene per variant: closed after)
+        references = {n: [r.cost for r in local.evaluate(jobs)] for n, jobs in jobs_of.items()}
+        local.close()
         for path in args.paths:
-            jobs = family_jobs(family, base, args.ros_jobs if path == "ros" else args.jobs)
-            reference = [r.cost for r in InProcessEvaluator(engine="sequential").evaluate(jobs)]
+            count = args.ros_jobs if path == "ros" else args.jobs
+            jobs, reference = jobs_of[count], references[count]
             counts = (1,) if path == "inprocess" else (1, 2)
             measured = []
             for workers in counts:
