@@ -3,8 +3,9 @@
 For every family: its contextual weights W(c) are fitted to the study's sources (the 16 policies of
 its source variants, as imitation policies and as refined by RL; :mod:`tbtl_learner.core.contextual`,
 the policy set and the regression chosen by its selection rule on the sources alone). The held-out
-variants are target variants no other experiment uses (variants 28 .. 28 + N - 1 of the family's 50;
-tuning used 0-7, the full scale 8-27). Zero-shot: each held-out variant's W(c) rolled out once.
+variants are target variants 28 .. 28 + N - 1 of the family's 50: the transfer study's seeds (variants 8-27)
+do not use them and the contextual fine-tuning was tuned on 0-27, but the transfer tuning records' seeds 7-11 ran
+on variants 28-47. Zero-shot: each held-out variant's W(c) rolled out once.
 Fine-tuning, in groups of ``scale.targets`` variants, each group with the study's budget: Shaped's W
 search (ours, ``tensor_share`` 0) from ``FINE_TUNE_STARTS`` starts per task (``s_init="given"``: the zero-shot
 policy W(c) first, whose rollouts are the first generation, then, in rounds of one rollout per task that still
@@ -37,7 +38,7 @@ from tbtl_sim.core.families import FAMILIES
 from tbtl_sim.core.tasks import source_variants, target_variants
 
 CONTEXTUAL_FILE = "contextual.json"
-HELD_OUT_FIRST = 28  # the first target variant no other experiment uses
+HELD_OUT_FIRST = 28  # the first held-out variant: past the transfer study's (8-27) and the fine-tuning's tuning (0-27)
 FINE_TUNE = "shaped"  # the zero-shot policies are fine-tuned by Shaped's W search (no Tensor stage: a W start)
 # focus_unsolved: tuned on target variants 0-27 of BIC and casting (results/tuning/contextual_focus_unsolved)
 # share_solved off: the fine-tuning was measured (results/study/contextual.json) and tuned without it (and tried
