@@ -114,6 +114,7 @@ def _p_text(test: dict) -> str:
     return f"{sign} p={test['p']:.2g}"
 
 
+TUNING_SEEDS = {0, 1, 7, 8, 9, 10, 11}  # the seeds the tuning records ran (results/tuning)
 CLAIMS_FILE = "claims.json"  # the transfer section's claims as data (study.claims.Claim)
 
 
@@ -604,8 +605,8 @@ def setup_section(transfer: dict, curriculum: dict | None) -> list[str]:
         f"s*{scale['targets']}+{scale['targets'] - 1} of the family's 50).",
         f"- Budget: {scale['budget']} rollouts per run (all targets together), seeds {list(scale['seeds'])}; "
         "every method the same budget, targets and seeds.",
-        ("- Seeds 0 and 1 (targets 0-7) tuned the methods in earlier studies and are held out; "
-         if not {0, 1} & set(scale["seeds"]) else "- These seeds include the tuning seeds 0/1 (not held out); ")
+        ("- The tuning seeds 0, 1 and 7-11 (targets 0-7 and 28-47) tuned the methods (results/tuning) and are held "
+         "out; " if not TUNING_SEEDS & set(scale["seeds"]) else "- These seeds include tuning seeds (not held out); ")
         + f"{len(scale['seeds'])} seeds x {scale['targets']} targets = {len(scale['seeds']) * scale['targets']} "
         "(seed, target) units per method and pair, disjoint targets across seeds.",
         "- Sources: RBF+PD = imitation fits of computed demonstrations refined by constructive MTL (Sec. 3.3, "
