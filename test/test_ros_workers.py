@@ -1,5 +1,7 @@
 """ROS worker namespaces: one CMA-ES population spread over two sim+policy pairs (/w0, /w1)."""
 
+import signal
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +18,23 @@ from tbtl_sim.core.tasks import target_variants
 pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def process_states(pid: int) -> str:
+    """The state, signal masks and kernel wait channel of a process and of its children (for a stall's report)."""
+    lines = []
+    for p in [pid, *[int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]]:
+        try:
+            status = {k: v.strip() for k, _, v in (line.partition(":") for line in
+                                                    Path(f"/proc/{p}/status").read_text().splitlines())}
+            wchan = Path(f"/proc/{p}/wchan").read_text()
+            cmd = Path(f"/proc/{p}/cmdline").read_text().replace("\0", " ")[:100]
+            lines.append(f"{p} {status.get('State')} wchan={wchan} SigBlk={status.get('SigBlk')} "
+                         f"SigIgn={status.get('SigIgn')} SigCgt={status.get('SigCgt')} SigPnd={status.get('SigPnd')} "
+                         f"ShdPnd={status.get('ShdPnd')}: {cmd}")
+        except OSError as error:
+            lines.append(f"{p}: {error}")
+    return "\nthe script after 40 s:\n" + "\n".join(lines)
 
 
 def test_two_worker_pairs_share_a_population_and_give_the_in_process_results(tmp_path):
@@ -40,8 +59,16 @@ def test_two_worker_pairs_share_a_population_and_give_the_in_process_results(tmp
             evaluator.close()
         rclpy.try_shutdown(context=context)
         # children.sh gives the nodes one deadline of 30 s in all (a node's own teardown bound is 15 s:
-        # lifecycle.TEARDOWN_LIMIT), and its log says how long the stop took; 40 s leaves it that margin.
-        code = workers.stop(timeout=40.0)
+        # lifecycle.TEARDOWN_LIMIT), and its log says how long the stop took; 40 s leaves it that margin. A script
+        # that outlives it has its state and its children's taken before it is killed (a rare stall whose log
+        # showed no line of the script's stop: its trap had not run).
+        workers.send(signal.SIGINT)
+        try:
+            workers.proc.wait(timeout=40.0)
+            stalled = ""
+        except subprocess.TimeoutExpired:
+            stalled = process_states(workers.pid)
+        code = workers.stop(timeout=5.0)
     log = workers.log_path.read_text()
-    assert code == 0, log
+    assert code == 0, log + stalled
     assert "/w0: sim_node" in log and "/w1: sim_node" in log
