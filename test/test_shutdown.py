@@ -273,3 +273,23 @@ def test_a_script_that_has_to_be_killed_leaves_none_of_its_programs_running(tmp_
     assert not gone(child)
     assert proc.stop(timeout=1.0) == -signal.SIGKILL
     wait_until(lambda: gone(child), 5.0, "the orphan to be killed with its group")
+
+
+def test_a_script_started_with_sigint_ignored_still_stops_its_programs_on_stop(tmp_path):
+    """A non-interactive shell's ``&`` (or nohup) starts a program with SIGINT ignored, and a bash script so started
+    cannot trap it: stopping only the script left its programs (which install their own SIGINT handlers) running
+    until the kill, as test_ros_workers' script was in a suite started in the background. NodeProcess.stop signals
+    the script's whole process group, as a terminal's Ctrl-C does: the program stops, the script ends, exit 0."""
+    from tbtl_learner.ros.processes import NodeProcess
+
+    program = "import signal, time; signal.signal(signal.SIGINT, lambda *_: exit(0)); print('up', flush=True); time.sleep(60)"
+    script = f"trap 'exit 0' INT; {sys.executable} -c \"{program}\" & wait"
+    ignoring = ("import os, signal; signal.signal(signal.SIGINT, signal.SIG_IGN); "
+                f"os.execvp('bash', ['bash', '-c', {script!r}])")
+    process = NodeProcess([sys.executable, "-c", ignoring], tmp_path / "script.log", own_group=True)
+    deadline = time.monotonic() + 20.0
+    while "up" not in process.log() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    began = time.monotonic()
+    code = process.stop(timeout=20.0)
+    assert code == 0 and time.monotonic() - began < 10.0, process.log()

@@ -61,8 +61,15 @@ class NodeProcess:
         return self.proc.poll() is None
 
     def send(self, sig: int) -> None:
+        """``sig`` to the program, or (``own_group``) to its whole process group, as a terminal's Ctrl-C reaches a
+        foreground job: a script started with SIGINT ignored (by a non-interactive shell's ``&``, or ``nohup``)
+        cannot trap it, and its programs, which install their own handlers, must get it themselves."""
         if self.running():
-            self.proc.send_signal(sig)
+            if self.own_group:
+                with contextlib.suppress(ProcessLookupError, PermissionError):
+                    os.killpg(self.proc.pid, sig)
+            else:
+                self.proc.send_signal(sig)
 
     def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
         """Send ``sig``, wait up to ``timeout`` s, then SIGKILL; the return code."""
