@@ -60,8 +60,8 @@ def test_two_worker_pairs_share_a_population_and_give_the_in_process_results(tmp
         rclpy.try_shutdown(context=context)
         # children.sh gives the nodes one deadline of 30 s in all (a node's own teardown bound is 15 s:
         # lifecycle.TEARDOWN_LIMIT), and its log says how long the stop took; 40 s leaves it that margin. A script
-        # that outlives it has its state and its children's taken before it is killed (a rare stall whose log
-        # showed no line of the script's stop: its trap had not run).
+        # that outlives it has its state, signal masks and its children's reported before it is killed (a script
+        # started with SIGINT ignored cannot trap it: the masks show it).
         workers.send(signal.SIGINT)
         try:
             workers.proc.wait(timeout=40.0)

@@ -7,7 +7,6 @@ charges the budget, keeps each task's incumbent and checkpoints. A method never 
 
 from __future__ import annotations
 
-import dataclasses
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from enum import StrEnum
@@ -39,9 +38,6 @@ class MethodConfig:
 
     def validate(self) -> None:
         """Raise ValueError naming a bad option."""
-
-    def changed(self, **changes) -> MethodConfig:
-        return dataclasses.replace(self, **changes)
 
 
 @dataclass(frozen=True)
