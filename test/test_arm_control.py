@@ -172,14 +172,6 @@ def test_the_simulated_arm_takes_joint_velocities_by_hand_and_refuses_a_bad_comm
     assert "command dropped: 6 values (want 7 finite ones)" in log and "command dropped: 7 values" in log, log
 
 
-class EpisodeStalled(AssertionError):
-    """The lockstep episode stopped advancing before its last tick."""
-
-
-# A known defect, not yet found: now and then the lockstep episode stops advancing (seen at tick 202 of 600: the
-# policy's acceleration for the tick arrived, the arm never stepped on). A stall is an expected failure until it is
-# found; a wrong result is not: the episode is deterministic, so a mismatch fails the test.
-@pytest.mark.xfail(raises=EpisodeStalled, strict=False, reason="the lockstep chain stalls now and then (cause open)")
 def test_in_lockstep_a_learned_ball_in_cup_policy_over_the_arm_interfaces_gives_the_in_process_episode(tmp_path):
     """arm_node (mode lockstep) + controller_node (lockstep) + the unchanged policy node (sim time) over DDS run a
     learned ball-in-cup policy (the study's contextual weights for a target variant): the flange's and the ball's
@@ -237,9 +229,9 @@ def test_in_lockstep_a_learned_ball_in_cup_policy_over_the_arm_interfaces_gives_
             except AssertionError:
                 missing_scene = [t for t in stamps if t not in scene]
                 missing_accels = [t for t in stamps[:-1] if t not in accels]
-                raise EpisodeStalled(f"timed out after 60 s: scene {len(missing_scene)} of {len(stamps)} ticks missing (first "
-                                     f"{missing_scene[:3]}, newest {max(scene, default=None)}); accelerations: "
-                                     f"{len(missing_accels)} missing (first {missing_accels[:3]}, newest "
+                raise AssertionError(f"the episode did not end within 60 s: scene {len(missing_scene)} of {len(stamps)} "
+                                     f"ticks missing (first {missing_scene[:3]}, newest {max(scene, default=None)}); "
+                                     f"accelerations {len(missing_accels)} missing (first {missing_accels[:3]}, newest "
                                      f"{max(accels, default=None)})") from None
     finally:
         commander.close()

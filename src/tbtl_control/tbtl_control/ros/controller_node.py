@@ -39,7 +39,7 @@ import time
 import numpy as np
 from geometry_msgs.msg import AccelStamped
 from rcl_interfaces.msg import ParameterType
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -290,7 +290,11 @@ def _same_state(a: JointState, b: JointState) -> bool:
 
 
 def main(args=None) -> None:
-    run_node("controller_node", ControllerNode, lambda _node: MultiThreadedExecutor(num_threads=2),
+    # A SingleThreadedExecutor: every callback is in the node's one mutually exclusive group, so more threads would
+    # run nothing at once. rclpy's MultiThreadedExecutor(2), here and in arm_node, kept this node's spinning thread
+    # at ~95% of a core in a lockstep episode, which crawled at 2-20 ticks/s (600 ticks in 3 s on this one), and
+    # cost the real-time bring-up a third to a half of its ticks on two idle cores (docs/journal.md).
+    run_node("controller_node", ControllerNode, lambda _node: SingleThreadedExecutor(),
              lambda _node: False, args)
 
 

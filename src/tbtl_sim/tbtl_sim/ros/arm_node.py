@@ -35,7 +35,7 @@ import time
 import numpy as np
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import ParameterType
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -222,7 +222,8 @@ class ArmNode(Node):
 
 
 def main(args=None) -> None:
-    run_node("arm_node", ArmNode, lambda _node: MultiThreadedExecutor(num_threads=2), ArmNode.stop_ticks, args)
+    # A SingleThreadedExecutor, as controller_node's (its main says why).
+    run_node("arm_node", ArmNode, lambda _node: SingleThreadedExecutor(), ArmNode.stop_ticks, args)
 
 
 if __name__ == "__main__":
