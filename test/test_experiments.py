@@ -55,7 +55,8 @@ def test_quick_study_runs_every_pair_and_method_and_writes_the_report(tmp_path, 
     arm = json.loads((tmp_path / "arm.json").read_text())  # the learned policies on the 7-joint arm
     assert set(arm["families"]) == set(FAMILIES) and all(len(f["policies"]) == QUICK.sources
                                                          for f in arm["families"].values())
-    assert set(arm["fine_tune"]) == set(FAMILIES) and all(t["rollouts"] <= 40 for t in arm["fine_tune"].values())
+    for learning in ("fine_tune", "ours"):  # plain CMA-ES from each failing policy, and ours, on the same budget
+        assert set(arm[learning]) == set(FAMILIES) and all(t["rollouts"] <= 40 for t in arm[learning].values())
     contextual = json.loads((tmp_path / "contextual.json").read_text())  # zero-shot W(c), then fine-tuned from it
     for family, f in contextual["families"].items():
         assert len(f["zero_shot"]) == QUICK.contextual_variants and f["regression"] in ("nearest", "linear", "kernel")
