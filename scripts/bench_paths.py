@@ -69,6 +69,17 @@ class MapRuns:
         self.pool.close()
 
 
+_running_pairs: set[int] = set()  # the process groups of the ROS pairs' scripts (each in a session of its own)
+
+
+def _stop_pairs_and_exit(signum, _frame) -> None:
+    """SIGTERM (kill, timeout): the ROS pairs are stopped as their script stops them (SIGINT), then this process
+    ends at once (unwinding through rclpy's threads from a signal handler aborts the interpreter)."""
+    for group in _running_pairs:
+        os.killpg(group, signal.SIGINT)
+    os._exit(128 + signum)
+
+
 class RosPairs:
     """``workers`` sim+policy pairs started by scripts/ros_workers.sh on a domain of their own, and their evaluator."""
 
@@ -79,6 +90,7 @@ class RosPairs:
         env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
         self.script = subprocess.Popen(["bash", str(ROOT / "scripts" / "ros_workers.sh"), str(workers)], env=env,
                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        _running_pairs.add(self.script.pid)
         os.environ["ROS_DOMAIN_ID"], os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = str(domain), "LOCALHOST"
         self.context = init_context(domain)
         self.inner = RosEvaluator([f"/w{k}" for k in range(workers)], context=self.context, server_timeout=60.0)
@@ -93,6 +105,7 @@ class RosPairs:
         rclpy.try_shutdown(context=self.context)
         os.killpg(self.script.pid, signal.SIGINT)
         self.script.wait(timeout=60)
+        _running_pairs.discard(self.script.pid)
 
 
 def make_path(path: str, workers: int, domain: int):
@@ -141,6 +154,7 @@ def main() -> None:
     parser.add_argument("--families", nargs="+", choices=FAMILIES, default=list(FAMILIES))
     parser.add_argument("--paths", nargs="+", choices=PATHS, default=list(PATHS))
     args = parser.parse_args()
+    signal.signal(signal.SIGTERM, _stop_pairs_and_exit)
     rollout = InProcessRollout()
     print(f"machine: {os.cpu_count()} cores; python {sys.version.split()[0]}; pid {os.getpid()} session "
           f"{os.getsid(0)} group {os.getpgrp()}; stdin {'a tty' if os.isatty(0) else os.readlink('/proc/self/fd/0')}")
