@@ -368,8 +368,10 @@ def arm_section(folder: Path, pictures: list) -> list[str]:
               "that fails there refined by CMA-ES from itself (direct, sigma0 row-scale units), within the budget per "
               "family; rollouts counted from the first check of every policy."
               + (f" Ours, on the same budget: Shaped's W search over the family's tasks from the same policies, a "
-                 f"policy that succeeds on the arm tried once on each task still failing ({arm['ours_options']}); 90% "
-                 "read at generation ends, as for CMA-ES." if ours else ""), "",
+                 f"policy that succeeds on the arm tried once on each task still failing (Shaped v2's options but "
+                 f"{arm['ours_options']}; chosen before the first run, not tuned on the arm); 90% read at generation "
+                 "ends, as for CMA-ES. One run of each per family (seed 0): single measurements, without an interval "
+                 "or a test." if ours else ""), "",
               "| family | refined | success at transfer | success after | rollouts | 90% reached after |"
               + (" ours: success after | ours: 90% reached after |" if ours else ""),
               "|---|---|---|---|---|---|" + ("---|---|" if ours else "")]
