@@ -113,7 +113,9 @@ class ControllerNode(Node):
         self.create_subscription(AccelStamped, "ee_accel_cmd", self._on_accel, COMMAND_QOS)
         self.create_service(Trigger, "start_episode", self._on_start)
         self.create_service(Trigger, "stop_episode", self._on_stop)
-        self.create_timer(1.0 / self.values["control_rate"], self._watchdog)
+        # the watchdog: zero velocity at the control rate without joint states; in lockstep, the waiting state resent
+        self.create_timer(self.values["command_timeout"] if self.lockstep else 1.0 / self.values["control_rate"],
+                          self._watchdog)
         self.get_logger().info("waiting for robot_description and joint_states")
 
     # ---------------------------------------------------------------- robot
