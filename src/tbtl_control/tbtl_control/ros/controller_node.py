@@ -293,9 +293,8 @@ def _same_state(a: JointState, b: JointState) -> bool:
 
 def main(args=None) -> None:
     # A SingleThreadedExecutor: every callback is in the node's one mutually exclusive group, so more threads would
-    # run nothing at once. rclpy's MultiThreadedExecutor(2), here and in arm_node, kept this node's spinning thread
-    # at ~95% of a core in a lockstep episode, which crawled at 2-20 ticks/s (600 ticks in 3 s on this one), and
-    # cost the real-time bring-up a third to a half of its ticks on two idle cores (docs/journal.md).
+    # run nothing at once, and rclpy's MultiThreadedExecutor keeps its spinning thread near a full core rebuilding
+    # wait sets: a lockstep episode on it runs at 2-20 ticks/s, on this one 600 ticks take about 3 s (docs/journal.md).
     run_node("controller_node", ControllerNode, lambda _node: SingleThreadedExecutor(),
              lambda _node: False, args)
 

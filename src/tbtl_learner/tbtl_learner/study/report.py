@@ -363,8 +363,19 @@ def arm_section(folder: Path, pictures: list) -> list[str]:
             f"{np.mean([r['velocity_limited_ticks'] for r in rows]) / ticks:.0%} | "
             f"{np.mean([r['position_limited_ticks'] for r in rows]) / ticks:.0%} | "
             f"{', '.join(f'A{j}' for j in near) or 'none'} |")
+    lines += arm_learning_table(arm)
+    lines += ["", "Goals: tracking below 1 cm RMS on reach; >= 80% of the learned throw and reach policies succeed "
+              "unchanged; learning on the arm reaches 90% on reach and ball-in-cup within 2,000 rollouts."]
+    picture = arm_pictures(arm, folder / "fig6_arm_bic_catch.png")
+    if picture is not None:
+        pictures.append(picture)
+    return lines
+
+
+def arm_learning_table(arm: dict) -> list[str]:
+    """Learning on the arm: CMA-ES from each failing policy and, where the study ran it, ours."""
     ours = arm.get("ours", {})
-    lines += ["", "Learning on the arm: the policies learned on the ideal end-effector transferred to the arm, and each "
+    lines = ["", "Learning on the arm: the policies learned on the ideal end-effector transferred to the arm, and each "
               "that fails there refined by CMA-ES from itself (direct, sigma0 row-scale units), within the budget per "
               "family; rollouts counted from the first check of every policy."
               + (f" Ours, on the same budget: Shaped's W search over the family's tasks from the same policies, a "
@@ -383,11 +394,6 @@ def arm_section(folder: Path, pictures: list) -> list[str]:
         lines.append(f"| {NAMES[family]} | {t['refined']} of {len(arm['families'][family]['policies'])} (sigma0 "
                      f"{t['sigma_w']:g}) | {t['start_success']:.0%} | {t['success']:.0%} | {t['rollouts']} | "
                      f"{reached(t)} |" + (f" {ours[family]['success']:.0%} | {reached(ours[family])} |" if ours else ""))
-    lines += ["", "Goals: tracking below 1 cm RMS on reach; >= 80% of the learned throw and reach policies succeed "
-              "unchanged; learning on the arm reaches 90% on reach and ball-in-cup within 2,000 rollouts."]
-    picture = arm_pictures(arm, folder / "fig6_arm_bic_catch.png")
-    if picture is not None:
-        pictures.append(picture)
     return lines
 
 
