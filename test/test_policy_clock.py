@@ -71,3 +71,47 @@ def test_states_stamped_by_a_clock_two_seconds_off_are_answered_every_tick_with_
         try_shutdown(context=context)
         code = policy.stop()
     assert code == 0, policy.log()
+
+
+def test_a_lockstep_policy_on_the_wall_clock_answers_every_state_on_arrival_and_reads_no_clock(tmp_path):
+    """lockstep:=true without sim time (what scripts/ros_workers.sh runs): 20 states in bursts of 4 published back to
+    back, stamped as a lockstep sim stamps its ticks (from 0), get 20 commands, one per state with its stamp (a
+    rate loop answers only the newest state of a burst at its next tick); a state sent again is not answered again;
+    the node subscribes to no /clock."""
+    domain = new_domain_id()
+    policy = node_process([*command("policy_node", "tbtl_policy.ros.policy_node"), "--ros-args", "-r", "__ns:=/ls",
+                           "-p", "lockstep:=true"], domain, tmp_path, "lockstep_policy")
+    context = init_context(domain)
+    try:
+        with spinning_node("lockstep_driver", context) as node:
+            commands: list[AccelStamped] = []
+            node.create_subscription(AccelStamped, "/ls/ee_accel_cmd", commands.append, RELIABLE)
+            set_policy = node.create_client(SetPolicy, "/ls/set_policy")
+            assert set_policy.wait_for_service(timeout_sec=30.0)
+            w = np.zeros((28, 2))
+            w[26], w[27] = 400.0, 40.0
+            assert call_service(set_policy, SetPolicy.Request(weights=PolicyWeights(**weights_to_message_fields(w, DT))),
+                                10.0).success
+            states = node.create_publisher(ArmState, "/ls/arm_state", RELIABLE)
+            wait_until(lambda: states.get_subscription_count() > 0, 20.0, "the policy's state subscription")
+            wait_until(lambda: node.count_publishers("/ls/ee_accel_cmd") > 0, 20.0, "the policy's command publisher")
+            assert node.count_subscribers("/clock") == 0
+            sent = []
+            for k in range(1, 21):
+                state = ArmState(in_episode=True, tick=k, episode_time=k * DT, position=[0.01, 0.0], velocity=[0.0, 0.0])
+                state.header.stamp.nanosec = int(k * DT * 1e9)
+                sent.append(state)
+                states.publish(state)
+                if k % 4 == 0:  # bursts of 4 (the subscription keeps the last 5: sensor-data QoS)
+                    time.sleep(0.05)
+            wait_until(lambda: len(commands) >= 20, 10.0, "a command for each of the 20 states")
+            states.publish(sent[-1])
+            time.sleep(0.5)
+            assert [c.header.stamp.nanosec for c in commands] == [s.header.stamp.nanosec for s in sent]
+    finally:
+        from rclpy import try_shutdown
+
+        try_shutdown(context=context)
+        code = policy.stop()
+    assert code == 0, policy.log()
+    assert "each state answered on arrival" in policy.log()

@@ -7,8 +7,11 @@ relative; the default namespace is ``/tbtl``.
 
 Timing: with ``use_sim_time`` (the lockstep simulator) time advances only by the simulator's
 ticks, and each tick's state is answered exactly once, as soon as it arrives (one wake-up per
-tick; an earlier design waited for a timer on ``/clock`` as well, three wake-ups per tick). On
-wall time (a real arm, or the realtime simulator) a rate thread marks a tick as due every
+tick; an earlier design waited for a timer on ``/clock`` as well, three wake-ups per tick). With
+``lockstep`` the node answers so on wall time too, and then subscribes to no ``/clock``: what a
+lockstep driver's policy needs is only each state's stamp (``scripts/ros_workers.sh`` runs its
+policies so; rclpy's clock subscription cost a lockstep pair about 0.07 of a core). On
+wall time without ``lockstep`` (a real arm, or the realtime simulator) a rate thread marks a tick as due every
 ``1 / control_rate`` s on the monotonic clock (it sleeps until shortly before the tick and spins
 the last ``spin_margin`` s, which keeps the period jitter to tens of microseconds; the node logs
 its period statistics when it stops) and the command for a due tick is computed from the newest
@@ -64,6 +67,7 @@ class PolicyNodeConfig:
     spin_margin: float  # s
     executor: str = "events"  # EXECUTORS
     max_state_age: float = 0.0125  # s, wall clock: the newest state is answered if it arrived within this
+    lockstep: bool = False  # answer each state on arrival, with no rate loop (always so on sim time)
 
     @property
     def control_period(self) -> float:
@@ -85,7 +89,7 @@ def policy_config(values: dict) -> PolicyNodeConfig:
     if not (0.0 < age <= 1.0):
         raise ValueError(f"max_state_age must be in (0, 1] s, got {age}")
     return PolicyNodeConfig(rate, float(values["max_acceleration"]), weights, float(values["spin_margin"]), executor,
-                            age)
+                            age, bool(values["lockstep"]))
 
 
 EXECUTORS = ("events", "single_threaded")  # rclpy's EventsExecutor (experimental) | SingleThreadedExecutor
@@ -107,6 +111,9 @@ PARAMETERS = {
                      "the steadier rate loop, scripts/bench_ros.py) or single_threaded (SingleThreadedExecutor)",
                      "events"),
     "weights_index": typed(ParameterType.PARAMETER_INTEGER, "which policy of a T x 28 x 2 weights_file to run", 0),
+    "lockstep": typed(ParameterType.PARAMETER_BOOL, "answer each state once, on arrival, with no rate loop (a driver "
+                      "that waits for its command: sim_node in lockstep); on sim time (use_sim_time) always so, and "
+                      "with it on wall time the node needs no /clock", False),
 }
 
 
@@ -159,7 +166,7 @@ class PolicyNode(Node):
         self._rate_thread: threading.Thread | None = None
         self._previous_switch_interval: float | None = None
         self.tick_times: deque[float] = deque(maxlen=1_000_000)  # wall clock: when each tick was marked due
-        if not self._uses_sim_time():
+        if not self._answers_each_state():
             # The executor thread (state callbacks) and the rate thread share the GIL: hand it over
             # within 0.1 ms rather than Python's default 5 ms, or a tick can wait for a callback.
             # Restored when the node is destroyed.
@@ -168,13 +175,18 @@ class PolicyNode(Node):
             self._running.set()
             self._rate_thread = threading.Thread(target=self._rate_loop, name="policy_rate", daemon=True)
             self._rate_thread.start()
+        timing = "each state answered on arrival" if self._answers_each_state() else "a rate loop"
         self.get_logger().info(
-            f"ready: {self.control_rate:g} Hz on the {'sim' if self._uses_sim_time() else 'wall'} clock, "
+            f"ready: {self.control_rate:g} Hz on the {'sim' if self._uses_sim_time() else 'wall'} clock, {timing}, "
             f"{'weights loaded' if self.policy else 'no weights yet (set_policy)'}"
         )
 
     def _uses_sim_time(self) -> bool:
         return bool(self.get_parameter("use_sim_time").value)
+
+    def _answers_each_state(self) -> bool:
+        """Lockstep (the parameter, or sim time): every state is a due tick; otherwise the rate thread marks ticks."""
+        return self.config.lockstep or self._uses_sim_time()
 
     def _on_set_policy(self, request: SetPolicy.Request, response: SetPolicy.Response):
         msg = request.weights
@@ -199,7 +211,7 @@ class PolicyNode(Node):
         arrived = self.get_clock().now().nanoseconds
         with self._lock:
             self._state, self._state_arrived_ns = msg, arrived
-            if self._rate_thread is None:  # sim time: every new tick's state is due when it arrives
+            if self._rate_thread is None:  # lockstep: every new tick's state is due when it arrives
                 self._due_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         self._answer()
 

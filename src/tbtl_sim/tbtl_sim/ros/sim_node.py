@@ -384,8 +384,11 @@ class SimNode(Node):
         return now
 
     def _publish_clock(self) -> None:
-        """Lockstep: /clock at the current sim time (caller holds _clock_lock)."""
-        self.clock_pub.publish(Clock(clock=stamp(self._sim_ns)))
+        """Lockstep: /clock at the current sim time (caller holds _clock_lock), unless no node subscribes to it (a
+        worker pair's policy reads only the states' stamps; the publish cost the pair about 0.04 of a core). A
+        subscriber gets the clock from its first tick on, as it would from a publish it was matched to."""
+        if self.clock_pub.get_subscription_count():
+            self.clock_pub.publish(Clock(clock=stamp(self._sim_ns)))
 
     def _lockstep_command(self, k: int, episode_time: float) -> np.ndarray | None:
         """Publish tick k and wait (wall time) for the command stamped with it: ``watchdog_timeout``, and
