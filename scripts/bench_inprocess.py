@@ -17,8 +17,8 @@
    tick and in the float loop, and how many are identical (all must).
 5. What learners get, against the issue's baseline: the same perturbed jobs run as every rollout ran when issue 13
    was filed (the ball to the end, the end-effector stepped tick by tick, one episode at a time) and as the
-   learners' evaluators run them now (``RolloutJob(to_end=False)`` on the in-process evaluator's default ``auto``
-   engine: the ball stopped at t_m, the float loop, reach lanes batched), with how many end with
+   learners' evaluators run them now (``RolloutJob(to_end=False)`` on the in-process evaluator's default
+   ``sequential`` engine: the ball stopped at t_m, the float loop), with how many end with
    the same cost and success (all must), against the issue's goals (ball-in-cup >= 5x, every family >= 4x).
    That baseline runs on today's code, so it shares every speed-up of the physics and the plan since: a lower bound.
    With ``--baseline-tree DIR`` (a checkout of bdef7a8, the last commit before issue 13's first change: ``git worktree add DIR

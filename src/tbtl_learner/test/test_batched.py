@@ -84,21 +84,6 @@ def test_evaluators_with_the_batched_engine_agree_and_keep_the_job_order():
     assert [r.family for r in a] == [j.variant.family for j in jobs]
 
 
-def test_the_auto_engine_batches_only_reach_and_equals_the_reference():
-    """engine=auto (the default): reach jobs (SkillFamily.auto_batched) go to the batch worlds, throw,
-    ball-in-cup and casting jobs to the sequential world; every result is the sequential engine's."""
-    jobs = [RolloutJob(v, w) for family in FAMILIES
-            for v, w in zip(sample_variants(family, 3, seed=4), random_policies(3, seed=40))][::-1]
-    auto, sequential = InProcessEvaluator(engine="auto"), InProcessEvaluator(engine="sequential")
-    try:
-        assert [auto.runner._batches(j) for j in jobs] == [j.variant.family == "reach" for j in jobs]
-        assert [repr(r) for r in auto.evaluate(jobs)] == [repr(r) for r in sequential.evaluate(jobs)]
-        assert sorted(auto.runner.batched.worlds) == ["reach"]
-    finally:
-        auto.close()
-        sequential.close()
-
-
 def test_a_lane_whose_policy_outputs_nan_ends_as_in_the_sequential_engine(engines):
     sequential, batched = engines
     variants = sample_variants("bic", 3, seed=2)

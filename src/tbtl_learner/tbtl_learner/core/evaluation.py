@@ -25,7 +25,6 @@ import numpy as np
 
 from tbtl_learner.core.rollout import BATCH_SIZE, BatchedRollout, InProcessRollout
 from tbtl_sim.core.episode import EpisodeResult
-from tbtl_sim.core.families import family
 from tbtl_sim.core.physics import PhysicsConfig
 from tbtl_sim.core.tasks import EPISODE_DURATION, TaskVariant
 
@@ -57,13 +56,12 @@ class Evaluator(Protocol):
         ``evaluate`` raises); an evaluator whose rollouts run to the end of their batch does nothing."""
 
 
-# sequential: one episode at a time (the reference) | batched: many of a family in one world | auto: batched
-# for the families where it gives the sequential engine's bits and is faster (SkillFamily.auto_batched: reach),
-# the reference for the others (throw: exact but slower batched; ball-in-cup and casting: learned catches keep
-# the ball against the moving cup, and a shared world changes the last bits of those contacts; docs/journal.md,
-# "Benchmarks")
-ENGINES = ("sequential", "batched", "auto")
-DEFAULT_ENGINE = "auto"
+# sequential: one episode at a time (the reference, and the fastest on every family since its float loop: at
+# study scale reach ran 2.0x faster on it than batched, the others were already faster; docs/journal.md,
+# "reach on the sequential engine") | batched: many episodes of a family in one world (the same bits on reach and
+# throw; on ball-in-cup and casting a shared world changes the last bits of learned catches' contacts)
+ENGINES = ("sequential", "batched")
+DEFAULT_ENGINE = "sequential"
 
 
 def check_engine(engine: str) -> str:
@@ -73,21 +71,18 @@ def check_engine(engine: str) -> str:
 
 
 class JobRunner:
-    """Runs jobs in this process with ``engine``: ``sequential`` (one pybullet world, one episode at a time),
+    """Runs jobs in this process with ``engine``: ``sequential`` (one pybullet world, one episode at a time) or
     ``batched`` (``tbtl_learner.core.rollout.BatchedRollout`` for the policy classes that have a batch
-    controller, the others sequentially) or ``auto`` (batched for the families with ``auto_batched``, on the ideal
-    end-effector; an arm's episodes sequentially)."""
+    controller, the others sequentially)."""
 
     def __init__(self, config: PhysicsConfig | None = None, duration: float = EPISODE_DURATION,
                  engine: str = DEFAULT_ENGINE, batch_size: int = BATCH_SIZE) -> None:
         self.engine, self.duration = check_engine(engine), duration
         self.rollout = InProcessRollout(config)
-        ideal = config is None or config.arm == "ideal"  # the batched engine moves the ideal end-effector only
-        self.batched = BatchedRollout(config, batch_size) if engine == "batched" or (engine == "auto" and ideal) else None
+        self.batched = BatchedRollout(config, batch_size) if engine == "batched" else None
 
     def _batches(self, job: RolloutJob) -> bool:
-        return self.batched is not None and self.batched.supports(job.policy) and (
-            self.engine == "batched" or family(job.variant.family).auto_batched)
+        return self.batched is not None and self.batched.supports(job.policy)
 
     def run(self, jobs: Sequence[RolloutJob]) -> list[EpisodeResult]:
         results: list[EpisodeResult | None] = [None] * len(jobs)
@@ -235,7 +230,7 @@ class ProcessPoolEvaluator:
         return f"process pool ({self.workers} workers, {self.engine} engine)"
 
     def evaluate(self, jobs: Sequence[RolloutJob]) -> list[EpisodeResult]:
-        """Contiguous chunks of the jobs, 4 per worker (sequential) or 2 (batched, auto: chunks hold whole batches)."""
+        """Contiguous chunks of the jobs, 4 per worker (sequential) or 2 (batched: chunks hold whole batches)."""
         jobs = list(jobs)
         pieces = self.workers * (4 if self.engine == "sequential" else 2)
         size = max(1, -(-len(jobs) // pieces))

@@ -106,10 +106,6 @@ class SkillFamily:
     release_time: float | None = None  # s, a held ball is released then (throw)
     demonstration: str = ""  # procedure of tbtl_learner.core.demonstrations that demonstrates it
     swing_start: tuple[tuple[float, float], ...] = ()  # m: via points the optimised demonstration starts from
-    # The evaluators' default engine (auto) batches this family: the batched engine (tbtl_sim.core.batch) gives its
-    # episodes the sequential engine's bits, learned policies included, and runs them faster at study scale
-    # (docs/journal.md, "Benchmarks").
-    auto_batched: bool = False
 
     @property
     def reward_radius(self) -> float:
@@ -151,7 +147,6 @@ class Reach(SkillFamily):
     b: float = 0.0025  # (5 cm)^2: a tick closer than 5 cm earns a negative cost
     success_radius: float = 0.02
     demonstration: str = "minimum_jerk"
-    auto_batched: bool = True  # no ball: the same arithmetic; 1.24x and 1.54x at study scale
 
     def scene(self, values: dict[str, float]) -> SceneSpec:
         return SceneSpec()
@@ -251,8 +246,6 @@ class Throw(CatchFamily):
     cup: CupGeometry | None = BASKET
     release_time: float | None = 0.8
     demonstration: str = "ballistic"
-    # Batched it gives the same bits (its contacts are with the fixed basket and the ground only), but ran
-    # slower at study scale (0.92x, 0.87x): auto_batched stays False.
     _cup_label = "basket"
 
     def scene(self, values: dict[str, float]) -> SceneSpec:
