@@ -8,8 +8,9 @@ here each call evaluates a chunk of the same jobs in a worker); Ray actors; the 
 perturbations of an imitation policy on the family's target variants (balls to the end of the episode).
 
 A cell is ``--rounds`` rounds, each of which measures 1 worker, then 2 (the order swapped every other round), with
-one evaluator open at a time: it is built (every worker's scenes too), warmed on a few jobs, then timed over whole
-evaluations of the jobs until ``--min-seconds`` have passed. A cell prints the median rate of each worker count,
+one evaluator open at a time: it is built, warmed (the paths with ``prepare`` build every worker's scenes and run a
+few jobs; Ray and ROS evaluate the jobs once), then timed over whole evaluations of the jobs until
+``--min-seconds`` have passed. A cell prints the median rate of each worker count,
 the median of the rounds' ratios ("scaling": 2 workers' rate over 1 worker's in the same round) and their range:
 on a shared machine one evaluation's ratio moved by up to 1.47 between runs. "shipped" is the pickled size of what
 the path returns per episode (ROS: the serialised EpisodeResult message of the action result). For the ROS pairs it
@@ -158,7 +159,7 @@ def shipped_bytes(path: str, results) -> float:
     return float(np.mean([len(serialize_message(to_result_message(r, Time()))) for r in results]))
 
 
-WARM_JOBS = 8  # jobs per worker evaluated before the timing (ROS: 2; discovery, caches, first episodes)
+WARM_JOBS = 8  # jobs per worker evaluated before the timing, after prepare (caches, first episodes)
 
 
 def rate(path: str, workers: int, jobs: list[RolloutJob], domain: int, min_seconds: float) -> dict:
@@ -169,7 +170,9 @@ def rate(path: str, workers: int, jobs: list[RolloutJob], domain: int, min_secon
     try:
         if hasattr(evaluator, "prepare"):  # every scene built in every worker, so no timed chunk builds one
             evaluator.prepare(sorted({j.variant for j in jobs}, key=lambda v: v.parameters))
-        evaluator.evaluate(jobs[:(2 if path == "ros" else WARM_JOBS) * workers])
+            evaluator.evaluate(jobs[:WARM_JOBS * workers])
+        else:  # Ray, ROS: a whole evaluation builds the scenes (about 40 ms each; Ray read 1.2-1.4x with a slice)
+            evaluator.evaluate(jobs)
         cpu_before = evaluator.cpu_seconds() if path == "ros" else 0.0
         began, episodes, results = time.perf_counter(), 0, None
         while episodes == 0 or time.perf_counter() - began < min_seconds:
