@@ -15,7 +15,7 @@ the median of the rounds' ratios ("scaling": 2 workers' rate over 1 worker's in 
 on a shared machine one evaluation's ratio moved by up to 1.47 between runs. "shipped" is the pickled size of what
 the path returns per episode (ROS: the serialised EpisodeResult message of the action result). For the ROS pairs it
 also prints the cores one pair uses (its nodes' and this evaluator's CPU time over the wall time, 1 pair): two pairs
-on 2 cores cannot run faster than 2 / that many times one pair.
+on 2 cores whose episodes cost the same CPU as one pair's run 2 / that many times one pair.
 
     python scripts/bench_paths.py [--jobs 400] [--ros-jobs 12] [--rounds 3] [--min-seconds 2]
                                   [--families reach throw bic cast]
@@ -214,8 +214,8 @@ def row(family: str, path: str, measured: list, reference: list) -> str:
     line += f" {shipped:13.0f} {'yes' if equal else 'NO':>8s}"
     if path == "ros":
         line += f"\n{'':7s} {'':16s} one pair uses {np.median([m[1]['cores'] for m in measured]):.2f} cores " \
-                f"(its nodes and the evaluator; rounds' median): 2 pairs at most " \
-                f"{2 / np.median([m[1]['cores'] for m in measured]):.2f}x on 2 cores"
+                f"(its nodes and the evaluator; rounds' median): on 2 cores 2 pairs at the same CPU per episode " \
+                f"run {2 / np.median([m[1]['cores'] for m in measured]):.2f}x one pair"
     return line
 
 

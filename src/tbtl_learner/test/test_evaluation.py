@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tbtl_learner.core.methods import RUN_FIELDS, method_config
+from tbtl_learner.core.methods import RUN_FIELDS, ShapedConfig, method_config
 from tbtl_learner.study.evaluation import Protocol, evaluation_markdown, one_sided_lower, run_level_tests
 from tbtl_learner.study.schema import NAMES
 from tbtl_sim.core.families import ALL_FAMILIES
@@ -97,4 +97,6 @@ def test_shapeds_defaults_are_the_evaluated_v2():
         method, options = protocol.methods[protocol.ours]
         assert method == "shaped"
         assert asdict(method_config("shaped")) == {k: v for k, v in options.items() if k not in RUN_FIELDS
-                                                   and k not in ("race_smooth_only", "escape_unrewarded")}, folder
+                                                   and k not in ShapedConfig.RETIRED}, folder
+        for option in set(options) & set(ShapedConfig.RETIRED):  # named by the first protocol, at the kept value
+            assert options[option] == ShapedConfig.RETIRED[option][0], (folder, option)

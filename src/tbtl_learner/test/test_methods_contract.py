@@ -104,6 +104,17 @@ def test_a_method_refuses_a_bad_config_by_name(name):
         configure(name, budget=0)
 
 
+def test_a_retired_option_runs_at_the_value_the_code_kept_and_is_refused_at_another():
+    """A frozen protocol names options removed since (Shaped v2: race_smooth_only False, escape_unrewarded 0):
+    at those values they change nothing; at another the config names the commit that removed the option."""
+    assert method_config("shaped", race_smooth_only=False, escape_unrewarded=0.0, sigma_w=0.4) == \
+        method_config("shaped", sigma_w=0.4)
+    with pytest.raises(ValueError, match="race_smooth_only was removed in commit 2c7a1aa, which kept it at False"):
+        method_config("shaped", race_smooth_only=True)
+    with pytest.raises(ValueError, match="tensor has no option race_smooth_only"):
+        method_config("tensor", race_smooth_only=False)
+
+
 @pytest.mark.parametrize("name", sorted(METHODS))
 def test_a_method_says_whether_it_needs_sources_and_refuses_to_run_without_them(name):
     """needs_sources is what the study and the learner node read to give a run sources (or none)."""

@@ -48,8 +48,15 @@ def _method(name: str) -> type[Method]:
 
 def method_config(name: str, **changes) -> MethodConfig:
     """The named method's config: its defaults (the method as reported) with ``changes``; an unknown option is
-    named with the method's options."""
+    named with the method's options. A retired option (``Config.RETIRED``) at the value the code runs as is
+    dropped; at another value it is refused, naming the commit that removed it."""
     config_class = _method(name).Config
+    for option in sorted(set(changes) & set(config_class.RETIRED)):
+        value, commit = config_class.RETIRED[option]
+        if changes[option] != value:
+            raise ValueError(f"{name}'s option {option} was removed in commit {commit}, which kept it at {value!r}; "
+                             f"{option} = {changes[option]!r} needs the code before that commit")
+        changes = {k: v for k, v in changes.items() if k != option}
     fields = {f.name for f in dataclasses.fields(config_class)}
     unknown = sorted(set(changes) - fields)
     if unknown:

@@ -31,7 +31,11 @@ class Phase(StrEnum):
 
 @dataclass(frozen=True)
 class MethodConfig:
-    """A method's options; a subclass's defaults are the method as the report names it."""
+    """A method's options; a subclass's defaults are the method as the report names it. ``RETIRED``: options the
+    code no longer has, each with the value the code now always runs as and the commit that removed it (a frozen
+    protocol or a tuning record that names one at that value still runs: :func:`tbtl_learner.core.methods.method_config`)."""
+
+    RETIRED: ClassVar[dict[str, tuple[object, str]]] = {}
 
     def __post_init__(self) -> None:
         self.validate()

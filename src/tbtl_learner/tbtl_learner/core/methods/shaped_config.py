@@ -9,6 +9,7 @@ the contextual fine-tuning uses focus.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from tbtl_learner.core.methods.algorithm1 import Algorithm1Config
 from tbtl_learner.core.methods.interface import MethodConfig
@@ -17,6 +18,10 @@ from tbtl_learner.core.methods.interface import MethodConfig
 @dataclass(frozen=True)
 class ShapedConfig(MethodConfig):
     """Shaped (ours): Tensor-best for a share of the budget, then CMA-ES on the full W from the incumbents."""
+
+    # Shaped v2 left both off (results/evaluation/shaped_v2_draw_1223/protocol.json names them so)
+    RETIRED: ClassVar[dict[str, tuple[object, str]]] = {"race_smooth_only": (False, "2c7a1aa"),
+                                                        "escape_unrewarded": (0.0, "2c7a1aa")}
 
     s_init: str = "best"  # best: each target's start from the sources rolled out on it; given: the run's start_weights
     tensor_share: float = 0.25  # share of the budget spent as Tensor-best (Algorithm 1) before the W search
