@@ -56,10 +56,11 @@ class Evaluator(Protocol):
         ``evaluate`` raises); an evaluator whose rollouts run to the end of their batch does nothing."""
 
 
-# sequential: one episode at a time (the reference, and the fastest on every family since its float loop: at
-# study scale reach ran 2.0x faster on it than batched, the others were already faster; docs/journal.md,
-# "reach on the sequential engine") | batched: many episodes of a family in one world (the same bits on reach and
-# throw; on ball-in-cup and casting a shared world changes the last bits of learned catches' contacts)
+# sequential: one episode at a time (the reference, and the faster engine where learners' runs were timed: at
+# study scale reach ran 2.0x faster on it than batched since its float loop, throw 1.09-1.15x; ball-in-cup and
+# casting episodes 1.5x and 1.3x in-process; docs/journal.md, "reach on the sequential engine") | batched: many
+# episodes of a family in one world (the same bits on reach and throw; on ball-in-cup and casting a shared world
+# changes the last bits of learned catches' contacts)
 ENGINES = ("sequential", "batched")
 DEFAULT_ENGINE = "sequential"
 
