@@ -111,8 +111,8 @@ def _add_commands(sub) -> None:
                            help="pool: processes on this machine (default); ray: Ray actors; inprocess: one process")
             p.add_argument("--ray-address", default=None, help="a running Ray cluster (default: start Ray locally)")
             p.add_argument("--engine", choices=list(ENGINES), default=DEFAULT_ENGINE,
-                           help="rollout engine: sequential (default: the reference, and the faster engine on "
-                                "every family measured) or batched (many episodes per pybullet world)")
+                           help="rollout engine: sequential (default: the reference, and the faster engine in "
+                                "the study-scale runs timed) or batched (many episodes per pybullet world)")
             p.add_argument("--seeds", type=int, nargs="+", default=None, help="override the scale's seeds")
             p.add_argument("--budget", type=int, default=None, help="override the rollouts per run")
             p.add_argument("--sweep-budgets", type=int, nargs="+", default=None,
