@@ -171,7 +171,7 @@ def rate(path: str, workers: int, jobs: list[RolloutJob], domain: int, min_secon
         if hasattr(evaluator, "prepare"):  # every scene built in every worker, so no timed chunk builds one
             evaluator.prepare(sorted({j.variant for j in jobs}, key=lambda v: v.parameters))
             evaluator.evaluate(jobs[:WARM_JOBS * workers])
-        else:  # Ray, ROS: a whole evaluation builds the scenes (about 40 ms each; Ray read 1.2-1.4x with a slice)
+        else:  # Ray, ROS: no prepare, so a whole evaluation builds the scenes (about 40 ms each) before the timing
             evaluator.evaluate(jobs)
         cpu_before = evaluator.cpu_seconds() if path == "ros" else 0.0
         began, episodes, results = time.perf_counter(), 0, None

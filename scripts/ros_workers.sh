@@ -6,7 +6,7 @@
 # Nodes run with their defaults (lockstep sim) but two: the policy answers each state on arrival
 # (lockstep:=true) on the wall clock, with no /clock to read, and the sim sends episode feedback once
 # per simulated second (feedback_every:=120), as the learner's evaluator reads only results: a pair
-# then uses 1.07 cores instead of 1.20 (docs/journal.md, "the ROS pairs' cores"). --params FILE adds a
+# then uses fewer cores beside its lockstep chain (docs/journal.md, "the ROS pairs' cores"). --params FILE adds a
 # parameter file, whose keys must match any namespace (/**/sim_node:, /**/policy_node:) and win.
 # Usage: scripts/ros_workers.sh N [--first K] [--params FILE] [--duration S]
 set -eo pipefail
